@@ -1,0 +1,1 @@
+"""hydrofdi_ros: energy-balance detection of control surface disconnection."""

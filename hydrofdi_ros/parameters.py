@@ -1,0 +1,109 @@
+"""Actuator parameters of the reduced model, with the INTERFACE.md names.
+
+The reduced model (eqs. 14-18) needs seven numbers; they keep these names in
+the plant simulator, the Fault Model, the detector, the parameter files and
+the offline tools. SI units throughout.
+
+Default preset: an A320-class aileron servo-control, from public figures.
+
+* ``supply_pressure`` 20.7 MPa: the 3000 psi hydraulic system.
+* ``piston_area`` 2.27e-3 m²: a stall force of 47 kN at 3000 psi
+  (47e3 N / 20.7e6 Pa).
+* ``flow_gain`` 0.09 m/s per unit input: the no-load rod speed of about
+  0.09 m/s at full valve opening (i = ``control_input_limit`` = 1).
+* ``position_gain`` 166.7 1/m: the loop gain K = K_ci·K_p = 15 1/s (values of
+  10-40 1/s are seen for such actuators); the valve saturates for a position
+  error of 1/K_p = 6 mm.
+* ``reference_pressure`` 20.7 MPa: not public; chosen equal to the supply
+  pressure, so that K_ci is the no-load, undamped rod speed of eq. (14).
+* ``damping_coefficient`` 2.9e5 N·s²/m²: not public; chosen so that the
+  quadratic damping of eq. (5) takes 5 % of the stall force at the no-load
+  speed (0.05 · 47 kN / 0.09² m²/s²).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields
+from typing import Any, Mapping
+
+
+class ParameterError(ValueError):
+    """A parameter value is out of its allowed range; the message names it."""
+
+
+@dataclass(frozen=True)
+class ParameterSpec:
+    """Allowed range and meaning of one parameter (used by nodes and files)."""
+
+    minimum: float
+    maximum: float
+    description: str
+
+
+ACTUATOR_PARAMETER_SPECS: dict[str, ParameterSpec] = {
+    'piston_area': ParameterSpec(1e-6, 1.0, 'piston surface area S, m^2'),
+    'supply_pressure': ParameterSpec(1e5, 1e8, 'supply pressure dP_ext, Pa'),
+    'reference_pressure': ParameterSpec(1e5, 1e8, 'normalising pressure dP_ref, Pa'),
+    'flow_gain': ParameterSpec(1e-6, 10.0, 'flow gain K_ci of eq. (14), m/s per unit input'),
+    'position_gain': ParameterSpec(1e-3, 1e6, 'proportional gain K_p of eq. (15), 1/m'),
+    'damping_coefficient': ParameterSpec(0.0, 1e9, 'quadratic damping K_d of eq. (5), N s^2/m^2'),
+    'control_input_limit': ParameterSpec(1e-6, 1e6, 'saturation of the control input i'),
+}
+
+
+def check_range(name: str, value: float, spec: ParameterSpec) -> float:
+    """Return ``value`` as float, or raise :class:`ParameterError` naming ``name``."""
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f'{name} must be a number, got {value!r}') from None
+    if not math.isfinite(value) or not spec.minimum <= value <= spec.maximum:
+        raise ParameterError(
+            f'{name} = {value!r} is out of range [{spec.minimum:g}, {spec.maximum:g}]'
+            f' ({spec.description})')
+    return value
+
+
+@dataclass(frozen=True)
+class ActuatorParameters:
+    """Nominal parameters of the reduced actuator model (eqs. 14-18)."""
+
+    piston_area: float = 2.27e-3
+    supply_pressure: float = 20.7e6
+    reference_pressure: float = 20.7e6
+    flow_gain: float = 0.09
+    position_gain: float = 15.0 / 0.09
+    damping_coefficient: float = 0.05 * 20.7e6 * 2.27e-3 / 0.09 ** 2
+    control_input_limit: float = 1.0
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            object.__setattr__(self, f.name, check_range(
+                f.name, getattr(self, f.name), ACTUATOR_PARAMETER_SPECS[f.name]))
+
+    @property
+    def stall_force(self) -> float:
+        """Largest force the piston can hold, S·ΔP_ext (N)."""
+        return self.piston_area * self.supply_pressure
+
+    @property
+    def loop_gain(self) -> float:
+        """Small-error loop gain K = K_ci·K_p·sqrt(ΔP_ext/ΔP_ref) of eq. (18), 1/s."""
+        return (self.flow_gain * self.position_gain
+                * math.sqrt(self.supply_pressure / self.reference_pressure))
+
+    def check_load(self, max_force: float, name: str = 'load') -> None:
+        """Raise if a load of ``max_force`` newtons would stall the piston."""
+        if abs(max_force) >= self.stall_force:
+            raise ParameterError(
+                f'{name}: a load of {abs(max_force):.0f} N needs more than the supply gives'
+                f' (supply_pressure * piston_area = {self.stall_force:.0f} N)')
+
+    def to_mapping(self) -> dict[str, float]:
+        """Return the parameters as a plain ``{name: value}`` dict."""
+        return asdict(self)
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any]) -> 'ActuatorParameters':
+        """Build from a mapping; keys that are not actuator parameters are ignored."""
+        return cls(**{k: v for k, v in values.items() if k in ACTUATOR_PARAMETER_SPECS})
