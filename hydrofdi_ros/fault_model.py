@@ -19,14 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from .parameters import ActuatorParameters
-
-
-def velocity(actuator: ActuatorParameters, error: np.ndarray) -> np.ndarray:
-    """Rod speed of the unloaded reduced model for the error e = u - x (eqs. 15, 17)."""
-    a = actuator
-    i = np.clip(a.position_gain * error, -a.control_input_limit, a.control_input_limit)
-    return a.flow_gain * i * np.sqrt(a.supply_pressure / (
-        a.reference_pressure + a.damping_coefficient * (a.flow_gain * i) ** 2 / a.piston_area))
+from .reduced_model import control_input, rod_velocity
 
 
 def loop_gain(actuator: ActuatorParameters, error: np.ndarray) -> np.ndarray:
@@ -42,7 +35,7 @@ def step_error(actuator: ActuatorParameters, error: np.ndarray, dt: float | np.n
     e = np.asarray(error, dtype=float)
     dt = np.asarray(dt, dtype=float)
     e_sat = actuator.control_input_limit / actuator.position_gain
-    v_sat = velocity(actuator, np.asarray(e_sat))
+    v_sat = rod_velocity(actuator, control_input(actuator, e_sat))
     mag = np.abs(e)
     # Constant-speed stretch while the valve is saturated.
     t_sat = np.clip((mag - e_sat) / v_sat, 0.0, None)

@@ -1,0 +1,184 @@
+"""The full fourth-order actuator (eqs. 1-6), vectorised over flight conditions.
+
+States, per flight condition: valve spool x_s, pressure difference ΔP, rod
+velocity v and rod position x.
+
+    T_S dx_s/dt = -x_s + i,                     i = sat(K_p (u - x))   (1, 15)
+    C_H(x) dΔP/dt = Q_f - S v - C_l ΔP                                 (2)
+    Q_f = S K_ci x_s sqrt((ΔP_ext - sgn(x_s) ΔP) / ΔP_ref)              (3)
+    M dv/dt = S ΔP - F_f(v) - F_L(x, v)                                (4)
+    F_f = K_d v|v| + B_v v + F_c tanh(v / v_ε)                         (5)
+
+1/C_H = B/(V_1 + S x) + B/(V_2 - S x), with V_1, V_2 the chamber volumes at
+the centred rod. Eq. (3) is written in the normalised form of eq. (14) (so
+that K_ci is the flow gain of the reduced model) and made symmetric: when the
+spool opens the other way the chambers swap roles. C_l is a small cross-port
+leakage; B_v and F_c are frictions the Fault Model does not contain.
+
+At the disconnection instant t_f the aerodynamic load and the surface mass no
+longer act on the rod (M drops from rod + surface to rod alone).
+
+Integration: the pressure dynamics are stiff (the hydraulic mode is at
+0.4-6 krad/s). Each sub-step is Verwer's two-stage Rosenbrock method ROS2
+(L-stable, second order for any Jacobian approximation), with the Jacobian of
+the whole state; the command is held over a sample (zero-order hold).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .aero_load import VELOCITY_SCALE, AeroLoad
+from .parameters import ActuatorParameters
+
+GAMMA = 1.0 + 1.0 / np.sqrt(2.0)
+
+
+@dataclass(frozen=True)
+class PlantParameters:
+    """Physical parameters of the full model beyond the reduced model's.
+
+    Sources (public figures for A320-class aileron servo-controls):
+    servo-valve time constant 1-3 ms; bulk modulus 1.0-1.5 GPa; chamber volumes
+    about 7e-5 m³; equivalent surface mass at the rod up to about 1000 kg.
+    The rod + piston mass, leakage and frictions are not public: chosen.
+    Fields that vary between flights accept arrays over the batch.
+    """
+
+    servo_time_constant: float = 2e-3
+    bulk_modulus: float = 1.2e9
+    chamber_volume: float = 7e-5
+    rod_mass: float = 10.0
+    surface_mass: float = 800.0
+    leakage: float = 1e-14
+    flow_gain_factor: float | np.ndarray = 1.0
+    damping_factor: float | np.ndarray = 1.0
+    viscous_friction: float | np.ndarray = 0.0
+    coulomb_friction: float | np.ndarray = 0.0
+
+
+@dataclass(frozen=True)
+class PlantRun:
+    """Noise-free samples of a plant simulation."""
+
+    t: np.ndarray             #: sample stamps (s), shape (n,)
+    position: np.ndarray      #: true rod position at the stamps (m), shape (batch, n)
+    disconnected: np.ndarray  #: ground truth per sample, shape (batch, n)
+
+
+class _Plant:
+    """Right-hand side and Jacobian of the full model for one batch."""
+
+    def __init__(self, actuator: ActuatorParameters, plant: PlantParameters,
+                 load: AeroLoad, batch: int) -> None:
+        a = actuator
+        self.a, self.p, self.load = a, plant, load
+        ones = np.ones(batch)
+        self.kci = a.flow_gain * plant.flow_gain_factor * ones
+        self.kd = a.damping_coefficient * plant.damping_factor * ones
+        self.bv = plant.viscous_friction * ones
+        self.fc = plant.coulomb_friction * ones
+        self.connected = np.ones(batch, dtype=bool)
+
+    def mass(self) -> np.ndarray:
+        return self.p.rod_mass + np.where(self.connected, self.p.surface_mass, 0.0)
+
+    def load_force(self, x: np.ndarray, v: np.ndarray) -> np.ndarray:
+        return np.where(self.connected, self.load.force(x, v), 0.0)
+
+    def flow(self, xs: np.ndarray, dp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Valve flow per unit area (m/s) and the square-root term."""
+        drive = np.maximum(self.a.supply_pressure - np.sign(xs) * dp, 1.0) / self.a.reference_pressure
+        root = np.sqrt(drive)
+        return self.kci * xs * root, root
+
+    def inverse_capacity(self, x: np.ndarray) -> np.ndarray:
+        s, v0, b = self.a.piston_area, self.p.chamber_volume, self.p.bulk_modulus
+        return b / (v0 + s * x) + b / (v0 - s * x)
+
+    def friction(self, v: np.ndarray) -> np.ndarray:
+        return self.kd * v * np.abs(v) + self.bv * v + self.fc * np.tanh(v / VELOCITY_SCALE)
+
+    def rhs(self, z: np.ndarray, u: np.ndarray) -> np.ndarray:
+        xs, dp, v, x = z
+        a = self.a
+        i = np.clip(a.position_gain * (u - x), -a.control_input_limit, a.control_input_limit)
+        q, _ = self.flow(xs, dp)
+        s = a.piston_area
+        return np.stack([
+            (i - xs) / self.p.servo_time_constant,
+            (s * q - s * v - self.p.leakage * dp) * self.inverse_capacity(x),
+            (s * dp - self.friction(v) - self.load_force(x, v)) / self.mass(),
+            v,
+        ])
+
+    def jacobian(self, z: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Jacobian (batch, 4, 4), omitting the weak dependence of C_H on x."""
+        xs, dp, v, x = z
+        a, p = self.a, self.p
+        s = a.piston_area
+        n = xs.shape[0]
+        jac = np.zeros((n, 4, 4))
+        unsat = np.abs(a.position_gain * (u - x)) < a.control_input_limit
+        _, root = self.flow(xs, dp)
+        c = self.inverse_capacity(x)
+        m = self.mass()
+        th = np.tanh(v / VELOCITY_SCALE)
+        dfx, dfv = self.load.slopes(x, v)
+        dfx, dfv = np.where(self.connected, dfx, 0.0), np.where(self.connected, dfv, 0.0)
+        jac[:, 0, 0] = -1.0 / p.servo_time_constant
+        jac[:, 0, 3] = np.where(unsat, -a.position_gain / p.servo_time_constant, 0.0)
+        jac[:, 1, 0] = s * self.kci * root * c
+        jac[:, 1, 1] = -(s * self.kci * np.abs(xs) / (2.0 * a.reference_pressure * root)
+                         + p.leakage) * c
+        jac[:, 1, 2] = -s * c
+        jac[:, 2, 1] = s / m
+        jac[:, 2, 2] = -(2.0 * self.kd * np.abs(v) + self.bv
+                         + self.fc * (1.0 - th * th) / VELOCITY_SCALE + dfv) / m
+        jac[:, 2, 3] = -dfx / m
+        jac[:, 3, 2] = 1.0
+        return jac
+
+    def initial_state(self, u0: np.ndarray) -> np.ndarray:
+        """Rest at the first command, the pressure holding the load, the valve feeding the leak."""
+        a = self.a
+        x0 = np.asarray(u0, dtype=float) * np.ones_like(self.kci)
+        dp0 = self.load_force(x0, np.zeros_like(x0)) / a.piston_area
+        root = np.sqrt(np.maximum(a.supply_pressure - np.abs(dp0), 1.0) / a.reference_pressure)
+        xs0 = self.p.leakage * dp0 / (a.piston_area * self.kci * root)
+        return np.stack([xs0, dp0, np.zeros_like(x0), x0 - xs0 / a.position_gain])
+
+
+def simulate_plant(actuator: ActuatorParameters, plant: PlantParameters, load: AeroLoad,
+                   command: np.ndarray, sample_period: float,
+                   fault_time: float | np.ndarray = np.inf, max_step: float = 1e-3) -> PlantRun:
+    """Simulate the full plant following ``command`` samples (batch, n), held over each sample.
+
+    The rod position is sampled at t_k = k·sample_period before u_k is applied.
+    ``fault_time`` (s, per condition; inf for none) disconnects the surface at
+    the first sub-step boundary at or after it.
+    """
+    u = np.atleast_2d(np.asarray(command, dtype=float))
+    batch, n = u.shape
+    fault_time = np.broadcast_to(np.asarray(fault_time, dtype=float), (batch,))
+    sys = _Plant(actuator, plant, load, batch)
+    n_sub = max(1, int(np.ceil(sample_period / max_step - 1e-9)))
+    h = sample_period / n_sub
+    eye = np.eye(4)
+    z = sys.initial_state(u[:, 0])
+    t = np.arange(n) * sample_period
+    x_out = np.empty((batch, n))
+    disc = np.empty((batch, n), dtype=bool)
+    for k in range(n):
+        x_out[:, k] = z[3]
+        sys.connected = t[k] < fault_time
+        disc[:, k] = ~sys.connected
+        uk = u[:, k]
+        for j in range(n_sub):
+            sys.connected = t[k] + j * h < fault_time
+            w_inv = np.linalg.inv(eye - GAMMA * h * sys.jacobian(z, uk))
+            k1 = np.einsum('bij,jb->ib', w_inv, sys.rhs(z, uk))
+            k2 = np.einsum('bij,jb->ib', w_inv, sys.rhs(z + h * k1, uk) - 2.0 * k1)
+            z = z + 1.5 * h * k1 + 0.5 * h * k2
+    return PlantRun(t=t, position=x_out, disconnected=disc)
