@@ -1,0 +1,23 @@
+"""The interface between :class:`~.detector.StreamingDetector` and a decision statistic."""
+from __future__ import annotations
+
+from typing import NamedTuple, Protocol
+
+import numpy as np
+
+
+class StatisticOutput(NamedTuple):
+    """What a decision statistic returns for one sample."""
+
+    energy_difference: np.ndarray  #: ΔE_S (eq. 26), J
+    residual: np.ndarray           #: the decision statistic r
+    alarm: np.ndarray              #: raw (unconfirmed) decision
+    ready: np.ndarray              #: the statistic has enough data to decide
+
+
+class DecisionStatistic(Protocol):
+    """A decision rule behind :class:`StreamingDetector`."""
+
+    def update(self, x: np.ndarray, u: np.ndarray, x_m: np.ndarray,
+               restart: np.ndarray) -> StatisticOutput:
+        """Take one sample; ``restart`` marks where motion restarts after a rest."""
