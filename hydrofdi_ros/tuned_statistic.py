@@ -54,6 +54,19 @@ POSITION_REF = 0.01
 VELOCITY_REF = 0.05
 LAG_REF = 1e-3
 BLOCK = 1.0
+#: Prior standard deviations of the regression coefficients (physically plausible
+#: sizes): F_0 20 kN, stiffness terms 40 kN at 10 mm, flow gain error 0.2,
+#: viscous friction 5 kN at 50 mm/s, lag 10 ms, offset 100 µm. They keep a
+#: reference made of few manoeuvres from extrapolating to implausible loads.
+PRIOR_STD = np.array([2e4, 4e4, 4e4, 0.2, 5e3, 10.0, 1e-4])
+#: Largest per-sample separation of the hypotheses, in noise standard deviations,
+#: and the Huber bound of the innovation beyond it: one sample moves the CUSUM
+#: by at most A_MAX·(A_MAX/2 + HUBER).
+A_MAX = 4.0
+HUBER = 3.0
+#: The load prediction is used only beyond this many of its own standard
+#: deviations, so a reference never extrapolates to motions it has not seen.
+PREDICTION_SIGMAS = 2.0
 #: Robust noise estimate: mean |second difference| of x - x_M, each clipped at CLIP times it.
 CLIP = 5.0
 #: sqrt(6)·sqrt(2/π): mean |Δ²n| / σ for white Gaussian n.
@@ -94,6 +107,7 @@ class TunedStatistic:
         self._ref = self._empty_stats()
         self._beta = np.zeros(shape + (N_REG,))
         self._theta = np.zeros(shape + (N_LOAD,))
+        self._cov_load = np.zeros(shape + (N_LOAD, N_LOAD))
         self._sigma_eff = np.full(shape, np.inf)
         self._usable = np.zeros(shape, dtype=bool)
         self._cusum = zeros
@@ -152,11 +166,14 @@ class TunedStatistic:
         old = self._ring.pop(0)
         self._ref = tuple(self.forget * r + o for r, o in zip(self._ref, old))
         ref_a, ref_b, ref_yy, ref_n = self._ref
-        diag = np.einsum('...ii->...i', ref_a)
-        cov = np.linalg.inv(ref_a + np.eye(N_REG) * (1e-9 * diag + 1e-300)[..., None, :])
+        # Posterior mean under the prior, noise variance at the sensor's σ.
+        noise_var = np.maximum(self._abs_d2 / MEAN_ABS_D2, 1e-9) ** 2
+        prior = noise_var[..., None] / PRIOR_STD ** 2
+        cov = np.linalg.inv(ref_a + np.eye(N_REG) * prior[..., None, :])
         beta = np.einsum('...ij,...j->...i', cov, ref_b)
         # Residual variance: sensor noise plus what the signature model misses.
-        rss = np.maximum(ref_yy - np.einsum('...i,...i->...', beta, ref_b), 0.0)
+        rss = np.maximum(ref_yy - 2.0 * np.einsum('...i,...i->...', beta, ref_b)
+                         + np.einsum('...i,...ij,...j->...', beta, ref_a, beta), 0.0)
         dof = ref_n - N_REG
         self._sigma_eff = np.where(dof > 0, np.sqrt(rss / np.maximum(dof, 1.0)), np.inf)
         theta = beta[..., :N_LOAD]
@@ -165,6 +182,7 @@ class TunedStatistic:
         self._usable = (chi2 > self.significance) & (dof > 0)
         shrink = np.clip(1.0 - N_LOAD / np.maximum(chi2, 1e-30), 0.0, 1.0)
         self._theta = theta * shrink[..., None]
+        self._cov_load = cov[..., :N_LOAD, :N_LOAD] * (self._sigma_eff ** 2)[..., None, None]
         self._beta = beta
 
     def update(self, x: np.ndarray, u: np.ndarray, x_m: np.ndarray,
@@ -186,13 +204,21 @@ class TunedStatistic:
         power = input_power(self.a, u - x) - input_power(self.a, e_m)
         de, _ = self._energy.update(power * self.ts)
         z = power / (self.power_scale * loop_gain(self.a, e_m))
-        load = np.einsum('...i,...i->...', phi[..., :N_LOAD], self._theta)
-        nuisance = fitted - np.einsum('...i,...i->...', phi[..., :N_LOAD], self._beta[..., :N_LOAD])
+        phi_load = phi[..., :N_LOAD]
+        load = np.einsum('...i,...i->...', phi_load, self._theta)
+        load_sd = np.sqrt(np.maximum(np.einsum(
+            '...i,...ij,...j->...', phi_load, np.nan_to_num(self._cov_load), phi_load), 0.0))
+        load = np.sign(load) * np.maximum(np.abs(load) - PREDICTION_SIGMAS * load_sd, 0.0)
+        nuisance = fitted - np.einsum('...i,...i->...', phi_load, self._beta[..., :N_LOAD])
         mu0 = expected_energy(e_m, nuisance + load, sigma)
         mu1 = expected_energy(e_m, nuisance, sigma)
         s2 = np.where(np.isfinite(self._sigma_eff), self._sigma_eff, 1.0) ** 2
-        var = 4.0 * e_m ** 2 * s2 + 2.0 * s2 ** 2
-        llr = (mu1 - mu0) * (z - 0.5 * (mu0 + mu1)) / var
+        sd = np.sqrt(4.0 * e_m ** 2 * s2 + 2.0 * s2 ** 2)
+        # Gaussian LLR a·ν of θ = 0 against θ = θ̂, bounded (see A_MAX, HUBER).
+        sep = (mu1 - mu0) / sd
+        a = np.minimum(np.abs(sep), A_MAX)
+        nu = np.clip(np.sign(sep) * (z - 0.5 * (mu0 + mu1)) / sd, -(0.5 * a + HUBER), 0.5 * a + HUBER)
+        llr = a * nu
         self._cusum = np.where(self._usable, np.maximum(0.0, self._cusum + llr), 0.0)
         ready = self._n_d2 >= 3
         return StatisticOutput(de, self._cusum, self._cusum > self.threshold, ready)
