@@ -66,7 +66,7 @@ A_MAX = 4.0
 HUBER = 3.0
 #: The load prediction is used only beyond this many of its own standard
 #: deviations, so a reference never extrapolates to motions it has not seen.
-PREDICTION_SIGMAS = 2.0
+PREDICTION_SIGMAS = 1.0
 #: Robust noise estimate: mean |second difference| of x - x_M, each clipped at CLIP times it.
 CLIP = 5.0
 #: sqrt(6)·sqrt(2/π): mean |Δ²n| / σ for white Gaussian n.
