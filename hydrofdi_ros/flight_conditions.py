@@ -14,7 +14,7 @@ import itertools
 
 import numpy as np
 
-from .manoeuvres import MANOEUVRES
+from .manoeuvres import FLIGHT_MANOEUVRES
 from .scenario import LOAD_FORMS, Scenario
 
 GRID_DYNAMIC_PRESSURES = (3e3, 7e3, 11e3, 15e3)
@@ -47,7 +47,7 @@ def paper_grid(sample_period: float = 0.1, fault_time: float = 22.0, duration: f
             GRID_DYNAMIC_PRESSURES, GRID_LOAD_OFFSETS, GRID_MANOEUVRES, GRID_AMPLITUDES, GRID_NOISE)):
         out.append(Scenario(manoeuvre=man, amplitude=amp, dynamic_pressure=q, load_offset=f0,
                             noise_std=sigma, quantisation=QUANTISATION, sample_period=sample_period,
-                            fault_time=fault_time, duration=duration, seed=seed * 100003 + i,
+                            fault_time=fault_time, duration=duration, seed=(seed * 100003 + i) % 2 ** 31,
                             **_actuator_spread(rng)))
     return out
 
@@ -60,7 +60,7 @@ def random_scenarios(n: int, seed: int = 1, sample_periods: tuple[float, ...] = 
     out = []
     for i in range(n):
         out.append(Scenario(
-            manoeuvre=MANOEUVRES[int(rng.integers(len(MANOEUVRES)))],
+            manoeuvre=FLIGHT_MANOEUVRES[int(rng.integers(len(FLIGHT_MANOEUVRES)))],
             amplitude=float(np.exp(rng.uniform(np.log(0.3e-3), np.log(10e-3)))),
             dynamic_pressure=rng.uniform(3e3, 15e3),
             load_offset=rng.uniform(-13e3, 13e3),
@@ -69,6 +69,6 @@ def random_scenarios(n: int, seed: int = 1, sample_periods: tuple[float, ...] = 
             sample_period=sample_periods[int(rng.integers(len(sample_periods)))],
             fault_time=rng.uniform(*fault_window),
             duration=duration,
-            seed=seed * 1000003 + i,
+            seed=(seed * 1000003 + i) % 2 ** 31,
             **_actuator_spread(rng)))
     return out

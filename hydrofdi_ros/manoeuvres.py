@@ -11,7 +11,9 @@ import numpy as np
 
 #: Commanded rod rate limit, m/s.
 RATE_LIMIT = 0.04
-MANOEUVRES = ('steps', 'ramps', 'roll', 'calm', 'mixed')
+#: Flight manoeuvres; ``resolution`` is the calibration manoeuvre of Remark 2.
+FLIGHT_MANOEUVRES = ('steps', 'ramps', 'roll', 'calm', 'mixed')
+MANOEUVRES = FLIGHT_MANOEUVRES + ('resolution',)
 
 
 def rate_limit(target: np.ndarray, dt: float, rate: float = RATE_LIMIT) -> np.ndarray:
@@ -73,7 +75,13 @@ def _mixed(t, amp, rng):
     return out
 
 
-_PROFILES = {'steps': _steps, 'ramps': _ramps, 'roll': _roll, 'calm': _calm, 'mixed': _mixed}
+def _resolution(t, amp, rng):
+    # Remark 2: the smallest prescribed position change, back and forth every 4 s.
+    return np.where((t // 4.0) % 2 == 1, 0.5 * amp, -0.5 * amp)
+
+
+_PROFILES = {'steps': _steps, 'ramps': _ramps, 'roll': _roll, 'calm': _calm, 'mixed': _mixed,
+             'resolution': _resolution}
 
 
 def command_profile(kind: str, t: np.ndarray, amplitude: float, trim: float,

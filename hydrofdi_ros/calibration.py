@@ -1,0 +1,92 @@
+"""Threshold calibration from nominal flights, simulated or recorded.
+
+* ``tuned``: the CUSUM level h is ``margin`` times the largest value the
+  statistic reaches over nominal flights (connected surface), and at least
+  ``floor``: zero false alarms on the calibration set, with a factor of
+  margin to spare.
+* ``paper`` and ``residual`` (Remark 2): th = ``margin`` · r_δ, where r_δ is
+  the residual of the smallest prescribed position change, the median of r
+  over the samples the detector monitors; 0 < th < r_δ. On simulated data the
+  flight is the ``resolution`` manoeuvre (steps of the smallest change back and
+  forth); on recorded data, the nominal flights given.
+
+Thresholds depend on the sample period; calibrate per sample period.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from typing import Any, Iterable, Mapping, Sequence
+
+import numpy as np
+
+from .detector import MONITORING, make_detector, run_detector
+from .fault_model import simulate_fault_model
+from .flight_conditions import random_scenarios
+from .parameters import ActuatorParameters
+from .scenario import Scenario, simulate_batch
+
+#: Margins (stated): tuned h = 2 × the nominal maximum (at least 10);
+#: Remark 2 th = 0.5 × r_δ.
+TUNED_MARGIN = 2.0
+TUNED_FLOOR = 10.0
+REMARK2_MARGIN = 0.5
+#: The smallest prescribed position change of the simulated Remark 2 flight, m.
+SMALLEST_CHANGE = 0.3e-3
+
+Flight = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # t, x, u, x_M
+
+
+def _residuals(flights: Iterable[Flight], actuator: ActuatorParameters, preset: str,
+               params: Mapping[str, Any]) -> list[dict[str, np.ndarray]]:
+    outs = []
+    for t, x, u, x_m in flights:
+        det = make_detector(actuator, preset, **{**params, 'threshold': 1e12 if preset == 'tuned'
+                                                  else 0.0})
+        outs.append(run_detector(det, t, x, u, x_m))
+    return outs
+
+
+def calibrate_threshold(flights: Sequence[Flight], actuator: ActuatorParameters, preset: str,
+                        params: Mapping[str, Any] | None = None) -> float:
+    """The threshold of ``preset`` from nominal ``flights`` (arrays of shape (..., n))."""
+    params = dict(params or {})
+    outs = _residuals(flights, actuator, preset, params)
+    if preset == 'tuned':
+        peak = max(float(np.max(o['residual'])) for o in outs)
+        return max(TUNED_MARGIN * peak, TUNED_FLOOR)
+    monitored = np.concatenate([o['residual'][o['state'] == MONITORING] for o in outs])
+    if monitored.size == 0:
+        raise ValueError('the nominal flights never put the actuator in motion: no Remark 2 residual')
+    return REMARK2_MARGIN * float(np.median(monitored))
+
+
+def simulated_flights(scenarios: Sequence[Scenario], actuator: ActuatorParameters) -> Flight:
+    """Simulate ``scenarios`` (one sample period) and return (t, x, u, x_M) batch arrays."""
+    f = simulate_batch(scenarios, actuator)
+    return f.t, f.position, f.command, simulate_fault_model(actuator, f.command, f.t)
+
+
+def calibration_scenarios(preset: str, sample_period: float, n: int = 60, seed: int = 9001
+                          ) -> list[Scenario]:
+    """Nominal calibration flights, on seeds the campaigns do not use."""
+    if preset == 'tuned':
+        return [replace(s, fault_time=-1.0) for s in
+                random_scenarios(n, seed=seed, sample_periods=(sample_period,))]
+    base = Scenario(manoeuvre='resolution', amplitude=SMALLEST_CHANGE, dynamic_pressure=9e3,
+                    load_offset=0.0, noise_std=60e-6, sample_period=sample_period, fault_time=-1.0,
+                    duration=60.0)
+    return [replace(base, seed=seed + i) for i in range(max(1, n // 10))]
+
+
+def calibrate_simulated(actuator: ActuatorParameters, presets: Sequence[str] = ('tuned', 'paper', 'residual'),
+                        sample_periods: Sequence[float] = (0.1, 0.01), n: int = 60,
+                        seed: int = 9001) -> dict[str, dict[float, float]]:
+    """Thresholds per preset and sample period from simulated nominal flights."""
+    out: dict[str, dict[float, float]] = {}
+    for preset in presets:
+        for ts in sample_periods:
+            flights = simulated_flights(calibration_scenarios(preset, ts, n, seed), actuator)
+            out.setdefault(preset, {})[ts] = calibrate_threshold(
+                [flights], actuator, preset, {'sample_period': ts})
+    return out
