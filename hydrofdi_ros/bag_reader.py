@@ -1,0 +1,179 @@
+"""One monitored actuator's flight, read from a rosbag2/MCAP bag (no ROS needed).
+
+:func:`read_flight` finds the INTERFACE.md topics by their relative names under
+the bag's namespace, pairs position and command samples by their exact
+``header.stamp``, and returns a :class:`FlightRecord` of numpy arrays. Times
+are seconds on the bag clock from the bag's first log time. Recovery of
+incomplete bags (killed recorder) is done by :mod:`hydrofdi_ros.bag_storage`
+and reported in ``FlightRecord.warnings``.
+"""
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .bag_storage import BagError, RawBag, RawTopic, open_bag
+from .cdr import BOOL, JOINT_STATE, decode_bools, decode_joint_states
+
+__all__ = ['BagError', 'FlightRecord', 'read_flight', 'bag_namespaces', 'CONTRACT_TOPICS']
+
+POSITION = 'actuator/position'
+COMMAND = 'actuator/command'
+FAULT_MODEL = 'fault_model/position'
+DISCONNECTED = 'plant/disconnected'
+FAULT = 'detector/fault'
+
+CONTRACT_TOPICS: dict[str, str] = {
+    POSITION: JOINT_STATE,
+    COMMAND: JOINT_STATE,
+    FAULT_MODEL: JOINT_STATE,
+    'detector/energy_difference': 'std_msgs/msg/Float64',
+    'detector/residual': 'std_msgs/msg/Float64',
+    FAULT: BOOL,
+    DISCONNECTED: BOOL,
+}
+"""The namespaced topics of INTERFACE.md (relative name -> type)."""
+
+
+@dataclass
+class FlightRecord:
+    """Paired samples and events of one actuator; times in s from ``start_ns``."""
+
+    name: str
+    namespace: str
+    start_ns: int
+    t: np.ndarray
+    position: np.ndarray
+    command: np.ndarray
+    fault_model_position: np.ndarray | None
+    ground_truth_time: float | None
+    has_ground_truth: bool
+    online_fault_t: np.ndarray | None
+    online_fault: np.ndarray | None
+    unpaired: dict[str, int] = field(default_factory=dict)
+    """Samples of each JointState topic whose stamp has no partner."""
+    warnings: list[str] = field(default_factory=list)
+
+
+def bag_namespaces(topics: Iterable[str]) -> list[str]:
+    """Namespaces ('' for the root) under which contract topics appear, sorted."""
+    found = set()
+    for topic in topics:
+        for rel in CONTRACT_TOPICS:
+            if topic.endswith('/' + rel):
+                found.add(topic[:-len(rel) - 1])
+    return sorted(found)
+
+
+def _normalise(namespace: str) -> str:
+    return '/' + namespace.strip('/') if namespace.strip('/') else ''
+
+
+def _choose_namespace(bag: RawBag, namespace: str | None) -> str:
+    found = bag_namespaces(bag.topics)
+    listing = ', '.join(ns or '/' for ns in found) or 'none'
+    if namespace is not None:
+        ns = _normalise(namespace)
+        if ns not in found:
+            raise BagError(f'{bag.path}: no contract topic under namespace {ns or "/"}'
+                           f' (namespaces in the bag: {listing})')
+        return ns
+    if len(found) > 1:
+        raise BagError(f'{bag.path}: several actuator namespaces ({listing});'
+                       ' name one with namespace')
+    return found[0] if found else ''
+
+
+def _topic(bag: RawBag, raw: dict[str, RawTopic], ns: str, rel: str) -> RawTopic | None:
+    name = f'{ns}/{rel}'
+    if name not in raw:
+        return None
+    if raw[name].msgtype not in ('', CONTRACT_TOPICS[rel]):
+        raise BagError(f'{bag.path}: topic {name} is {raw[name].msgtype},'
+                       f' expected {CONTRACT_TOPICS[rel]}')
+    return raw[name]
+
+
+def _samples(bag: RawBag, name: str, topic: RawTopic) -> tuple[np.ndarray, np.ndarray]:
+    """(stamps ns, first positions) of a JointState topic, samples without position dropped."""
+    try:
+        stamps, values = decode_joint_states(topic.data)
+    except Exception as exc:  # noqa: BLE001  (rosbags raises many kinds on bad CDR)
+        raise BagError(f'{bag.path}: topic {name} holds a message that is not a valid'
+                       f' JointState ({type(exc).__name__})') from None
+    keep = ~np.isnan(values)
+    return stamps[keep], values[keep]
+
+
+def _events(bag: RawBag, name: str, topic: RawTopic) -> tuple[np.ndarray, np.ndarray]:
+    """(log times ns, values) of a Bool topic."""
+    try:
+        return topic.log_ns, decode_bools(topic.data)
+    except IndexError:
+        raise BagError(f'{bag.path}: topic {name} holds a message that is not a valid'
+                       ' Bool') from None
+
+
+def _pair(pos_stamps: np.ndarray, cmd_stamps: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Common stamps (ascending) and the index of each in both inputs."""
+    return np.intersect1d(pos_stamps, cmd_stamps, assume_unique=False, return_indices=True)
+
+
+def _match(stamps: np.ndarray, other: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, int]:
+    """``values`` of ``other`` at each of ``stamps`` (NaN if absent), and unmatched count."""
+    unique, first = np.unique(other, return_index=True)
+    at = np.clip(np.searchsorted(unique, stamps), 0, max(len(unique) - 1, 0))
+    hit = unique[at] == stamps if len(unique) else np.zeros(len(stamps), bool)
+    out = np.full(len(stamps), np.nan)
+    out[hit] = values[first[at[hit]]]
+    return out, len(other) - int(hit.sum())
+
+
+def read_flight(bag_path: Path | str, namespace: str | None = None) -> FlightRecord:
+    """Read the flight of the actuator in ``namespace`` (or the bag's only one)."""
+    with open_bag(bag_path) as bag:
+        ns = _choose_namespace(bag, namespace)
+        names = {rel: f'{ns}/{rel}' for rel in (POSITION, COMMAND, FAULT_MODEL, DISCONNECTED,
+                                                 FAULT)}
+        raw = bag.messages(names.values())
+        topics = {rel: _topic(bag, raw, ns, rel) for rel in names}
+        warnings = list(bag.warnings)
+    for rel in (POSITION, COMMAND):
+        if topics[rel] is None:
+            raise BagError(f'{bag.path}: the bag has no topic {names[rel]}')
+    pos_stamps, pos = _samples(bag, names[POSITION], topics[POSITION])
+    cmd_stamps, cmd = _samples(bag, names[COMMAND], topics[COMMAND])
+    stamps, ip, ic = _pair(pos_stamps, cmd_stamps)
+    unpaired = {POSITION: len(pos_stamps) - len(stamps), COMMAND: len(cmd_stamps) - len(stamps)}
+    model = None
+    if topics[FAULT_MODEL] is not None:
+        model_stamps, model_values = _samples(bag, names[FAULT_MODEL], topics[FAULT_MODEL])
+        model, unpaired[FAULT_MODEL] = _match(stamps, model_stamps, model_values)
+        if np.isnan(model).any():
+            warnings.append(f'{bag.path}: {int(np.isnan(model).sum())} paired samples have no'
+                            f' {names[FAULT_MODEL]} sample (NaN there)')
+    if not len(stamps):
+        raise BagError(f'{bag.path}: no {names[POSITION]} sample has the stamp of a'
+                       f' {names[COMMAND]} sample')
+    for rel, count in unpaired.items():
+        if count:
+            warnings.append(f'{bag.path}: {count} {names[rel]} samples unpaired')
+    start = bag.start_ns
+    truth_time = None
+    if topics[DISCONNECTED] is not None:
+        log, value = _events(bag, names[DISCONNECTED], topics[DISCONNECTED])
+        if value.any():
+            truth_time = (int(log[np.argmax(value)]) - start) / 1e9
+    fault_t = fault = None
+    if topics[FAULT] is not None:
+        log, fault = _events(bag, names[FAULT], topics[FAULT])
+        fault_t = (log - start) / 1e9
+    return FlightRecord(
+        name=bag.path.name, namespace=ns, start_ns=start,
+        t=(stamps - start) / 1e9, position=pos[ip], command=cmd[ic],
+        fault_model_position=model, ground_truth_time=truth_time,
+        has_ground_truth=topics[DISCONNECTED] is not None,
+        online_fault_t=fault_t, online_fault=fault, unpaired=unpaired, warnings=warnings)

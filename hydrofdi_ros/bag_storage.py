@@ -1,0 +1,194 @@
+"""Raw messages of a rosbag2/MCAP directory: the format layer of the bag reader.
+
+A complete bag (``metadata.yaml`` and indexed MCAP files) is read through
+``rosbags``. A bag without ``metadata.yaml``, or one whose files rosbags cannot
+open (summary or footer missing: a killed recorder), is read linearly, file by
+file, with the ``mcap`` library's stream reader, which needs no summary; each
+file gives the messages of its complete records and chunks, up to the first
+damaged byte. Every such recovery is reported in ``warnings``.
+"""
+from __future__ import annotations
+
+import re
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from mcap.exceptions import EndOfFile, InvalidMagic
+from mcap.records import Channel, Footer, Message, Schema
+from mcap.stream_reader import StreamReader
+from rosbags.rosbag2 import Reader
+from rosbags.rosbag2.errors import ReaderError
+from ruamel.yaml import YAML
+from ruamel.yaml.error import YAMLError
+
+
+class BagError(Exception):
+    """A bag cannot be used; the one-line message names the file and the problem."""
+
+
+@dataclass
+class RawTopic:
+    """One topic's messages in log-time order: type, log times (ns) and CDR bytes."""
+
+    msgtype: str
+    log_ns: np.ndarray
+    data: list[bytes]
+
+
+@dataclass
+class RawBag:
+    """Topic names and types of a bag, its first log time, and its raw messages."""
+
+    path: Path
+    topics: dict[str, str]
+    start_ns: int
+    warnings: list[str] = field(default_factory=list)
+    _reader: Reader | None = None
+    _loaded: dict[str, RawTopic] = field(default_factory=dict)
+
+    def messages(self, topics: Iterable[str]) -> dict[str, RawTopic]:
+        """The raw messages of ``topics`` (names present in the bag)."""
+        wanted = [t for t in topics if t in self.topics and t not in self._loaded]
+        if self._reader is not None and wanted:
+            try:
+                self._loaded.update(_read_with_rosbags(self._reader, wanted))
+            except (ReaderError, OSError, ValueError) as exc:
+                self.close()
+                self.warnings.append(f'{self.path}: rosbags failed while reading'
+                                     f' ({_one_line(exc)}); its files were read linearly')
+                linear = _read_linearly(self.path, self.warnings)
+                self.topics, self._loaded = linear.topics, linear._loaded
+        return {t: self._loaded[t] for t in topics if t in self._loaded}
+
+    def close(self) -> None:
+        """Release the files (the raw messages already read stay available)."""
+        if self._reader is not None:
+            self._reader.close()
+            self._reader = None
+
+    def __enter__(self) -> RawBag:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def open_bag(path: Path | str) -> RawBag:
+    """Open the bag directory ``path``; raise :class:`BagError` if nothing is readable."""
+    path = Path(path)
+    if not path.is_dir():
+        raise BagError(f'{path}: not a bag directory')
+    warnings: list[str] = []
+    if (path / 'metadata.yaml').is_file():
+        try:
+            reader = Reader(path)
+            reader.open()
+        except (ReaderError, OSError, KeyError, ValueError) as exc:
+            warnings.append(f'{path}: rosbags cannot open the bag ({_one_line(exc)});'
+                            ' its files were read linearly')
+        else:
+            topics = {c.topic: c.msgtype for c in reader.connections}
+            return RawBag(path, topics, reader.start_time if reader.message_count else 0,
+                          warnings, reader)
+    else:
+        warnings.append(f'{path}: no metadata.yaml (recorder killed?); its files were read'
+                        ' linearly')
+    return _read_linearly(path, warnings)
+
+
+def _one_line(exc: BaseException) -> str:
+    return ' '.join(str(exc).split()) or type(exc).__name__
+
+
+def _read_with_rosbags(reader: Reader, topics: list[str]) -> dict[str, RawTopic]:
+    log: dict[str, list[int]] = {t: [] for t in topics}
+    data: dict[str, list[bytes]] = {t: [] for t in topics}
+    types = {c.topic: c.msgtype for c in reader.connections}
+    connections = [c for c in reader.connections if c.topic in log]
+    for connection, stamp, raw in reader.messages(connections=connections):
+        log[connection.topic].append(stamp)
+        data[connection.topic].append(raw)
+    return {t: RawTopic(types[t], np.asarray(log[t], np.int64), data[t]) for t in topics}
+
+
+def _natural_key(path: Path) -> list[object]:
+    return [int(s) if s.isdigit() else s for s in re.split(r'(\d+)', path.name)]
+
+
+def _bag_files(path: Path) -> list[Path]:
+    """The MCAP files of ``path``: as listed in metadata.yaml if it is readable, else by name."""
+    listed: list[Path] = []
+    try:
+        info = YAML(typ='safe').load((path / 'metadata.yaml').read_text())
+        listed = [path / p for p in info['rosbag2_bagfile_information']['relative_file_paths']]
+    except (OSError, YAMLError, KeyError, TypeError):
+        pass
+    found = sorted(path.glob('*.mcap'), key=_natural_key)
+    return [p for p in listed if p.is_file()] + [p for p in found if p not in listed]
+
+
+def _read_linearly(path: Path, warnings: list[str]) -> RawBag:
+    files = _bag_files(path)
+    if not files:
+        raise BagError(f'{path}: no .mcap file in the bag directory')
+    topics: dict[str, str] = {}
+    log: dict[str, list[int]] = {}
+    data: dict[str, list[bytes]] = {}
+    problems: list[str] = []
+    for file in files:
+        problem = _scan_file(file, topics, log, data)
+        if problem:
+            problems.append(problem)
+            warnings.append(problem)
+    count = sum(len(v) for v in log.values())
+    if not count:
+        raise BagError(problems[0] if problems else f'{path}: the bag holds no message')
+    loaded = {}
+    for topic, stamps in log.items():
+        order = np.argsort(np.asarray(stamps, np.int64), kind='stable')
+        loaded[topic] = RawTopic(topics[topic], np.asarray(stamps, np.int64)[order],
+                                 [data[topic][i] for i in order])
+    start = min(int(t.log_ns[0]) for t in loaded.values() if len(t.log_ns))
+    return RawBag(path, topics, start, warnings, None, loaded)
+
+
+def _scan_file(file: Path, topics: dict[str, str], log: dict[str, list[int]],
+               data: dict[str, list[bytes]]) -> str | None:
+    """Add the messages of one MCAP file; return a warning if it is incomplete or damaged."""
+    schemas: dict[int, str] = {}
+    channels: dict[int, str] = {}
+    count = 0
+    reason, at = 'no footer', 0
+    with file.open('rb') as stream:
+        try:
+            for record in StreamReader(stream, record_size_limit=2**30).records:
+                if isinstance(record, Message):
+                    topic = channels.get(record.channel_id)
+                    if topic is not None:
+                        log[topic].append(record.log_time)
+                        data[topic].append(record.data)
+                        count += 1
+                elif isinstance(record, Channel):
+                    topic = record.topic
+                    channels[record.id] = topic
+                    topics.setdefault(topic, schemas.get(record.schema_id, ''))
+                    log.setdefault(topic, [])
+                    data.setdefault(topic, [])
+                elif isinstance(record, Schema):
+                    schemas[record.id] = record.name
+                elif isinstance(record, Footer):
+                    return None
+        except InvalidMagic:
+            return f'{file}: not an MCAP file (bad magic)'
+        except EndOfFile:
+            reason, at = 'the file ends mid-record', stream.tell()
+        # A damaged file can fail anywhere in the record decoder; keep what came before.
+        except Exception as exc:  # noqa: BLE001
+            reason = _one_line(exc)
+            at = stream.tell()
+    if count == 0:
+        return f'{file}: truncated or damaged before its first complete chunk ({reason})'
+    return (f'{file}: incomplete (no summary/footer, {reason} near byte {at});'
+            f' recovered {count} messages of its complete chunks')

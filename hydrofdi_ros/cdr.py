@@ -1,0 +1,99 @@
+"""Vectorised CDR decoding of the few contract messages the offline tools read.
+
+Only what the evaluator needs is decoded: the stamp and first position of a
+``sensor_msgs/msg/JointState``, and the value of a ``std_msgs/msg/Bool``.
+Messages of one byte length and one layout (frame id, joint names) are decoded
+together with numpy; any other message (big-endian, other layout) goes through
+``rosbags``' own deserialiser, so the result is always what rosbags gives.
+"""
+from __future__ import annotations
+
+import struct
+from collections.abc import Sequence
+
+import numpy as np
+from rosbags.typesys import Stores, get_typestore
+
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+JOINT_STATE = 'sensor_msgs/msg/JointState'
+BOOL = 'std_msgs/msg/Bool'
+_LITTLE_ENDIAN = b'\x00\x01'
+_U32 = struct.Struct('<I')
+
+
+class _Layout:
+    """Offsets of a little-endian JointState, from one message's bytes.
+
+    ``checks`` are the offsets of every length field that fixes the layout;
+    ``position`` is the offset of position[0], or None when it is empty.
+    """
+
+    __slots__ = ('checks', 'position')
+
+    def __init__(self, raw: bytes) -> None:
+        checks = [12]
+        pos = 16 + _U32.unpack_from(raw, 12)[0]          # after frame_id
+        pos += -pos % 4
+        checks.append(pos)
+        names = _U32.unpack_from(raw, pos)[0]
+        pos += 4
+        for _ in range(names):
+            checks.append(pos)
+            pos += 4 + _U32.unpack_from(raw, pos)[0]
+            pos += -pos % 4
+        checks.append(pos)
+        count = _U32.unpack_from(raw, pos)[0]
+        pos += 4
+        pos += -(pos - 4) % 8                             # CDR aligns from after its header
+        self.checks = checks
+        self.position = pos if count else None
+
+
+def _stack(raws: Sequence[bytes], index: np.ndarray, length: int) -> np.ndarray:
+    """The messages ``raws[index]`` (all ``length`` bytes) as an (n, length) uint8 array."""
+    return np.frombuffer(b''.join([raws[i] for i in index]), np.uint8).reshape(len(index), length)
+
+
+def _field(rows: np.ndarray, offset: int, dtype: str) -> np.ndarray:
+    size = np.dtype(dtype).itemsize
+    return np.ascontiguousarray(rows[:, offset:offset + size]).view(dtype)[:, 0]
+
+
+def _slow_joint_state(raw: bytes) -> tuple[int, float]:
+    msg = TYPESTORE.deserialize_cdr(raw, JOINT_STATE)
+    stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+    return stamp, float(msg.position[0]) if len(msg.position) else float('nan')
+
+
+def decode_joint_states(raws: Sequence[bytes]) -> tuple[np.ndarray, np.ndarray]:
+    """(header.stamp in ns as int64, position[0] as float64; NaN if empty) per message."""
+    n = len(raws)
+    stamps = np.empty(n, np.int64)
+    positions = np.empty(n, np.float64)
+    lengths = np.fromiter(map(len, raws), np.int64, n)
+    slow: list[int] = []
+    for length in np.unique(lengths).tolist():
+        index = np.flatnonzero(lengths == length)
+        first = raws[index[0]]
+        if length < 24 or first[:2] != _LITTLE_ENDIAN:
+            slow.extend(index.tolist())
+            continue
+        layout = _Layout(first)
+        rows = _stack(raws, index, length)
+        same = (rows[:, :4] == rows[0, :4]).all(axis=1)
+        for offset in layout.checks:
+            same &= (rows[:, offset:offset + 4] == rows[0, offset:offset + 4]).all(axis=1)
+        slow.extend(index[~same].tolist())
+        rows, index = rows[same], index[same]
+        stamps[index] = (_field(rows, 4, '<i4').astype(np.int64) * 10**9
+                         + _field(rows, 8, '<u4'))
+        positions[index] = (np.nan if layout.position is None
+                            else _field(rows, layout.position, '<f8'))
+    for i in slow:
+        stamps[i], positions[i] = _slow_joint_state(raws[i])
+    return stamps, positions
+
+
+def decode_bools(raws: Sequence[bytes]) -> np.ndarray:
+    """``data`` of each ``std_msgs/msg/Bool`` (one byte after the CDR header)."""
+    return np.fromiter((raw[4] != 0 for raw in raws), bool, len(raws))
