@@ -1,0 +1,211 @@
+"""Pieces shared by the hydrofdi_ros nodes: parameters, QoS, time stamps, main."""
+from __future__ import annotations
+
+import math
+from typing import Any, Callable, Mapping
+
+import rclpy
+from builtin_interfaces.msg import Time
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.task import Future
+
+from ..parameters import ParameterError, ParameterSpec, check_range
+
+#: Sampled signals (JointState): reliable, with a deep queue so that a burst
+#: (a bag played fast, the simulator running as fast as possible) is not lost.
+SIGNAL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE)
+
+#: Decisions and ground truth (Bool): a late subscriber gets the current state.
+LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+NS_PER_S = 1_000_000_000
+
+#: Exit code of a node whose parameters are invalid at start-up.
+EXIT_BAD_PARAMETER = 2
+
+
+def stamp_to_ns(stamp: Time) -> int:
+    """Return a ``builtin_interfaces/Time`` as integer nanoseconds."""
+    return stamp.sec * NS_PER_S + stamp.nanosec
+
+
+def stamp_to_sec(stamp: Time) -> float:
+    """Return a ``builtin_interfaces/Time`` as float seconds."""
+    return stamp_to_ns(stamp) / NS_PER_S
+
+
+def ns_to_stamp(ns: int) -> Time:
+    """Return integer nanoseconds as a ``builtin_interfaces/Time``."""
+    sec, nanosec = divmod(int(ns), NS_PER_S)
+    return Time(sec=sec, nanosec=nanosec)
+
+
+def sec_to_ns(seconds: float) -> int:
+    """Return float seconds as integer nanoseconds (rounded to the nearest)."""
+    return round(seconds * NS_PER_S)
+
+
+def sec_to_stamp(seconds: float) -> Time:
+    """Return float seconds as a ``builtin_interfaces/Time``."""
+    return ns_to_stamp(sec_to_ns(seconds))
+
+
+def _range_text(spec: ParameterSpec) -> str:
+    return f'[{spec.minimum:g}, {spec.maximum:g}]'
+
+
+def _kind(default: Any) -> str:
+    if isinstance(default, bool):
+        return 'true or false'
+    if isinstance(default, int):
+        return 'an integer'
+    if isinstance(default, float):
+        return 'a floating-point number (write 1.0, not 1)'
+    return 'a string'
+
+
+def _descriptor(name: str, spec: ParameterSpec, default: Any) -> ParameterDescriptor:
+    """Descriptor with the spec's description and, for numbers, its range."""
+    descriptor = ParameterDescriptor(
+        name=name, description=spec.description,
+        type=Parameter.Type.from_parameter_value(default).value)
+    if isinstance(default, bool) or isinstance(default, str):
+        return descriptor
+    if isinstance(default, int):
+        if math.isfinite(spec.minimum) and math.isfinite(spec.maximum):
+            descriptor.integer_range = [IntegerRange(
+                from_value=int(spec.minimum), to_value=int(spec.maximum), step=1)]
+    else:
+        descriptor.floating_point_range = [FloatingPointRange(
+            from_value=float(spec.minimum), to_value=float(spec.maximum), step=0.0)]
+    return descriptor
+
+
+def check_value(name: str, value: Any, spec: ParameterSpec, default: Any) -> Any:
+    """Return ``value`` checked against ``spec`` and the default's type.
+
+    Raises :class:`ParameterError` naming the parameter and its allowed range
+    or choices.
+    """
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise ParameterError(f'{name} must be {_kind(default)}, got {value!r}')
+        return value
+    if isinstance(default, str):
+        choices = getattr(spec, 'choices', None)
+        if not isinstance(value, str) or (choices and value not in choices):
+            allowed = f' (one of {", ".join(choices)})' if choices else ''
+            raise ParameterError(f'{name} = {value!r} is not allowed{allowed}: {spec.description}')
+        return value
+    if isinstance(default, int):
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ParameterError(f'{name} must be an integer in {_range_text(spec)}, got {value!r}')
+        check_range(name, value, spec)
+        return value
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParameterError(f'{name} must be a number in {_range_text(spec)}, got {value!r}')
+    return check_range(name, value, spec)
+
+
+def declare_parameters(node: Node, specs: Mapping[str, ParameterSpec],
+                       defaults: Mapping[str, Any],
+                       on_change: Callable[[dict[str, Any]], None] | None = None
+                       ) -> dict[str, Any]:
+    """Declare one ROS parameter per spec and return the checked values.
+
+    The type of each parameter is that of its default (bool, int, float or
+    str). An invalid value at start-up raises :class:`ParameterError` naming
+    the parameter and its allowed range. At run time, a set that is invalid is
+    rejected with the same reason; a valid one is passed to ``on_change`` with
+    all the values of ``specs`` (without ``on_change`` the parameters are
+    read-only: they are read at start-up only).
+    """
+    values: dict[str, Any] = {}
+    for name, spec in specs.items():
+        default = defaults[name]
+        try:
+            value = node.declare_parameter(name, default).value
+        except ParameterException:
+            raise ParameterError(
+                f'{name} must be {_kind(default)}, got another type'
+                f' ({spec.description})') from None
+        values[name] = check_value(name, value, spec, default)
+        descriptor = _descriptor(name, spec, default)
+        descriptor.read_only = on_change is None
+        node.set_descriptor(name, descriptor)
+
+    def validate(parameters: list[Parameter]) -> SetParametersResult:
+        try:
+            for parameter in parameters:
+                if parameter.name in specs:
+                    check_value(parameter.name, parameter.value, specs[parameter.name],
+                                defaults[parameter.name])
+        except ParameterError as error:
+            return SetParametersResult(successful=False, reason=str(error))
+        return SetParametersResult(successful=True)
+
+    def apply(parameters: list[Parameter]) -> None:
+        changed = {p.name: p.value for p in parameters if p.name in specs}
+        if changed:
+            values.update(changed)
+            on_change(dict(values))
+
+    node.add_on_set_parameters_callback(validate)
+    if on_change is not None:
+        node.add_post_set_parameters_callback(apply)
+    return values
+
+
+class FinishingNode(Node):
+    """A node that may end by itself: it completes ``self.done`` with an exit code."""
+
+    def __init__(self, node_name: str, **kwargs: Any) -> None:
+        super().__init__(node_name, **kwargs)
+        self.done = Future()
+
+    def finish(self, exit_code: int = 0) -> None:
+        """Make :func:`run_node` return ``exit_code``."""
+        if not self.done.done():
+            self.done.set_result(exit_code)
+
+
+def run_node(node_class: Callable[[], Node], args: list[str] | None = None) -> int:
+    """Run a node until it finishes or is interrupted; return the exit code.
+
+    SIGINT and SIGTERM (both handled by rclpy) stop the node with code 0. A
+    :class:`ParameterError` at start-up is logged on one line and gives
+    :data:`EXIT_BAD_PARAMETER`. A :class:`FinishingNode` that completes its
+    ``done`` future makes this return that code.
+    """
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = node_class()
+        done = getattr(node, 'done', None)
+        if done is None:
+            rclpy.spin(node)
+        else:
+            rclpy.spin_until_future_complete(node, done)
+            code = done.result() if done.done() else 0
+    except ParameterError as error:
+        name = getattr(node_class, 'node_name', getattr(node_class, '__name__', 'node'))
+        rclpy.logging.get_logger(name).error(f'invalid parameter: {error}')
+        code = EXIT_BAD_PARAMETER
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
