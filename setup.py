@@ -24,6 +24,8 @@ setup(
     entry_points={
         'console_scripts': [
             'hydrofdi = hydrofdi_ros.cli:main',
+            'recorder = hydrofdi_ros.nodes.recorder:main',
+            'bag_player = hydrofdi_ros.nodes.bag_player:main',
         ],
     },
 )

@@ -1,0 +1,161 @@
+"""Recorder: the contract topics, as received (raw CDR), to a rosbag2/MCAP directory.
+
+    ros2 run hydrofdi_ros recorder --ros-args -r __ns:=/left_aileron -p output:=runs/flight1
+
+Parameters: ``topics`` (default: every INTERFACE.md topic of the node's
+namespace, plus ``/diagnostics`` and ``/clock``), ``output`` (bag directory,
+must not exist; default ``rosbag2_<date>-<time>``), ``split_duration`` (s of log
+time per MCAP file), ``flush_period`` (s, steady clock), ``wait_timeout`` (s).
+
+Log time is the node's clock at receipt (simulated time with use_sim_time).
+SIGINT or SIGTERM closes the bag (``metadata.yaml`` written) and exits 0.
+
+Loss bound on SIGKILL: every file but the last is complete; the last one
+keeps all its chunks but the open one, which is closed and written to the OS
+every ``flush_period`` (and at 64 KiB). A SIGKILL thus loses the messages
+received in the last ``flush_period`` (0.25 s by default), plus those still
+queued in DDS; :mod:`hydrofdi_ros.bag_reader` recovers the rest.
+"""
+from __future__ import annotations
+
+import importlib
+import time
+from typing import Any
+
+import rclpy.logging
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile
+from rosbags.interfaces import Connection, Qos, QosDurability, QosHistory, QosLiveliness
+from rosbags.interfaces import QosReliability, QosTime
+from rosbags.rosbag2.errors import WriterError
+
+from ..bag_reader import CONTRACT_TOPICS
+from ..bag_writer import SplitWriter
+from ..cdr import TYPESTORE
+from ..parameters import ParameterError, ParameterSpec
+from .common import LATCHED_QOS, SIGNAL_QOS, declare_parameters, run_node
+
+GLOBAL_TOPICS = {'/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
+                 '/clock': 'rosgraph_msgs/msg/Clock'}
+LATCHED = {'detector/fault', 'plant/disconnected'}
+DEFAULT_TOPICS = [*CONTRACT_TOPICS, *GLOBAL_TOPICS]
+
+SPECS = {
+    'output': ParameterSpec(0, 0, 'bag directory to create (default rosbag2_<date>-<time>)'),
+    'split_duration': ParameterSpec(0.1, 86400.0, 'log time per MCAP file, s'),
+    'flush_period': ParameterSpec(0.01, 10.0, 'period of chunk flushes (steady clock), s'),
+    'wait_timeout': ParameterSpec(0.0, 3600.0, 'time to wait for every topic to be matched, s'),
+}
+DEFAULTS = {'output': '', 'split_duration': 60.0, 'flush_period': 0.25, 'wait_timeout': 10.0}
+
+
+def message_class(msgtype: str) -> Any:
+    """The rclpy message class of ``pkg/msg/Type``."""
+    package, _, name = msgtype.split('/')
+    return getattr(importlib.import_module(f'{package}.msg'), name)
+
+
+def rosbags_qos(profile: QoSProfile) -> Qos:
+    """A rclpy QoS profile in rosbags' form (for ``offered_qos_profiles``)."""
+    zero = QosTime(0, 0)
+    return Qos(QosHistory(profile.history.value), profile.depth,
+               QosReliability(profile.reliability.value), QosDurability(profile.durability.value),
+               zero, zero, QosLiveliness.AUTOMATIC, zero, False)
+
+
+def topic_profile(relative: str) -> QoSProfile:
+    """Reliable with a deep queue; transient local for the latched Bool topics."""
+    if relative in LATCHED:
+        return QoSProfile(history=SIGNAL_QOS.history, depth=SIGNAL_QOS.depth,
+                          reliability=LATCHED_QOS.reliability,
+                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    return SIGNAL_QOS
+
+
+class Recorder(Node):
+    """Subscribes raw to ``topics`` and writes every message to a :class:`SplitWriter`."""
+
+    node_name = 'recorder'
+
+    def __init__(self) -> None:
+        super().__init__(self.node_name)
+        params = declare_parameters(self, SPECS, DEFAULTS)
+        self.topics = list(self.declare_parameter('topics', DEFAULT_TOPICS).value)
+        output = params['output'] or time.strftime('rosbag2_%Y_%m_%d-%H_%M_%S')
+        self.writer = SplitWriter(output, split_duration=params['split_duration'])
+        try:
+            self.writer.open()
+        except WriterError as error:
+            raise ParameterError(f'output: {error}') from None
+        self.counts: dict[str, int] = {}
+        self.matched: set[str] = set()
+        self.pending = {self.resolve_topic_name(t): t for t in self.topics}
+        self.deadline = time.monotonic() + params['wait_timeout']
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.flush_timer = self.create_timer(params['flush_period'], self._tick, clock=steady)
+        self._discover()
+        self.get_logger().info(f'recording {len(self.topics)} topics to {self.writer.path}')
+
+    def _tick(self) -> None:
+        self.writer.flush()
+        self._discover()
+
+    def _discover(self) -> None:
+        """Subscribe to every topic whose type is known; report the unmatched at the deadline."""
+        graph = dict(self.get_topic_names_and_types())
+        for name, given in list(self.pending.items()):
+            relative = None if given.startswith('/') else given
+            msgtype = (CONTRACT_TOPICS.get(relative) if relative else None) or GLOBAL_TOPICS.get(
+                name) or next(iter(graph.get(name, [])), None)
+            if msgtype is not None:
+                del self.pending[name]
+                self._subscribe(name, msgtype, relative or name)
+        for name in self.counts:
+            if name not in self.matched and self.count_publishers(name):
+                self.matched.add(name)
+        if self.deadline is not None and time.monotonic() >= self.deadline:
+            self.deadline = None
+            never = sorted(set(self.counts) - self.matched) + sorted(self.pending)
+            if never:
+                self.get_logger().warning(f'no publisher matched yet: {", ".join(never)}')
+
+    def _subscribe(self, name: str, msgtype: str, relative: str) -> None:
+        if msgtype not in TYPESTORE.types:
+            self.get_logger().error(f'{name}: type {msgtype} unknown to rosbags; not recorded')
+            return
+        profile = topic_profile(relative)
+        connection = self.writer.add_connection(name, msgtype, typestore=TYPESTORE,
+                                                offered_qos_profiles=[rosbags_qos(profile)])
+        self.counts[name] = 0
+        self.create_subscription(message_class(msgtype), name,
+                                 lambda data, c=connection: self._write(c, data), profile,
+                                 raw=True)
+
+    def _write(self, connection: Connection, data: bytes) -> None:
+        self.writer.write(connection, self.get_clock().now().nanoseconds, data)
+        self.counts[connection.topic] += 1
+        self.matched.add(connection.topic)
+
+    def destroy_node(self) -> None:
+        """Close the bag (metadata.yaml) and log what was recorded."""
+        if self.writer.storage is not None:
+            self.writer.close()
+            recorded = ', '.join(f'{t}: {n}' for t, n in self.counts.items())
+            # The context may be shut down (SIGINT): log without the node's rosout publisher.
+            logger = rclpy.logging.get_logger(f'{self.get_name()}.bag')
+            logger.info(f'closed {self.writer.path}; messages recorded: {recorded}')
+            never = sorted(t for t in self.counts if t not in self.matched)
+            if never or self.pending:
+                logger.warning(
+                    f'never matched: {", ".join(never + sorted(self.pending))}')
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> int:
+    """Console script ``recorder``."""
+    return run_node(Recorder, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
