@@ -18,7 +18,8 @@ import numpy as np
 from .bag_storage import BagError, RawBag, RawTopic, open_bag
 from .cdr import BOOL, JOINT_STATE, decode_bools, decode_joint_states
 
-__all__ = ['BagError', 'FlightRecord', 'read_flight', 'bag_namespaces', 'CONTRACT_TOPICS']
+__all__ = ['BagError', 'FlightRecord', 'read_flight', 'bag_namespaces', 'split_topic',
+           'normalise_namespace', 'CONTRACT_TOPICS']
 
 POSITION = 'actuator/position'
 COMMAND = 'actuator/command'
@@ -58,17 +59,21 @@ class FlightRecord:
     warnings: list[str] = field(default_factory=list)
 
 
+def split_topic(topic: str) -> tuple[str, str] | None:
+    """(namespace, relative name) of a contract topic (namespace '' for the root), else None."""
+    for rel in CONTRACT_TOPICS:
+        if topic.endswith('/' + rel):
+            return topic[:-len(rel) - 1], rel
+    return None
+
+
 def bag_namespaces(topics: Iterable[str]) -> list[str]:
     """Namespaces ('' for the root) under which contract topics appear, sorted."""
-    found = set()
-    for topic in topics:
-        for rel in CONTRACT_TOPICS:
-            if topic.endswith('/' + rel):
-                found.add(topic[:-len(rel) - 1])
-    return sorted(found)
+    return sorted({parts[0] for parts in map(split_topic, topics) if parts is not None})
 
 
-def _normalise(namespace: str) -> str:
+def normalise_namespace(namespace: str) -> str:
+    """``'left_aileron'``, ``'/left_aileron/'`` -> ``'/left_aileron'``; the root is ``''``."""
     return '/' + namespace.strip('/') if namespace.strip('/') else ''
 
 
@@ -76,7 +81,7 @@ def _choose_namespace(bag: RawBag, namespace: str | None) -> str:
     found = bag_namespaces(bag.topics)
     listing = ', '.join(ns or '/' for ns in found) or 'none'
     if namespace is not None:
-        ns = _normalise(namespace)
+        ns = normalise_namespace(namespace)
         if ns not in found:
             raise BagError(f'{bag.path}: no contract topic under namespace {ns or "/"}'
                            f' (namespaces in the bag: {listing})')

@@ -50,6 +50,7 @@ class RawBag:
 
     def messages(self, topics: Iterable[str]) -> dict[str, RawTopic]:
         """The raw messages of ``topics`` (names present in the bag)."""
+        topics = list(topics)
         wanted = [t for t in topics if t in self.topics and t not in self._loaded]
         if self._reader is not None and wanted:
             try:

@@ -52,7 +52,7 @@ def joint_state(stamp_ns: int, name: str, position: float) -> bytes:
         header=t['std_msgs/msg/Header'](
             stamp=t['builtin_interfaces/msg/Time'](sec=stamp_ns // 10**9, nanosec=stamp_ns % 10**9),
             frame_id=''),
-        name=[name], position=np.array([position]),
+        name=[name], position=np.array([position], dtype=np.float64),
         velocity=np.empty(0), effort=np.empty(0))
     return bytes(TYPESTORE.serialize_cdr(msg, JOINT_STATE))
 

@@ -18,14 +18,12 @@ queued in DDS; :mod:`hydrofdi_ros.bag_reader` recovers the rest.
 """
 from __future__ import annotations
 
-import importlib
 import time
-from typing import Any
 
 import rclpy.logging
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile
+from rclpy.qos import QoSProfile
 from rosbags.interfaces import Connection, Qos, QosDurability, QosHistory, QosLiveliness
 from rosbags.interfaces import QosReliability, QosTime
 from rosbags.rosbag2.errors import WriterError
@@ -34,11 +32,9 @@ from ..bag_reader import CONTRACT_TOPICS
 from ..bag_writer import SplitWriter
 from ..cdr import TYPESTORE
 from ..parameters import ParameterError, ParameterSpec
-from .common import LATCHED_QOS, SIGNAL_QOS, declare_parameters, run_node
+from .bag_topics import GLOBAL_TOPICS, message_class, topic_profile
+from .common import declare_parameters, run_node
 
-GLOBAL_TOPICS = {'/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
-                 '/clock': 'rosgraph_msgs/msg/Clock'}
-LATCHED = {'detector/fault', 'plant/disconnected'}
 DEFAULT_TOPICS = [*CONTRACT_TOPICS, *GLOBAL_TOPICS]
 
 SPECS = {
@@ -50,27 +46,12 @@ SPECS = {
 DEFAULTS = {'output': '', 'split_duration': 60.0, 'flush_period': 0.25, 'wait_timeout': 10.0}
 
 
-def message_class(msgtype: str) -> Any:
-    """The rclpy message class of ``pkg/msg/Type``."""
-    package, _, name = msgtype.split('/')
-    return getattr(importlib.import_module(f'{package}.msg'), name)
-
-
 def rosbags_qos(profile: QoSProfile) -> Qos:
     """A rclpy QoS profile in rosbags' form (for ``offered_qos_profiles``)."""
     zero = QosTime(0, 0)
     return Qos(QosHistory(profile.history.value), profile.depth,
                QosReliability(profile.reliability.value), QosDurability(profile.durability.value),
                zero, zero, QosLiveliness.AUTOMATIC, zero, False)
-
-
-def topic_profile(relative: str) -> QoSProfile:
-    """Reliable with a deep queue; transient local for the latched Bool topics."""
-    if relative in LATCHED:
-        return QoSProfile(history=SIGNAL_QOS.history, depth=SIGNAL_QOS.depth,
-                          reliability=LATCHED_QOS.reliability,
-                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
-    return SIGNAL_QOS
 
 
 class Recorder(Node):

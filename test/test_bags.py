@@ -1,0 +1,286 @@
+"""Bags end to end: recorder, reader, recovery, player (real rclpy, DDS and MCAP)."""
+from __future__ import annotations
+
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+os.environ.setdefault('ROS_DOMAIN_ID', str(random.randint(100, 200)))
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+
+from mcap.reader import make_reader  # noqa: E402
+from rosbags.rosbag2 import Reader, StoragePlugin, Writer  # noqa: E402
+
+from hydrofdi_ros.bag_reader import BagError, read_flight  # noqa: E402
+from hydrofdi_ros.bag_storage import open_bag  # noqa: E402
+from hydrofdi_ros.bag_writer import SplitWriter  # noqa: E402
+from hydrofdi_ros.cdr import BOOL, JOINT_STATE, TYPESTORE, decode_bools  # noqa: E402
+from hydrofdi_ros.cdr import decode_joint_states  # noqa: E402
+from hydrofdi_ros.synthetic_bag import SyntheticFlight, joint_state  # noqa: E402
+from hydrofdi_ros.synthetic_bag import write_synthetic_flight  # noqa: E402
+
+HERE = Path(__file__).parent
+PYTHON = sys.executable
+FLUSH_PERIOD = 0.25
+
+
+def assert_decoding_matches_rosbags(bag_path: Path) -> None:
+    """The numpy CDR decoding gives what rosbags' deserialiser gives, message by message."""
+    with open_bag(bag_path) as bag:
+        raw = bag.messages(list(bag.topics))
+    for topic in raw.values():
+        if topic.msgtype == JOINT_STATE:
+            stamps, values = decode_joint_states(topic.data)
+            msgs = [TYPESTORE.deserialize_cdr(d, JOINT_STATE) for d in topic.data]
+            assert stamps.tolist() == [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec
+                                       for m in msgs]
+            assert values.tolist() == [float(m.position[0]) for m in msgs]
+        elif topic.msgtype == BOOL:
+            assert decode_bools(topic.data).tolist() == [
+                TYPESTORE.deserialize_cdr(d, BOOL).data for d in topic.data]
+
+
+def start_recorder(output: Path, *extra: str) -> subprocess.Popen:
+    return subprocess.Popen(
+        [PYTHON, '-m', 'hydrofdi_ros.nodes.recorder', '--ros-args', '-p', f'output:={output}',
+         '-p', 'wait_timeout:=2.0', '-p', f'flush_period:={FLUSH_PERIOD}', *extra],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def publish(namespace: str, samples: int, rate: float = 100.0,
+            fault_at: int | None = None) -> subprocess.Popen:
+    args = [PYTHON, str(HERE / 'traffic.py'), namespace, str(samples), str(rate)]
+    return subprocess.Popen(args + ([str(fault_at)] if fault_at is not None else []),
+                            stdout=subprocess.PIPE, text=True)
+
+
+def stop(process: subprocess.Popen, sig: int) -> tuple[int, str]:
+    process.send_signal(sig)
+    out, _ = process.communicate(timeout=20)
+    return process.returncode, out or ''
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+def test_recorder_closes_the_bag_on_signal(tmp_path: Path, sig: int) -> None:
+    bag = tmp_path / 'flight'
+    recorder = start_recorder(bag, '-r', '__ns:=/left_aileron')
+    traffic = publish('/left_aileron', 300, fault_at=150)
+    assert traffic.wait(timeout=60) == 0
+    code, log = stop(recorder, sig)
+    assert code == 0, log
+    assert (bag / 'metadata.yaml').is_file()
+    assert 'messages recorded: /left_aileron/actuator/position: 300' in log
+    assert 'never matched: /clock, /diagnostics, /left_aileron/detector/energy_difference' in log
+
+    files = sorted(bag.glob('*.mcap'))
+    total = 0
+    for file in files:
+        with file.open('rb') as stream:
+            summary = make_reader(stream).get_summary()
+        assert summary is not None and summary.statistics is not None
+        topics = {c.topic for c in summary.channels.values()}
+        assert '/left_aileron/actuator/position' in topics
+        assert {s.name for s in summary.schemas.values()} >= {JOINT_STATE, BOOL}
+        total += summary.statistics.message_count
+    with Reader(bag) as reader:
+        assert reader.message_count == total == 3 * 300 + 2 * 30
+        assert sum(1 for _ in reader.messages()) == total
+
+    flight = read_flight(bag)
+    assert flight.namespace == '/left_aileron' and flight.name == 'flight'
+    assert flight.position.tolist() == list(range(300))
+    assert flight.command.tolist() == [-float(k) for k in range(300)]
+    assert flight.fault_model_position.tolist() == [0.5 * k for k in range(300)]
+    assert np.allclose(np.diff(flight.t), 0.01, atol=1e-9)
+    assert flight.unpaired == {'actuator/position': 0, 'actuator/command': 0,
+                               'fault_model/position': 0}
+    assert flight.has_ground_truth and flight.ground_truth_time is not None
+    assert flight.online_fault.sum() == 15 and not flight.online_fault[:15].any()
+    assert flight.warnings == []
+    assert_decoding_matches_rosbags(bag)
+
+
+def test_sigkill_loses_at_most_the_open_chunk(tmp_path: Path) -> None:
+    bag = tmp_path / 'killed'
+    recorder = start_recorder(bag, '-p', 'split_duration:=1.0')
+    traffic = publish('', 800)
+    assert traffic.stdout is not None
+    time.sleep(5.0)
+    kill_ns = time.time_ns()
+    recorder.kill()
+    recorder.wait(timeout=10)
+    assert traffic.wait(timeout=60) == 0
+    assert not (bag / 'metadata.yaml').exists()
+    assert len(list(bag.glob('*.mcap'))) >= 3
+
+    flight = read_flight(bag)
+    assert any('no metadata.yaml' in w for w in flight.warnings)
+    k = flight.position.astype(int)
+    assert k.tolist() == list(range(len(k)))          # a gap-free prefix of the run
+    last_stamp_ns = flight.start_ns + int(flight.t[-1] * 1e9)
+    lost_s = (kill_ns - last_stamp_ns) / 1e9
+    print(f'SIGKILL: {len(k)} samples recovered, last {lost_s:.3f} s before the kill lost')
+    assert lost_s < FLUSH_PERIOD + 0.15
+    assert_decoding_matches_rosbags(bag)
+
+
+def test_truncated_bag_recovers_complete_chunks(tmp_path: Path) -> None:
+    bag = tmp_path / 'cut'
+    with SplitWriter(bag, chunk_bytes=4096) as writer:
+        pos = writer.add_connection('/actuator/position', JOINT_STATE, typestore=TYPESTORE)
+        cmd = writer.add_connection('/actuator/command', JOINT_STATE, typestore=TYPESTORE)
+        for k in range(1000):
+            stamp = 10**18 + k * 10**7
+            writer.write(pos, stamp, joint_state(stamp, 'a', k))
+            writer.write(cmd, stamp, joint_state(stamp, 'a', -k))
+    file = bag / 'cut_0.mcap'
+    file.write_bytes(file.read_bytes()[:file.stat().st_size // 2])
+
+    flight = read_flight(bag)                      # metadata.yaml present, file cut
+    assert 300 < len(flight.t) < 700
+    assert flight.position.tolist() == list(range(len(flight.t)))
+    assert any('rosbags cannot open' in w for w in flight.warnings)
+    assert any(str(file) in w and 'incomplete' in w for w in flight.warnings)
+    assert_decoding_matches_rosbags(bag)
+
+
+@pytest.mark.parametrize('damage, problem', [
+    (lambda data: data[:60], 'truncated or damaged before its first complete chunk'),
+    (lambda data: b'GARBAGE!' + data[8:], 'not an MCAP file'),
+])
+def test_unreadable_file_is_a_one_line_error(tmp_path: Path, damage, problem: str) -> None:
+    bag = write_synthetic_flight(tmp_path / 'bad', SyntheticFlight(duration=1.0))
+    file = bag / 'bad.mcap'
+    file.write_bytes(damage(file.read_bytes()))
+    with pytest.raises(BagError) as error:
+        read_flight(bag)
+    assert str(file) in str(error.value) and problem in str(error.value)
+    assert '\n' not in str(error.value)
+
+
+def test_bag_missing_a_needed_topic(tmp_path: Path) -> None:
+    bag = tmp_path / 'no_command'
+    with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        conn = writer.add_connection('/aileron/actuator/position', JOINT_STATE,
+                                     typestore=TYPESTORE)
+        writer.write(conn, 10**18, joint_state(10**18, 'a', 1.0))
+    with pytest.raises(BagError, match=r'no_command: the bag has no topic '
+                                       r'/aileron/actuator/command$'):
+        read_flight(bag)
+
+
+def test_player_refuses_an_unreadable_bag_in_one_line(tmp_path: Path) -> None:
+    run = subprocess.run([PYTHON, '-m', 'hydrofdi_ros.nodes.bag_player', '--ros-args', '-p',
+                          f'bag:={tmp_path / "absent"}'], capture_output=True, text=True,
+                         timeout=30)
+    assert run.returncode == 2
+    assert 'absent: not a bag directory' in run.stderr and 'Traceback' not in run.stderr
+
+
+def test_namespaces(tmp_path: Path) -> None:
+    one = write_synthetic_flight(tmp_path / 'one', SyntheticFlight(duration=2.0),
+                                 namespaces=('/left_aileron',))
+    assert read_flight(one).namespace == '/left_aileron'
+    assert read_flight(one, 'left_aileron').namespace == '/left_aileron'
+    with pytest.raises(BagError, match='namespaces in the bag: /left_aileron'):
+        read_flight(one, '/right_aileron')
+
+    both = write_synthetic_flight(tmp_path / 'both', SyntheticFlight(
+        duration=2.0, ground_truth_time=1.0), namespaces=('/left_aileron', '/right_aileron'))
+    with pytest.raises(BagError, match=r'several actuator namespaces \(/left_aileron, '
+                                       r'/right_aileron\)'):
+        read_flight(both)
+    right = read_flight(both, namespace='right_aileron')
+    assert right.namespace == '/right_aileron' and len(right.t) == 200
+    assert right.ground_truth_time == pytest.approx(1.0)
+    assert_decoding_matches_rosbags(both)
+
+
+def test_bag_of_another_tool(tmp_path: Path) -> None:
+    flight = SyntheticFlight(duration=3.0, fault_model=False, ground_truth=False)
+    bag = write_synthetic_flight(tmp_path / 'rig', flight)
+    record = read_flight(bag)
+    u, x = flight.signals()
+    assert record.start_ns == flight.start_ns and record.namespace == ''
+    assert np.array_equal(record.t, (flight.stamps_ns() - flight.start_ns) / 1e9)
+    assert np.allclose(record.t, np.arange(300) * 0.01, rtol=0, atol=1e-12)
+    assert np.array_equal(record.command, u) and np.array_equal(record.position, x)
+    assert record.fault_model_position is None and record.online_fault is None
+    assert not record.has_ground_truth and record.ground_truth_time is None
+    assert record.warnings == []
+    assert_decoding_matches_rosbags(bag)
+
+
+@pytest.fixture
+def listener():
+    """An rclpy node in this process collecting (stamp ns, position) per topic."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+
+    from hydrofdi_ros.nodes.common import SIGNAL_QOS, stamp_to_ns
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node('listener', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    received: dict[str, list[tuple[int, float]]] = {}
+
+    def subscribe(topic: str) -> None:
+        received[topic] = []
+        node.create_subscription(JointState, topic, lambda m: received[topic].append(
+            (stamp_to_ns(m.header.stamp), m.position[0])), SIGNAL_QOS)
+
+    clocks: list[int] = []
+    node.create_subscription(Clock, '/clock', lambda m: clocks.append(stamp_to_ns(m.clock)),
+                             SIGNAL_QOS)
+
+    def spin_while(process: subprocess.Popen, timeout: float = 60.0) -> int:
+        deadline = time.monotonic() + timeout
+        while process.poll() is None and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        for _ in range(20):
+            executor.spin_once(timeout_sec=0.05)
+        return process.wait(timeout=5)
+
+    yield subscribe, received, clocks, spin_while
+    executor.shutdown()
+    node.destroy_node()
+    rclpy.shutdown(context=context)
+
+
+@pytest.mark.parametrize('rate, namespace, clock', [(0.0, 'replay', False),
+                                                    (2.0, '', True)])
+def test_player_delivers_every_message_in_order(tmp_path: Path, listener, rate: float,
+                                                namespace: str, clock: bool) -> None:
+    subscribe, received, clocks, spin_while = listener
+    flight = SyntheticFlight(duration=3.0, ground_truth_time=1.5)
+    bag = write_synthetic_flight(tmp_path / 'played', flight, namespaces=('/left_aileron',))
+    out = f'/{namespace}' if namespace else '/left_aileron'
+    for topic in ('actuator/position', 'actuator/command', 'fault_model/position'):
+        subscribe(f'{out}/{topic}')
+    player = subprocess.Popen(
+        [PYTHON, '-m', 'hydrofdi_ros.nodes.bag_player', '--ros-args', '-p', f'bag:={bag}',
+         '-p', f'rate:={rate}', '-p', f'publish_clock:={str(clock).lower()}',
+         '-p', 'wait_timeout:=3.0', *(['-p', f'namespace:={namespace}'] if namespace else [])],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    started = time.monotonic()
+    assert spin_while(player) == 0, player.stdout.read()
+    u, x = flight.signals()
+    stamps = flight.stamps_ns().tolist()
+    assert received[f'{out}/actuator/position'] == list(zip(stamps, x.tolist()))
+    assert received[f'{out}/actuator/command'] == list(zip(stamps, u.tolist()))
+    assert len(received[f'{out}/fault_model/position']) == 300
+    if rate:
+        assert time.monotonic() - started > flight.duration / rate
+    if clock:
+        assert clocks == sorted(clocks) and clocks[0] == stamps[0] and clocks[-1] == stamps[-1]
