@@ -263,7 +263,7 @@ def listener():
 def test_player_delivers_every_message_in_order(tmp_path: Path, listener, rate: float,
                                                 namespace: str, clock: bool) -> None:
     subscribe, received, clocks, spin_while = listener
-    flight = SyntheticFlight(duration=3.0, ground_truth_time=1.5)
+    flight = SyntheticFlight(duration=3.0 if rate else 20.0, ground_truth_time=1.5)
     bag = write_synthetic_flight(tmp_path / 'played', flight, namespaces=('/left_aileron',))
     out = f'/{namespace}' if namespace else '/left_aileron'
     for topic in ('actuator/position', 'actuator/command', 'fault_model/position'):
@@ -279,7 +279,7 @@ def test_player_delivers_every_message_in_order(tmp_path: Path, listener, rate: 
     stamps = flight.stamps_ns().tolist()
     assert received[f'{out}/actuator/position'] == list(zip(stamps, x.tolist()))
     assert received[f'{out}/actuator/command'] == list(zip(stamps, u.tolist()))
-    assert len(received[f'{out}/fault_model/position']) == 300
+    assert len(received[f'{out}/fault_model/position']) == len(stamps)
     if rate:
         assert time.monotonic() - started > flight.duration / rate
     if clock:

@@ -11,8 +11,11 @@ empty: as recorded), ``wait_timeout`` (s to wait for every topic to have a
 subscriber) and ``start_delay`` (s more before the first message).
 
 Nothing is lost by pacing: publishers are reliable with the contract's deep
-queues, and with ``rate`` 0 every ``BATCH`` messages wait until all subscribers
-have acknowledged them. The node exits 0 when the bag has been played.
+queues (1000 messages), and ``rate`` 0 plays at ``max_rate`` messages per
+second (default 5000, which a Python subscriber keeps up with; waiting for
+DDS acknowledgements instead is paced by the writer's heartbeat period, about
+3 s with Fast DDS). At the end the player waits until every subscriber has
+acknowledged every message, then exits 0.
 """
 from __future__ import annotations
 
@@ -30,19 +33,18 @@ from ..parameters import ParameterError, ParameterSpec
 from .bag_topics import message_class, topic_profile
 from .common import FinishingNode, declare_parameters, ns_to_stamp, run_node
 
-BATCH = 100
-"""Messages published between two waits for acknowledgement when ``rate`` is 0."""
-ACK_TIMEOUT = Duration(seconds=5)
+ACK_TIMEOUT = Duration(seconds=10)
 
 SPECS = {
     'bag': ParameterSpec(0, 0, 'bag directory to play'),
     'rate': ParameterSpec(0.0, 1000.0, 'playback speed factor (0: as fast as possible)'),
+    'max_rate': ParameterSpec(1.0, 1e6, 'messages per second when rate is 0'),
     'publish_clock': ParameterSpec(0, 1, 'publish /clock from the log times'),
     'namespace': ParameterSpec(0, 0, 'namespace for the contract topics (empty: as recorded)'),
     'wait_timeout': ParameterSpec(0.0, 3600.0, 'time to wait for subscribers, s'),
     'start_delay': ParameterSpec(0.0, 60.0, 'delay before the first message, s'),
 }
-DEFAULTS = {'bag': '', 'rate': 1.0, 'publish_clock': False, 'namespace': '',
+DEFAULTS = {'bag': '', 'rate': 1.0, 'max_rate': 5000.0, 'publish_clock': False, 'namespace': '',
             'wait_timeout': 5.0, 'start_delay': 0.5}
 
 
@@ -122,23 +124,18 @@ class BagPlayer(FinishingNode):
         for k, (log_ns, topic) in enumerate(zip(self.log_ns.tolist(), self.topic_index.tolist())):
             if self.stopping.is_set():
                 return
-            if rate > 0:
-                delay = start + (log_ns - first) / 1e9 / rate - time.monotonic()
-                if delay > 0:
-                    self.stopping.wait(delay)
-            elif k % BATCH == BATCH - 1:
-                self._wait_acked()
+            due = (log_ns - first) / 1e9 / rate if rate > 0 else k / self.params['max_rate']
+            delay = start + due - time.monotonic()
+            if delay > 0:
+                self.stopping.wait(delay)
             if self.clock_pub is not None and log_ns != last_clock:
                 self.clock_pub.publish(Clock(clock=ns_to_stamp(log_ns)))
                 last_clock = log_ns
             self.outputs[topic].publish(self.data[k])
-        self._wait_acked()
-        self.get_logger().info(f'played {len(self.log_ns)} messages of {self.params["bag"]}')
-        self.finish(0)
-
-    def _wait_acked(self) -> None:
         for publisher in self.outputs:
             publisher.wait_for_all_acked(ACK_TIMEOUT)
+        self.get_logger().info(f'played {len(self.log_ns)} messages of {self.params["bag"]}')
+        self.finish(0)
 
     def destroy_node(self) -> None:
         """Stop the playing thread before the publishers go."""
