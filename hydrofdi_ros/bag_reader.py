@@ -141,8 +141,8 @@ def read_flight(bag_path: Path | str, namespace: str | None = None) -> FlightRec
     """Read the flight of the actuator in ``namespace`` (or the bag's only one)."""
     with open_bag(bag_path) as bag:
         ns = _choose_namespace(bag, namespace)
-        names = {rel: f'{ns}/{rel}' for rel in (POSITION, COMMAND, FAULT_MODEL, DISCONNECTED,
-                                                 FAULT)}
+        read = (POSITION, COMMAND, FAULT_MODEL, DISCONNECTED, FAULT)
+        names = {rel: f'{ns}/{rel}' for rel in read}
         raw = bag.messages(names.values())
         topics = {rel: _topic(bag, raw, ns, rel) for rel in names}
         warnings = list(bag.warnings)

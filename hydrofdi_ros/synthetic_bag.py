@@ -50,7 +50,7 @@ def joint_state(stamp_ns: int, name: str, position: float) -> bytes:
     t = TYPESTORE.types
     msg = t[JOINT_STATE](
         header=t['std_msgs/msg/Header'](
-            stamp=t['builtin_interfaces/msg/Time'](sec=stamp_ns // 10**9, nanosec=stamp_ns % 10**9),
+            stamp=t['builtin_interfaces/msg/Time'](*divmod(stamp_ns, 10**9)),
             frame_id=''),
         name=[name], position=np.array([position], dtype=np.float64),
         velocity=np.empty(0), effort=np.empty(0))

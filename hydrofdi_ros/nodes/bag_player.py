@@ -34,6 +34,8 @@ from .bag_topics import message_class, topic_profile
 from .common import FinishingNode, declare_parameters, ns_to_stamp, run_node
 
 ACK_TIMEOUT = Duration(seconds=10)
+Schedule = tuple[np.ndarray, np.ndarray, list[bytes]]
+"""Log times (ns), publisher index and CDR bytes of every message, in log-time order."""
 
 SPECS = {
     'bag': ParameterSpec(0, 0, 'bag directory to play'),
@@ -70,8 +72,7 @@ class BagPlayer(FinishingNode):
         self.thread = threading.Thread(target=self._play, daemon=True)
         self.thread.start()
 
-    def _prepare(self, bag: RawBag) -> tuple[list[Publisher], tuple[np.ndarray, np.ndarray,
-                                                                       list[bytes]]]:
+    def _prepare(self, bag: RawBag) -> tuple[list[Publisher], Schedule]:
         """One publisher per playable topic, and the messages merged in log-time order."""
         for warning in bag.warnings:
             self.get_logger().warning(warning)
