@@ -131,18 +131,23 @@ def test_sigkill_loses_at_most_the_open_chunk(tmp_path: Path) -> None:
     assert_decoding_matches_rosbags(bag)
 
 
-def test_truncated_bag_recovers_complete_chunks(tmp_path: Path) -> None:
-    bag = tmp_path / 'cut'
-    with SplitWriter(bag, chunk_bytes=4096) as writer:
+def cut_bag(path: Path) -> Path:
+    """A 1000-sample bag with small chunks whose only file is cut in half."""
+    with SplitWriter(path, chunk_bytes=4096) as writer:
         pos = writer.add_connection('/actuator/position', JOINT_STATE, typestore=TYPESTORE)
         cmd = writer.add_connection('/actuator/command', JOINT_STATE, typestore=TYPESTORE)
         for k in range(1000):
             stamp = 10**18 + k * 10**7
             writer.write(pos, stamp, joint_state(stamp, 'a', k))
             writer.write(cmd, stamp, joint_state(stamp, 'a', -k))
-    file = bag / 'cut_0.mcap'
+    file = path / f'{path.name}_0.mcap'
     file.write_bytes(file.read_bytes()[:file.stat().st_size // 2])
+    return file
 
+
+def test_truncated_bag_recovers_complete_chunks(tmp_path: Path) -> None:
+    bag = tmp_path / 'cut'
+    file = cut_bag(bag)
     flight = read_flight(bag)                      # metadata.yaml present, file cut
     assert 300 < len(flight.t) < 700
     assert flight.position.tolist() == list(range(len(flight.t)))
@@ -284,3 +289,21 @@ def test_player_delivers_every_message_in_order(tmp_path: Path, listener, rate: 
         assert time.monotonic() - started > flight.duration / rate
     if clock:
         assert clocks == sorted(clocks) and clocks[0] == stamps[0] and clocks[-1] == stamps[-1]
+
+
+def test_player_plays_a_killed_bag(tmp_path: Path, listener) -> None:
+    subscribe, received, _, spin_while = listener
+    bag = tmp_path / 'killed'
+    cut_bag(bag)
+    (bag / 'metadata.yaml').unlink()
+    with open_bag(bag) as raw:
+        recovered = decode_joint_states(raw.messages(['/actuator/position'])[
+            '/actuator/position'].data)
+    subscribe('/actuator/position')
+    player = subprocess.Popen(
+        [PYTHON, '-m', 'hydrofdi_ros.nodes.bag_player', '--ros-args', '-p', f'bag:={bag}',
+         '-p', 'rate:=0.0'], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    assert spin_while(player) == 0
+    assert 'no metadata.yaml' in player.stdout.read()
+    assert received['/actuator/position'] == list(zip(*(a.tolist() for a in recovered)))
+    assert 300 < len(recovered[0]) < 700
