@@ -102,7 +102,8 @@ def _topic(bag: RawBag, raw: dict[str, RawTopic], ns: str, rel: str) -> RawTopic
     return raw[name]
 
 
-def _samples(bag: RawBag, name: str, topic: RawTopic) -> tuple[np.ndarray, np.ndarray]:
+def _samples(bag: RawBag, name: str, topic: RawTopic,
+             warnings: list[str]) -> tuple[np.ndarray, np.ndarray]:
     """(stamps ns, first positions) of a JointState topic, samples without position dropped."""
     try:
         stamps, values = decode_joint_states(topic.data)
@@ -110,6 +111,9 @@ def _samples(bag: RawBag, name: str, topic: RawTopic) -> tuple[np.ndarray, np.nd
         raise BagError(f'{bag.path}: topic {name} holds a message that is not a valid'
                        f' JointState ({type(exc).__name__})') from None
     keep = ~np.isnan(values)
+    if not keep.all():
+        warnings.append(f'{bag.path}: {int((~keep).sum())} {name} samples without a position'
+                        ' (dropped)')
     return stamps[keep], values[keep]
 
 
@@ -120,11 +124,6 @@ def _events(bag: RawBag, name: str, topic: RawTopic) -> tuple[np.ndarray, np.nda
     except IndexError:
         raise BagError(f'{bag.path}: topic {name} holds a message that is not a valid'
                        ' Bool') from None
-
-
-def _pair(pos_stamps: np.ndarray, cmd_stamps: np.ndarray) -> tuple[np.ndarray, ...]:
-    """Common stamps (ascending) and the index of each in both inputs."""
-    return np.intersect1d(pos_stamps, cmd_stamps, assume_unique=False, return_indices=True)
 
 
 def _match(stamps: np.ndarray, other: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, int]:
@@ -149,13 +148,15 @@ def read_flight(bag_path: Path | str, namespace: str | None = None) -> FlightRec
     for rel in (POSITION, COMMAND):
         if topics[rel] is None:
             raise BagError(f'{bag.path}: the bag has no topic {names[rel]}')
-    pos_stamps, pos = _samples(bag, names[POSITION], topics[POSITION])
-    cmd_stamps, cmd = _samples(bag, names[COMMAND], topics[COMMAND])
-    stamps, ip, ic = _pair(pos_stamps, cmd_stamps)
+    pos_stamps, pos = _samples(bag, names[POSITION], topics[POSITION], warnings)
+    cmd_stamps, cmd = _samples(bag, names[COMMAND], topics[COMMAND], warnings)
+    # Common stamps, ascending, with the index of the first sample of each in both topics.
+    stamps, ip, ic = np.intersect1d(pos_stamps, cmd_stamps, return_indices=True)
     unpaired = {POSITION: len(pos_stamps) - len(stamps), COMMAND: len(cmd_stamps) - len(stamps)}
     model = None
     if topics[FAULT_MODEL] is not None:
-        model_stamps, model_values = _samples(bag, names[FAULT_MODEL], topics[FAULT_MODEL])
+        model_stamps, model_values = _samples(
+            bag, names[FAULT_MODEL], topics[FAULT_MODEL], warnings)
         model, unpaired[FAULT_MODEL] = _match(stamps, model_stamps, model_values)
         if np.isnan(model).any():
             warnings.append(f'{bag.path}: {int(np.isnan(model).sum())} paired samples have no'

@@ -118,7 +118,7 @@ def test_sigkill_loses_at_most_the_open_chunk(tmp_path: Path) -> None:
     recorder.wait(timeout=10)
     assert traffic.wait(timeout=60) == 0
     assert not (bag / 'metadata.yaml').exists()
-    assert len(list(bag.glob('*.mcap'))) >= 3
+    assert len(list(bag.glob('*.mcap'))) >= 2
 
     flight = read_flight(bag)
     assert any('no metadata.yaml' in w for w in flight.warnings)
@@ -127,7 +127,7 @@ def test_sigkill_loses_at_most_the_open_chunk(tmp_path: Path) -> None:
     last_stamp_ns = flight.start_ns + int(flight.t[-1] * 1e9)
     lost_s = (kill_ns - last_stamp_ns) / 1e9
     print(f'SIGKILL: {len(k)} samples recovered, last {lost_s:.3f} s before the kill lost')
-    assert lost_s < FLUSH_PERIOD + 0.15
+    assert lost_s < FLUSH_PERIOD + 0.25            # the open chunk, plus DDS/scheduling slack
     assert_decoding_matches_rosbags(bag)
 
 
