@@ -7,6 +7,12 @@ namespace, plus ``/diagnostics`` and ``/clock``), ``output`` (bag directory,
 must not exist; default ``rosbag2_<date>-<time>``), ``split_duration`` (s of log
 time per MCAP file), ``flush_period`` (s, steady clock), ``wait_timeout`` (s).
 
+The contract topics are subscribed at start-up (their types are known), so a
+publisher that waits for its subscribers (the plant simulator, the test rigs)
+sees the recorder before its first sample; other topics are subscribed as soon
+as they appear in the graph. Topics still without a publisher after
+``wait_timeout`` are logged, and again at the end with the count per topic.
+
 Log time is the node's clock at receipt (simulated time with use_sim_time).
 SIGINT or SIGTERM closes the bag (``metadata.yaml`` written) and exits 0.
 
