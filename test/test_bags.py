@@ -54,11 +54,12 @@ def start_recorder(output: Path, *extra: str) -> subprocess.Popen:
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 
-def publish(namespace: str, samples: int, rate: float = 100.0,
-            fault_at: int | None = None) -> subprocess.Popen:
-    args = [PYTHON, str(HERE / 'traffic.py'), namespace, str(samples), str(rate)]
-    return subprocess.Popen(args + ([str(fault_at)] if fault_at is not None else []),
-                            stdout=subprocess.PIPE, text=True)
+def publish(namespace: str, samples: int, rate: float = 100.0, fault_at: int | None = None,
+            clock: bool = False) -> subprocess.Popen:
+    fault_at = samples + 1 if fault_at is None else fault_at
+    args = [PYTHON, str(HERE / 'traffic.py'), namespace, str(samples), str(rate), str(fault_at)]
+    return subprocess.Popen(args + (['clock'] if clock else []), stdout=subprocess.PIPE,
+                            text=True)
 
 
 def stop(process: subprocess.Popen, sig: int) -> tuple[int, str]:
@@ -105,6 +106,20 @@ def test_recorder_closes_the_bag_on_signal(tmp_path: Path, sig: int) -> None:
     assert flight.online_fault.sum() == 15 and not flight.online_fault[:15].any()
     assert flight.warnings == []
     assert_decoding_matches_rosbags(bag)
+
+
+def test_recorder_logs_simulated_time(tmp_path: Path) -> None:
+    bag = tmp_path / 'sim'
+    recorder = start_recorder(bag, '-p', 'use_sim_time:=true')
+    traffic = publish('', 200, fault_at=100, clock=True)
+    assert traffic.wait(timeout=60) == 0
+    assert stop(recorder, signal.SIGINT)[0] == 0
+    with Reader(bag) as reader:
+        assert 100 * 10**9 <= reader.start_time and reader.end_time < 103 * 10**9
+    flight = read_flight(bag)
+    assert flight.position.tolist() == list(range(200))
+    assert flight.t[0] == pytest.approx(0.0, abs=0.02)
+    assert flight.ground_truth_time == pytest.approx(1.0, abs=0.05)
 
 
 def test_sigkill_loses_at_most_the_open_chunk(tmp_path: Path) -> None:

@@ -13,7 +13,8 @@ sees the recorder before its first sample; other topics are subscribed as soon
 as they appear in the graph. Topics still without a publisher after
 ``wait_timeout`` are logged, and again at the end with the count per topic.
 
-Log time is the node's clock at receipt (simulated time with use_sim_time).
+Log time is the node's clock at receipt (simulated time with use_sim_time;
+messages received before the first ``/clock`` are logged at its time).
 SIGINT or SIGTERM closes the bag (``metadata.yaml`` written) and exits 0.
 
 Loss bound on SIGKILL: every file but the last is complete; the last one
@@ -76,6 +77,7 @@ class Recorder(Node):
         except WriterError as error:
             raise ParameterError(f'output: {error}') from None
         self.counts: dict[str, int] = {}
+        self.early: list[tuple[Connection, bytes]] = []
         self.matched: set[str] = set()
         self.pending = {self.resolve_topic_name(t): t for t in self.topics}
         self.deadline = time.monotonic() + params['wait_timeout']
@@ -85,6 +87,7 @@ class Recorder(Node):
         self.get_logger().info(f'recording {len(self.topics)} topics to {self.writer.path}')
 
     def _tick(self) -> None:
+        self._write_early(self.get_clock().now().nanoseconds)
         self.writer.flush()
         self._discover()
 
@@ -120,13 +123,27 @@ class Recorder(Node):
                                  raw=True)
 
     def _write(self, connection: Connection, data: bytes) -> None:
-        self.writer.write(connection, self.get_clock().now().nanoseconds, data)
         self.counts[connection.topic] += 1
         self.matched.add(connection.topic)
+        now = self.get_clock().now().nanoseconds
+        if not now:                 # simulated time, before the first /clock
+            self.early.append((connection, data))
+            return
+        self._write_early(now)
+        self.writer.write(connection, now, data)
+
+    def _write_early(self, now: int) -> None:
+        """Log the messages held for want of a clock at ``now`` (if there is a clock now)."""
+        if now and self.early:
+            for connection, data in self.early:
+                self.writer.write(connection, now, data)
+            self.early.clear()
 
     def destroy_node(self) -> None:
         """Close the bag (metadata.yaml) and log what was recorded."""
         if self.writer.storage is not None:
+            for connection, data in self.early:      # no clock ever came
+                self.writer.write(connection, 0, data)
             self.writer.close()
             recorded = ', '.join(f'{t}: {n}' for t, n in self.counts.items())
             # The context may be shut down (SIGINT): log without the node's rosout publisher.
