@@ -54,11 +54,12 @@ POSITION_REF = 0.01
 VELOCITY_REF = 0.05
 LAG_REF = 1e-3
 BLOCK = 1.0
-#: Prior standard deviations of the regression coefficients (physically plausible
-#: sizes): F_0 20 kN, stiffness terms 40 kN at 10 mm, flow gain error 0.2,
-#: viscous friction 5 kN at 50 mm/s, lag 10 ms, offset 100 µm. They keep a
-#: reference made of few manoeuvres from extrapolating to implausible loads.
-PRIOR_STD = np.array([2e4, 4e4, 4e4, 0.2, 5e3, 10.0, 1e-4])
+#: Prior standard deviations of the regression coefficients: loads of the
+#: envelope (F_0 20 kN, stiffness terms 40 kN at 10 mm) and the actuator's
+#: tolerances (flow gain 5 %, viscous friction 1 kN at 50 mm/s, lag 5 ms,
+#: offset 100 µm). They keep a reference made of few manoeuvres from
+#: extrapolating to implausible loads, and separate load from model error.
+PRIOR_STD = np.array([2e4, 4e4, 4e4, 0.05, 1e3, 5.0, 1e-4])
 #: Largest per-sample separation of the hypotheses, in noise standard deviations,
 #: and the Huber bound of the innovation beyond it: one sample moves the CUSUM
 #: by at most A_MAX·(A_MAX/2 + HUBER).
