@@ -2,8 +2,11 @@
 
 * ``tuned``: the CUSUM level h is ``margin`` times the largest value the
   statistic reaches over nominal flights (connected surface), and at least
-  ``floor``: zero false alarms on the calibration set, with a factor of
-  margin to spare.
+  the level a correctly specified CUSUM needs for one false alarm in
+  :data:`ARL_SECONDS` of flight: a log-likelihood-ratio CUSUM crosses h at most
+  once in about e^h samples under the no-fault hypothesis (Wald), so
+  h >= ln(ARL_SECONDS / sample period). The margin covers model mismatch, the
+  floor the tail no calibration set is long enough to show.
 * ``paper`` and ``residual`` (Remark 2): th = ``margin`` · r_δ, where r_δ is
   the residual of the smallest prescribed position change, the median of r
   over the samples the detector monitors; 0 < th < r_δ. On simulated data the
@@ -26,10 +29,10 @@ from .flight_conditions import random_scenarios
 from .parameters import ActuatorParameters
 from .scenario import Scenario, simulate_batch
 
-#: Margins (stated): tuned h = 2 × the nominal maximum (at least 10);
-#: Remark 2 th = 0.5 × r_δ.
+#: Margins (stated): tuned h = 2 × the nominal maximum, and at least the
+#: 10^4-flight-hour level; Remark 2 th = 0.5 × r_δ.
 TUNED_MARGIN = 2.0
-TUNED_FLOOR = 10.0
+ARL_SECONDS = 1e4 * 3600.0
 REMARK2_MARGIN = 0.5
 #: The smallest prescribed position change of the simulated Remark 2 flight, m.
 SMALLEST_CHANGE = 0.3e-3
@@ -47,6 +50,11 @@ def _residuals(flights: Iterable[Flight], actuator: ActuatorParameters, preset: 
     return outs
 
 
+def arl_floor(sample_period: float) -> float:
+    """ln(ARL_SECONDS / sample period): the CUSUM level of one false alarm per ARL_SECONDS."""
+    return math.log(ARL_SECONDS / sample_period)
+
+
 def calibrate_threshold(flights: Sequence[Flight], actuator: ActuatorParameters, preset: str,
                         params: Mapping[str, Any] | None = None) -> float:
     """The threshold of ``preset`` from nominal ``flights`` (arrays of shape (..., n))."""
@@ -54,7 +62,8 @@ def calibrate_threshold(flights: Sequence[Flight], actuator: ActuatorParameters,
     outs = _residuals(flights, actuator, preset, params)
     if preset == 'tuned':
         peak = max(float(np.max(o['residual'])) for o in outs)
-        return max(TUNED_MARGIN * peak, TUNED_FLOOR)
+        period = float(np.median(np.diff(flights[0][0])))
+        return max(TUNED_MARGIN * peak, arl_floor(period))
     monitored = np.concatenate([o['residual'][o['state'] == MONITORING] for o in outs])
     if monitored.size == 0:
         raise ValueError('the nominal flights never put the actuator in motion: no Remark 2 residual')
