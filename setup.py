@@ -24,6 +24,9 @@ setup(
     entry_points={
         'console_scripts': [
             'hydrofdi = hydrofdi_ros.cli:main',
+            'plant_simulator = hydrofdi_ros.nodes.plant_simulator:main',
+            'fault_model = hydrofdi_ros.nodes.fault_model:main',
+            'detector = hydrofdi_ros.nodes.detector:main',
         ],
     },
 )

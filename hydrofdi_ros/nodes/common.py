@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any, Callable, Mapping
 
 import rclpy
@@ -14,12 +15,15 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
+from sensor_msgs.msg import JointState
 
 from ..parameters import ParameterError, ParameterSpec, check_range
 
-#: Sampled signals (JointState): reliable, with a deep queue so that a burst
-#: (a bag played fast, the simulator running as fast as possible) is not lost.
-SIGNAL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+#: Sampled signals (JointState): reliable and keep-all, so that nothing is lost
+#: when a publisher outruns a subscriber (the simulator running as fast as
+#: possible, a bag played fast): the subscriber's queue holds the backlog and,
+#: when it is full, DDS holds the publisher back instead of dropping samples.
+SIGNAL_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)
 
@@ -29,6 +33,18 @@ LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 NS_PER_S = 1_000_000_000
+
+
+@dataclass(frozen=True)
+class ChoiceSpec(ParameterSpec):
+    """Spec of a string parameter; ``choices``, when given, are its allowed values."""
+
+    choices: tuple[str, ...] = ()
+
+
+#: ``actuator_id``: the joint name in the JointState messages, shared by the nodes.
+ACTUATOR_ID_SPEC = ChoiceSpec(0, 0, 'joint name of the monitored actuator in JointState.name')
+DEFAULT_ACTUATOR_ID = 'actuator'
 
 #: Exit code of a node whose parameters are invalid at start-up.
 EXIT_BAD_PARAMETER = 2
@@ -58,6 +74,32 @@ def sec_to_ns(seconds: float) -> int:
 def sec_to_stamp(seconds: float) -> Time:
     """Return float seconds as a ``builtin_interfaces/Time``."""
     return ns_to_stamp(sec_to_ns(seconds))
+
+
+#: A stamp this far before the last one means the source restarted (a bag replayed again).
+RESTART_JUMP_NS = NS_PER_S
+
+
+def joint_state(stamp_ns: int, actuator_id: str, value: float) -> JointState:
+    """A one-joint JointState of the contract: ``name=[actuator_id]``, ``position=[value]``."""
+    msg = JointState()
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.name = [actuator_id]
+    msg.position = [float(value)]
+    return msg
+
+
+def joint_value(msg: JointState, actuator_id: str) -> float:
+    """Return the one position of a contract JointState, or raise ValueError saying why."""
+    if len(msg.position) != 1 or len(msg.name) != 1:
+        raise ValueError(f'{len(msg.name)} names and {len(msg.position)} positions'
+                         ' (expected one of each)')
+    if msg.name[0] != actuator_id:
+        raise ValueError(f'joint {msg.name[0]!r} is not {actuator_id!r}')
+    value = float(msg.position[0])
+    if not math.isfinite(value):
+        raise ValueError(f'position is {value}')
+    return value
 
 
 def _range_text(spec: ParameterSpec) -> str:
@@ -102,7 +144,7 @@ def check_value(name: str, value: Any, spec: ParameterSpec, default: Any) -> Any
             raise ParameterError(f'{name} must be {_kind(default)}, got {value!r}')
         return value
     if isinstance(default, str):
-        choices = getattr(spec, 'choices', None)
+        choices = getattr(spec, 'choices', ())
         if not isinstance(value, str) or (choices and value not in choices):
             allowed = f' (one of {", ".join(choices)})' if choices else ''
             raise ParameterError(f'{name} = {value!r} is not allowed{allowed}: {spec.description}')

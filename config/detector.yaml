@@ -1,0 +1,7 @@
+# Detector node. The detector's own parameters (threshold, windows, ...) take
+# the values of the preset unless they are set here.
+detector:
+  ros__parameters:
+    preset: tuned            # paper | tuned
+    staleness_timeout: 2.0   # s (wall clock) without an input before it is stale
+    pairing_queue: 1000      # samples waiting for their partners, at most

@@ -1,0 +1,247 @@
+"""Detector node: pairs x, u and x_M by stamp and runs the energy-balance detector.
+
+Inputs (stamped JointState): ``actuator/position`` (x), ``actuator/command``
+(u), ``fault_model/position`` (x_M). Samples are paired by exact stamp and fed
+to :class:`hydrofdi_ros.detector.StreamingDetector` in stamp order; each fed
+sample gives ``detector/energy_difference``, ``detector/residual`` and
+``detector/fault``. ``/diagnostics`` carries one status for this actuator at
+about 1 Hz and whenever its level or message changes.
+
+Bad input never reaches the detector: non-finite or malformed samples, another
+actuator's joint, duplicate or out-of-order stamps are counted and reported. A
+sample whose partners cannot come any more (a later stamp of the missing topic
+arrived, or the pairing queue is full) is dropped and counted. Stamps that
+jump back by more than a second (a bag restarted) reset the detector.
+"""
+from __future__ import annotations
+
+import heapq
+from dataclasses import dataclass
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool, Float64
+
+from ..detector import DETECTOR_PARAMETER_SPECS, PRESETS, DetectorOutput, detector_defaults
+from ..detector import make_detector
+from ..parameters import ACTUATOR_PARAMETER_SPECS, ActuatorParameters, ParameterSpec
+from .common import (ACTUATOR_ID_SPEC, DEFAULT_ACTUATOR_ID, LATCHED_QOS, NS_PER_S,
+                     RESTART_JUMP_NS, SIGNAL_QOS, ChoiceSpec, declare_parameters, joint_value,
+                     run_node, stamp_to_ns)
+
+#: The three inputs, in the order of a paired sample (x, u, x_M).
+INPUTS = ('actuator/position', 'actuator/command', 'fault_model/position')
+NODE_PARAMETER_SPECS = {
+    'preset': ChoiceSpec(0, 0, 'detector preset: defaults of the detector parameters', PRESETS),
+    'actuator_id': ACTUATOR_ID_SPEC,
+    'staleness_timeout': ParameterSpec(0.01, 3600.0, 'an input silent this long (s, wall'
+                                       ' clock) is stale'),
+    'pairing_queue': ParameterSpec(1, 100000, 'samples waiting for their partners, at most'),
+}
+NODE_DEFAULTS = {'preset': 'tuned', 'actuator_id': DEFAULT_ACTUATOR_ID,
+                 'staleness_timeout': 2.0, 'pairing_queue': 1000}
+DIAGNOSTICS_PERIOD_S = 1.0
+
+
+@dataclass
+class Counters:
+    """What the node did with its input, reported on /diagnostics."""
+
+    samples: int = 0
+    bad: int = 0
+    duplicates: int = 0
+    out_of_order: int = 0
+    unpaired: int = 0
+    restarts: int = 0
+
+
+class DetectorNode(Node):
+    """Energy-balance disconnection detector for one actuator."""
+
+    node_name = 'detector'
+
+    def __init__(self) -> None:
+        super().__init__(self.node_name)
+        options = declare_parameters(self, NODE_PARAMETER_SPECS, NODE_DEFAULTS)
+        self._actuator_id: str = options['actuator_id']
+        self._timeout_ns = int(options['staleness_timeout'] * NS_PER_S)
+        self._queue_limit: int = options['pairing_queue']
+        self._actuator = declare_parameters(self, ACTUATOR_PARAMETER_SPECS,
+                                            ActuatorParameters().to_mapping(), self._on_actuator)
+        self._preset: str = options['preset']
+        self._params = declare_parameters(self, DETECTOR_PARAMETER_SPECS,
+                                          detector_defaults(self._preset), self._on_detector)
+        self._build()
+
+        self._counters = Counters()
+        self._pending: dict[int, list[float | None]] = {}
+        self._order: list[int] = []        # heap of the pending stamps
+        self._latest = [-1] * len(INPUTS)  # newest stamp seen on each input
+        self._last_fed: int | None = None
+        self._output: DetectorOutput | None = None
+        self._problem = ''
+        self._problem_ns = 0
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        start = self._steady.now().nanoseconds
+        self._heard_ns = [start] * len(INPUTS)
+        self._shown: tuple[bytes, str] | None = None
+
+        self._energy_pub = self.create_publisher(Float64, 'detector/energy_difference', 10)
+        self._residual_pub = self.create_publisher(Float64, 'detector/residual', 10)
+        self._fault_pub = self.create_publisher(Bool, 'detector/fault', LATCHED_QOS)
+        self._diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        for index, topic in enumerate(INPUTS):
+            self.create_subscription(JointState, topic,
+                                     lambda msg, i=index: self._on_input(i, msg), SIGNAL_QOS)
+        self.create_timer(DIAGNOSTICS_PERIOD_S, self._publish_diagnostics, clock=self._steady)
+
+    # Parameters --------------------------------------------------------------
+
+    def _build(self) -> None:
+        self._detector = make_detector(ActuatorParameters.from_mapping(self._actuator),
+                                       preset=self._preset, **self._params)
+
+    def _on_actuator(self, values: dict) -> None:
+        self._actuator = values
+        self._build()
+
+    def _on_detector(self, values: dict) -> None:
+        self._params = values
+        self._build()
+
+    # Input -------------------------------------------------------------------
+
+    def _on_input(self, index: int, msg: JointState) -> None:
+        now = self._steady.now().nanoseconds
+        self._heard_ns[index] = now
+        stamp = stamp_to_ns(msg.header.stamp)
+        try:
+            value = joint_value(msg, self._actuator_id)
+        except ValueError as error:
+            self._reject('bad', f'{INPUTS[index]}: {error}', now)
+            return
+        if self._last_fed is not None and stamp <= self._last_fed:
+            if stamp < self._last_fed - RESTART_JUMP_NS:
+                self._restart(stamp, now)
+            else:
+                self._reject('duplicates' if stamp == self._last_fed else 'out_of_order',
+                             f'{INPUTS[index]}: stamp {stamp / NS_PER_S:.9f} s already passed',
+                             now)
+                return
+        slot = self._pending.get(stamp)
+        if slot is None:
+            if stamp < self._latest[index]:
+                self._reject('out_of_order',
+                             f'{INPUTS[index]}: stamp {stamp / NS_PER_S:.9f} s out of order', now)
+                return
+            slot = self._pending[stamp] = [None] * len(INPUTS)
+            heapq.heappush(self._order, stamp)
+        elif slot[index] is not None:
+            self._reject('duplicates', f'{INPUTS[index]}: stamp {stamp / NS_PER_S:.9f} s twice',
+                         now)
+            return
+        slot[index] = value
+        self._latest[index] = max(self._latest[index], stamp)
+        self._flush(now)
+
+    def _reject(self, counter: str, why: str, now: int) -> None:
+        setattr(self._counters, counter, getattr(self._counters, counter) + 1)
+        self._problem, self._problem_ns = why, now
+        self.get_logger().warn(why, throttle_duration_sec=1.0)
+        self._maybe_publish_diagnostics()
+
+    def _restart(self, stamp: int, now: int) -> None:
+        """The stamps went back (a bag replayed again): start the detector afresh."""
+        self._counters.restarts += 1
+        self._problem = (f'stamps jumped back from {self._last_fed / NS_PER_S:.3f} s to'
+                         f' {stamp / NS_PER_S:.3f} s: detector reset')
+        self._problem_ns = now
+        self.get_logger().warn(self._problem)
+        self._detector.reset()
+        self._pending.clear()
+        self._order.clear()
+        self._latest = [-1] * len(INPUTS)
+        self._last_fed = None
+        self._output = None
+
+    def _flush(self, now: int) -> None:
+        """Feed the complete samples in stamp order; drop those that cannot complete."""
+        while self._order:
+            stamp = self._order[0]
+            slot = self._pending[stamp]
+            if None in slot:
+                missing = [i for i, v in enumerate(slot) if v is None]
+                if (len(self._order) <= self._queue_limit
+                        and all(self._latest[i] < stamp for i in missing)):
+                    return
+                self._counters.unpaired += 1
+                self._problem = (f'sample {stamp / NS_PER_S:.9f} s dropped: no '
+                                 + ', '.join(INPUTS[i] for i in missing))
+                self._problem_ns = now
+            else:
+                self._feed(stamp, *slot)
+            heapq.heappop(self._order)
+            del self._pending[stamp]
+
+    def _feed(self, stamp: int, x: float, u: float, x_m: float) -> None:
+        self._output = out = self._detector.update(stamp / NS_PER_S, x, u, x_m)
+        self._last_fed = stamp
+        self._counters.samples += 1
+        self._energy_pub.publish(Float64(data=float(out.energy_difference)))
+        self._residual_pub.publish(Float64(data=float(out.residual)))
+        self._fault_pub.publish(Bool(data=bool(out.fault)))
+        self._maybe_publish_diagnostics()
+
+    # Diagnostics -------------------------------------------------------------
+
+    def _level(self) -> tuple[bytes, str]:
+        """Level and message of the status now."""
+        now = self._steady.now().nanoseconds
+        stale = [topic for topic, heard in zip(INPUTS, self._heard_ns)
+                 if now - heard > self._timeout_ns]
+        if self._output is not None and self._output.fault:
+            return DiagnosticStatus.ERROR, 'control surface disconnection detected'
+        if len(stale) == len(INPUTS):
+            return DiagnosticStatus.STALE, 'no input for %.1f s' % ((now - max(self._heard_ns))
+                                                                    / NS_PER_S)
+        if stale:
+            return DiagnosticStatus.WARN, 'stale input: ' + ', '.join(stale)
+        if self._problem and now - self._problem_ns <= self._timeout_ns:
+            return DiagnosticStatus.WARN, self._problem
+        return DiagnosticStatus.OK, 'monitoring'
+
+    def _maybe_publish_diagnostics(self) -> None:
+        if self._level() != self._shown:
+            self._publish_diagnostics()
+
+    def _publish_diagnostics(self) -> None:
+        level, message = self._shown = self._level()
+        out, c = self._output, self._counters
+        namespace = self.get_namespace().strip('/')
+        values = {
+            'ΔE_S': f'{out.energy_difference:.6g}' if out else 'n/a',
+            'r': f'{out.residual:.6g}' if out else 'n/a',
+            'd': str(bool(out.fault)).lower() if out else 'n/a',
+            'detector state': out.state if out else 'waiting for input',
+            'samples': str(c.samples),
+            'bad messages': str(c.bad),
+            'duplicate stamps': str(c.duplicates),
+            'out-of-order stamps': str(c.out_of_order),
+            'unpaired samples dropped': str(c.unpaired),
+            'restarts': str(c.restarts),
+            'last problem': self._problem or 'none',
+        }
+        status = DiagnosticStatus(
+            level=level, name=f'hydrofdi_ros: {namespace or self._actuator_id}',
+            message=message, hardware_id=self._actuator_id,
+            values=[KeyValue(key=k, value=v) for k, v in values.items()])
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self.get_clock().now().to_msg()
+        self._diagnostics_pub.publish(array)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the detector node."""
+    return run_node(DetectorNode, args)

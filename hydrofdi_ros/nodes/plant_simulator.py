@@ -1,0 +1,151 @@
+"""Plant simulator node: plays a precomputed flight, sample by sample, at its time.
+
+The flight (measured position, command, ground truth) comes from
+:func:`hydrofdi_ros.scenario.simulate`, computed at start-up, so a run is
+deterministic for a seed. With ``publish_clock`` the node also publishes
+``/clock`` (simulated time: stamps are the sample times from 0); otherwise the
+stamps are the start-up time plus the sample times. ``time_scale`` sets the
+speed: 1 real time, 2 twice as fast, 0 as fast as the subscribers take the
+samples (the signal QoS is keep-all, so nothing is lost). The node exits by
+itself when the flight is over, unless ``keep_alive`` is set.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool
+
+from ..parameters import ACTUATOR_PARAMETER_SPECS, ActuatorParameters, ParameterSpec
+from ..scenario import SCENARIO_PARAMETER_SPECS, Scenario, simulate
+from .common import (ACTUATOR_ID_SPEC, DEFAULT_ACTUATOR_ID, LATCHED_QOS, NS_PER_S, SIGNAL_QOS,
+                     FinishingNode, declare_parameters, joint_state, ns_to_stamp, run_node,
+                     sec_to_ns)
+
+NODE_PARAMETER_SPECS = {
+    'actuator_id': ACTUATOR_ID_SPEC,
+    'time_scale': ParameterSpec(0.0, 1e6, 'flight speed against real time: 1 real time,'
+                                ' >1 faster, 0 as fast as the subscribers take it'),
+    'publish_clock': ParameterSpec(0, 1, 'publish /clock with the sample times (simulated time)'),
+    'wait_for_pipeline': ParameterSpec(0, 1, 'start only once a fault model and a detector'
+                                       ' are subscribed'),
+    'keep_alive': ParameterSpec(0, 1, 'stay up when the flight is over'),
+}
+NODE_DEFAULTS = {'actuator_id': DEFAULT_ACTUATOR_ID, 'time_scale': 1.0, 'publish_clock': False,
+                 'wait_for_pipeline': False, 'keep_alive': False}
+
+#: Samples published per timer tick when running as fast as possible.
+BATCH = 50
+#: Settling time once the pipeline is seen, for the links between its nodes to match.
+SETTLE_S = 0.5
+ACK_TIMEOUT = Duration(seconds=10)
+
+
+class PlantSimulator(FinishingNode):
+    """Publish ``actuator/position``, ``actuator/command`` and ``plant/disconnected``."""
+
+    node_name = 'plant_simulator'
+
+    def __init__(self) -> None:
+        super().__init__(self.node_name)
+        actuator = declare_parameters(self, ACTUATOR_PARAMETER_SPECS,
+                                      ActuatorParameters().to_mapping())
+        scenario = declare_parameters(self, SCENARIO_PARAMETER_SPECS,
+                                      dataclasses.asdict(Scenario()))
+        options = declare_parameters(self, NODE_PARAMETER_SPECS, NODE_DEFAULTS)
+        self._flight = simulate(Scenario.from_mapping(scenario),
+                                ActuatorParameters.from_mapping(actuator))
+        self._actuator_id: str = options['actuator_id']
+        self._time_scale: float = options['time_scale']
+        self._publish_clock: bool = options['publish_clock']
+        self._wait_for_pipeline: bool = options['wait_for_pipeline']
+        self._keep_alive: bool = options['keep_alive']
+
+        self._position_pub = self.create_publisher(JointState, 'actuator/position', SIGNAL_QOS)
+        self._command_pub = self.create_publisher(JointState, 'actuator/command', SIGNAL_QOS)
+        self._truth_pub = self.create_publisher(Bool, 'plant/disconnected', LATCHED_QOS)
+        self._clock_pub = (self.create_publisher(ClockMsg, '/clock', 10)
+                           if self._publish_clock else None)
+
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._next = 0
+        self._disconnected: bool | None = None
+        self._start_ns: int | None = None
+        self._stamp_offset_ns = 0 if self._publish_clock else self.get_clock().now().nanoseconds
+        self._ready_since_ns: int | None = None
+        period = (self._flight.t[1] - self._flight.t[0]) if len(self._flight.t) > 1 else 0.01
+        self._timer = self.create_timer(period / self._time_scale if self._time_scale else 0.0,
+                                        self._tick, clock=self._steady)
+        fault = self._flight.fault_time
+        self.get_logger().info(
+            f'{len(self._flight.t)} samples over {self._flight.t[-1]:g} s, '
+            + (f'disconnection at {fault:g} s' if fault is not None else 'no disconnection')
+            + f', time scale {self._time_scale:g}')
+
+    def _pipeline_ready(self) -> bool:
+        """Whether a fault model and a detector are up and matched with this node."""
+        pubs = {'actuator/position': (self._position_pub, 1),
+                'actuator/command': (self._command_pub, 2)}
+        for topic, (pub, needed) in pubs.items():
+            seen = self.count_subscribers(topic)
+            if seen < needed or pub.get_subscription_count() < seen:
+                return False
+        return (self.count_publishers('fault_model/position') >= 1
+                and self.count_subscribers('fault_model/position') >= 1)
+
+    def _ready(self, now_ns: int) -> bool:
+        if not self._wait_for_pipeline:
+            return True
+        if self._ready_since_ns is None:
+            if not self._pipeline_ready():
+                return False
+            self._ready_since_ns = now_ns
+        return now_ns - self._ready_since_ns >= SETTLE_S * NS_PER_S
+
+    def _tick(self) -> None:
+        now_ns = self._steady.now().nanoseconds
+        if self._start_ns is None:
+            if not self._ready(now_ns):
+                return
+            self._start_ns = now_ns
+        t = self._flight.t
+        if self._time_scale:
+            due = (now_ns - self._start_ns) / NS_PER_S * self._time_scale
+            end = self._next
+            while end < len(t) and t[end] <= due:
+                end += 1
+        else:
+            end = min(self._next + BATCH, len(t))
+        for k in range(self._next, end):
+            self._publish_sample(k)
+        self._next = end
+        if self._next == len(t):
+            self._end_of_flight()
+
+    def _publish_sample(self, k: int) -> None:
+        flight = self._flight
+        stamp_ns = self._stamp_offset_ns + sec_to_ns(flight.t[k])
+        if self._clock_pub is not None:
+            self._clock_pub.publish(ClockMsg(clock=ns_to_stamp(stamp_ns)))
+        disconnected = bool(flight.disconnected[k])
+        if disconnected != self._disconnected:
+            self._truth_pub.publish(Bool(data=disconnected))
+            self._disconnected = disconnected
+        self._command_pub.publish(joint_state(stamp_ns, self._actuator_id, flight.command[k]))
+        self._position_pub.publish(joint_state(stamp_ns, self._actuator_id, flight.position[k]))
+
+    def _end_of_flight(self) -> None:
+        self._timer.cancel()
+        for pub in (self._command_pub, self._position_pub, self._truth_pub):
+            pub.wait_for_all_acked(ACK_TIMEOUT)
+        self.get_logger().info(f'flight over: {len(self._flight.t)} samples published')
+        if not self._keep_alive:
+            self.finish(0)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the plant simulator node."""
+    return run_node(PlantSimulator, args)
