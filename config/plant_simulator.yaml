@@ -1,17 +1,24 @@
-# Plant simulator: the scenario flown and how it is played.
+# Plant simulator: the scenario flown (hydrofdi_ros/scenario.py) and how it is played.
 plant_simulator:
   ros__parameters:
-    manoeuvre: sine
-    amplitude: 0.01          # m
-    dynamic_pressure: 20000.0  # Pa
-    load_offset: 0.0
-    noise_std: 0.00001       # m
-    quantisation: 0.0        # m
-    sample_period: 0.01      # s
-    fault_time: 15.0         # s, negative = no disconnection
-    duration: 30.0           # s
+    manoeuvre: mixed          # steps | ramps | roll | calm | mixed
+    load_form: hinge          # hinge | eq6
+    amplitude: 0.004          # m, rod command amplitude
+    trim: 0.0                 # m
+    dynamic_pressure: 12000.0 # Pa
+    load_offset: 6000.0       # N, load at zero deflection
+    load_exponent: 1.0        # alpha of eq. (6)
+    noise_std: 0.00005        # m, position sensor noise
+    quantisation: 0.000005    # m, position sensor step (0: none)
+    sample_period: 0.1        # s
+    fault_time: 22.0          # s, negative = no disconnection
+    duration: 60.0            # s
+    flow_gain_factor: 1.0     # actual / nominal flow gain of the plant
+    damping_factor: 1.0       # actual / nominal quadratic damping
+    viscous_friction: 0.0     # N s/m
+    coulomb_friction: 0.0     # N
     seed: 0
-    time_scale: 1.0          # 1 real time, >1 faster, 0 as fast as possible
-    publish_clock: false     # publish /clock (simulated time)
-    wait_for_pipeline: false # start once a fault model and a detector are up
-    keep_alive: false        # stay up after the flight
+    time_scale: 1.0           # 1 real time, >1 faster, 0 as fast as possible
+    publish_clock: false      # publish /clock (simulated time)
+    wait_for_pipeline: false  # start once a fault model and a detector are up
+    keep_alive: false         # stay up after the flight

@@ -12,6 +12,7 @@ itself when the flight is over, unless ``keep_alive`` is set.
 from __future__ import annotations
 
 import dataclasses
+import math
 
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
@@ -20,11 +21,18 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 
 from ..parameters import ACTUATOR_PARAMETER_SPECS, ActuatorParameters, ParameterSpec
-from ..scenario import SCENARIO_PARAMETER_SPECS, Scenario, simulate
+from ..manoeuvres import MANOEUVRES
+from ..scenario import LOAD_FORMS, SCENARIO_PARAMETER_SPECS, Scenario, simulate
 from .common import (ACTUATOR_ID_SPEC, DEFAULT_ACTUATOR_ID, LATCHED_QOS, NS_PER_S, SIGNAL_QOS,
-                     FinishingNode, declare_parameters, joint_state, ns_to_stamp, run_node,
+                     ChoiceSpec, FinishingNode, declare_parameters, joint_state, ns_to_stamp, run_node,
                      sec_to_ns)
 
+#: The scenario's parameters: the numeric ones of the core and its two choices.
+SCENARIO_SPECS = {
+    'manoeuvre': ChoiceSpec(0, 0, 'shape of the command', MANOEUVRES),
+    'load_form': ChoiceSpec(0, 0, 'form of the aerodynamic load', LOAD_FORMS),
+    **SCENARIO_PARAMETER_SPECS,
+}
 NODE_PARAMETER_SPECS = {
     'actuator_id': ACTUATOR_ID_SPEC,
     'time_scale': ParameterSpec(0.0, 1e6, 'flight speed against real time: 1 real time,'
@@ -53,7 +61,7 @@ class PlantSimulator(FinishingNode):
         super().__init__(self.node_name)
         actuator = declare_parameters(self, ACTUATOR_PARAMETER_SPECS,
                                       ActuatorParameters().to_mapping())
-        scenario = declare_parameters(self, SCENARIO_PARAMETER_SPECS,
+        scenario = declare_parameters(self, SCENARIO_SPECS,
                                       dataclasses.asdict(Scenario()))
         options = declare_parameters(self, NODE_PARAMETER_SPECS, NODE_DEFAULTS)
         self._flight = simulate(Scenario.from_mapping(scenario),
@@ -79,10 +87,10 @@ class PlantSimulator(FinishingNode):
         period = (self._flight.t[1] - self._flight.t[0]) if len(self._flight.t) > 1 else 0.01
         self._timer = self.create_timer(period / self._time_scale if self._time_scale else 0.0,
                                         self._tick, clock=self._steady)
-        fault = self._flight.fault_time
+        fault = float(self._flight.fault_time)
         self.get_logger().info(
             f'{len(self._flight.t)} samples over {self._flight.t[-1]:g} s, '
-            + (f'disconnection at {fault:g} s' if fault is not None else 'no disconnection')
+            + (f'disconnection at {fault:g} s' if math.isfinite(fault) else 'no disconnection')
             + f', time scale {self._time_scale:g}')
 
     def _pipeline_ready(self) -> bool:
