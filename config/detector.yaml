@@ -1,6 +1,6 @@
 # Detector node. The detector's own parameters (threshold, windows, ...) take
 # the values of the preset unless they are set here.
-detector:
+/**:  # any node name, so that -p name:=value on the command line wins
   ros__parameters:
     preset: tuned            # paper | tuned
     staleness_timeout: 2.0   # s (wall clock) without an input before it is stale

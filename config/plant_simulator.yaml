@@ -1,5 +1,5 @@
 # Plant simulator: the scenario flown (hydrofdi_ros/scenario.py) and how it is played.
-plant_simulator:
+/**:  # any node name, so that -p name:=value on the command line wins
   ros__parameters:
     manoeuvre: mixed          # steps | ramps | roll | calm | mixed
     load_form: hinge          # hinge | eq6

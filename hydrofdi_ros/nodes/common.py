@@ -9,7 +9,6 @@ import rclpy
 from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
-from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -106,16 +105,6 @@ def _range_text(spec: ParameterSpec) -> str:
     return f'[{spec.minimum:g}, {spec.maximum:g}]'
 
 
-def _kind(default: Any) -> str:
-    if isinstance(default, bool):
-        return 'true or false'
-    if isinstance(default, int):
-        return 'an integer'
-    if isinstance(default, float):
-        return 'a floating-point number (write 1.0, not 1)'
-    return 'a string'
-
-
 def _descriptor(name: str, spec: ParameterSpec, default: Any) -> ParameterDescriptor:
     """Descriptor with the spec's description and, for numbers, its range."""
     descriptor = ParameterDescriptor(
@@ -141,7 +130,7 @@ def check_value(name: str, value: Any, spec: ParameterSpec, default: Any) -> Any
     """
     if isinstance(default, bool):
         if not isinstance(value, bool):
-            raise ParameterError(f'{name} must be {_kind(default)}, got {value!r}')
+            raise ParameterError(f'{name} must be true or false, got {value!r}')
         return value
     if isinstance(default, str):
         choices = getattr(spec, 'choices', ())
@@ -175,16 +164,17 @@ def declare_parameters(node: Node, specs: Mapping[str, ParameterSpec],
     values: dict[str, Any] = {}
     for name, spec in specs.items():
         default = defaults[name]
-        try:
-            value = node.declare_parameter(name, default).value
-        except ParameterException:
-            raise ParameterError(
-                f'{name} must be {_kind(default)}, got another type'
-                f' ({spec.description})') from None
+        # Read the override with any type (so that 15 may stand for 15.0), check
+        # it, then declare the parameter for good with its type and range.
+        value = node.declare_parameter(
+            name, default, ParameterDescriptor(dynamic_typing=True)).value
+        if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)
         values[name] = check_value(name, value, spec, default)
+        node.undeclare_parameter(name)
         descriptor = _descriptor(name, spec, default)
         descriptor.read_only = on_change is None
-        node.set_descriptor(name, descriptor)
+        node.declare_parameter(name, values[name], descriptor, ignore_override=True)
 
     def validate(parameters: list[Parameter]) -> SetParametersResult:
         try:

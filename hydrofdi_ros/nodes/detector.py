@@ -186,13 +186,23 @@ class DetectorNode(Node):
             del self._pending[stamp]
 
     def _feed(self, stamp: int, x: float, u: float, x_m: float) -> None:
+        was_fault = self._output is not None and self._output.fault
         self._output = out = self._detector.update(stamp / NS_PER_S, x, u, x_m)
+        if bool(out.fault) != was_fault:
+            self.get_logger().info(f'fault flag {"up" if out.fault else "down"}'
+                                   f' at {stamp / NS_PER_S:.3f} s')
         self._last_fed = stamp
         self._counters.samples += 1
         self._energy_pub.publish(Float64(data=float(out.energy_difference)))
         self._residual_pub.publish(Float64(data=float(out.residual)))
         self._fault_pub.publish(Bool(data=bool(out.fault)))
         self._maybe_publish_diagnostics()
+
+    def destroy_node(self) -> None:
+        """Log what was done with the input, then destroy the node."""
+        self.get_logger().info('; '.join(f'{k.replace("_", " ")} {v}'
+                                         for k, v in vars(self._counters).items()))
+        super().destroy_node()
 
     # Diagnostics -------------------------------------------------------------
 
