@@ -88,8 +88,9 @@ class DetectorNode(Node):
         self._heard_ns = [start] * len(INPUTS)
         self._shown: tuple[bytes, str] | None = None
 
-        self._energy_pub = self.create_publisher(Float64, 'detector/energy_difference', 10)
-        self._residual_pub = self.create_publisher(Float64, 'detector/residual', 10)
+        self._energy_pub = self.create_publisher(Float64, 'detector/energy_difference',
+                                                 SIGNAL_QOS)
+        self._residual_pub = self.create_publisher(Float64, 'detector/residual', SIGNAL_QOS)
         self._fault_pub = self.create_publisher(Bool, 'detector/fault', LATCHED_QOS)
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         for index, topic in enumerate(INPUTS):

@@ -1,0 +1,50 @@
+"""The three nodes as processes over DDS, on simulated time, as fast as possible."""
+from __future__ import annotations
+
+import re
+
+from std_msgs.msg import Float64
+
+from hydrofdi_ros.nodes.common import SIGNAL_QOS
+
+from conftest import spin_until
+
+DURATION = 35.0
+SAMPLE_PERIOD = 0.1
+N_SAMPLES = int(round(DURATION / SAMPLE_PERIOD))
+
+
+def run_pipeline(start_node, probe, fault_time: float, seed: int = 3) -> tuple[str, list[float]]:
+    """Run one flight; return the detector's log and the ΔE_S it published."""
+    energy: list[float] = []
+    probe.create_subscription(Float64, 'detector/energy_difference',
+                              lambda m: energy.append(m.data), SIGNAL_QOS)
+    sim = ('-p', 'use_sim_time:=true')
+    detector = start_node('detector', *sim)
+    fault_model = start_node('fault_model', *sim)
+    plant = start_node('plant_simulator', *sim, '-p', 'time_scale:=0.0',
+                       '-p', 'publish_clock:=true', '-p', 'wait_for_pipeline:=true',
+                       '-p', f'duration:={DURATION}', '-p', f'fault_time:={fault_time}',
+                       '-p', f'seed:={seed}')
+    assert plant.wait(120) == 0, plant.output()
+    assert spin_until(probe, lambda: len(energy) >= N_SAMPLES, 30), (len(energy),
+                                                                      detector.output())
+    assert fault_model.stop() == 0
+    assert detector.stop() == 0
+    return detector.output(), energy
+
+
+def flag_changes(log: str) -> list[tuple[str, float]]:
+    """The detector's 'fault flag up/down at T s' lines."""
+    return [(m[1], float(m[2])) for m in re.finditer(r'fault flag (up|down) at ([\d.]+) s', log)]
+
+
+def test_disconnection_is_detected_within_10_s_and_latched(start_node, probe):
+    fault_time = 15.0
+    log, energy = run_pipeline(start_node, probe, fault_time)
+    assert len(energy) == N_SAMPLES, 'every sample was processed once'
+    assert 'unpaired 0' in log and 'bad 0' in log, log
+    changes = flag_changes(log)
+    assert changes and changes[0][0] == 'up', log
+    assert fault_time <= changes[0][1] <= fault_time + 10.0, changes
+    assert len(changes) == 1, f'the flag stays up: {changes}'
