@@ -1,0 +1,173 @@
+"""The detector node alone, fed by this test over DDS."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool, Float64
+
+from hydrofdi_ros.detector import make_detector, run_detector
+from hydrofdi_ros.fault_model import simulate_fault_model
+from hydrofdi_ros.nodes.common import LATCHED_QOS, SIGNAL_QOS, joint_state, sec_to_ns
+from hydrofdi_ros.parameters import ActuatorParameters
+from hydrofdi_ros.scenario import Scenario, simulate
+
+from conftest import spin_until
+
+INPUTS = ('actuator/position', 'actuator/command', 'fault_model/position')
+ACTUATOR_ID = 'actuator'
+
+
+def make_flight(fault_time: float) -> dict[str, np.ndarray]:
+    """A short flight, its stamps and its Fault Model output."""
+    actuator = ActuatorParameters()
+    sampled = simulate(Scenario(duration=30.0, fault_time=fault_time, seed=5), actuator)
+    stamps = np.array([sec_to_ns(t) for t in sampled.t])
+    return {'stamp': stamps, 't': stamps / 1e9, 'x': sampled.position, 'u': sampled.command,
+            'x_m': simulate_fault_model(actuator, sampled.command, stamps / 1e9)}
+
+
+@pytest.fixture(scope='module')
+def flight() -> dict[str, np.ndarray]:
+    """A flight with a disconnection at 15 s."""
+    return make_flight(15.0)
+
+
+@pytest.fixture(scope='module')
+def nominal_flight() -> dict[str, np.ndarray]:
+    """A flight without disconnection."""
+    return make_flight(-1.0)
+
+
+class Feeder:
+    """Publishes the three inputs and records the detector's outputs."""
+
+    def __init__(self, probe) -> None:
+        self.probe = probe
+        self.pubs = [probe.create_publisher(JointState, topic, SIGNAL_QOS) for topic in INPUTS]
+        self.energy: list[float] = []
+        self.residual: list[float] = []
+        self.fault: list[bool] = []
+        self.status: list[DiagnosticStatus] = []
+        probe.create_subscription(Float64, 'detector/energy_difference',
+                                  lambda m: self.energy.append(m.data), SIGNAL_QOS)
+        probe.create_subscription(Float64, 'detector/residual',
+                                  lambda m: self.residual.append(m.data), SIGNAL_QOS)
+        probe.create_subscription(Bool, 'detector/fault',
+                                  lambda m: self.fault.append(m.data), SIGNAL_QOS)
+        probe.create_subscription(DiagnosticArray, '/diagnostics',
+                                  lambda m: self.status.extend(m.status), 100)
+        assert spin_until(probe, lambda: all(p.get_subscription_count() for p in self.pubs)
+                          and probe.count_publishers('detector/residual'), 20)
+
+    def send(self, index: int, msg: JointState) -> None:
+        self.pubs[index].publish(msg)
+
+    def send_samples(self, flight: dict, samples: range) -> None:
+        """Publish samples of ``flight`` (all three inputs) and wait for their outputs."""
+        expected = len(self.energy) + len(samples)
+        for k in samples:
+            for index, key in enumerate(('x', 'u', 'x_m')):
+                self.send(index, joint_state(flight['stamp'][k], ACTUATOR_ID, flight[key][k]))
+            if k % 20 == 0:
+                rclpy.spin_once(self.probe, timeout_sec=0.0)
+        assert spin_until(self.probe, lambda: min(len(self.energy), len(self.residual),
+                                                  len(self.fault)) >= expected, 20), (
+            len(self.energy), expected)
+
+    def latest_status(self) -> DiagnosticStatus:
+        return self.status[-1]
+
+
+def counters(status: DiagnosticStatus) -> dict[str, str]:
+    return {kv.key: kv.value for kv in status.values}
+
+
+def test_outputs_equal_run_detector_sample_for_sample(start_node, probe, flight):
+    detector = start_node('detector')
+    feeder = Feeder(probe)
+    n = len(flight['t'])
+    feeder.send_samples(flight, range(n))
+    expected = run_detector(make_detector(ActuatorParameters(), preset='tuned'),
+                            flight['t'], flight['x'], flight['u'], flight['x_m'])
+    np.testing.assert_array_equal(feeder.energy, expected['energy_difference'])
+    np.testing.assert_array_equal(feeder.residual, expected['residual'])
+    np.testing.assert_array_equal(feeder.fault, expected['fault'])
+
+    # A late subscriber to detector/fault gets the current state at once.
+    late: list[bool] = []
+    probe.create_subscription(Bool, 'detector/fault', lambda m: late.append(m.data),
+                              LATCHED_QOS)
+    assert spin_until(probe, lambda: late, 10)
+    assert late == [bool(expected['fault'][-1])]
+    assert detector.stop() == 0
+
+
+def bad_messages(stamp: int) -> list[JointState]:
+    """Position messages that break the contract, one of each kind."""
+    nan, inf = joint_state(stamp, ACTUATOR_ID, 0.0), joint_state(stamp, ACTUATOR_ID, 0.0)
+    nan.position, inf.position = [float('nan')], [float('inf')]
+    empty = JointState()
+    empty.header.stamp = joint_state(stamp, ACTUATOR_ID, 0.0).header.stamp
+    mismatched = joint_state(stamp, ACTUATOR_ID, 0.0)
+    mismatched.name = [ACTUATOR_ID, 'other']
+    other = joint_state(stamp, 'right_aileron', 0.0)
+    return [nan, inf, empty, mismatched, other]
+
+
+def wait_status(probe, feeder: Feeder, predicate, timeout: float = 10.0) -> DiagnosticStatus:
+    start = len(feeder.status)
+    assert spin_until(probe, lambda: any(predicate(s) for s in feeder.status[start:]), timeout), (
+        [(s.level, s.message, counters(s)) for s in feeder.status[-3:]])
+    return next(s for s in reversed(feeder.status) if predicate(s))
+
+
+def test_bad_input_is_counted_reported_and_harmless(start_node, probe, nominal_flight):
+    flight = nominal_flight
+    detector = start_node('detector', '-p', 'staleness_timeout:=1.0')
+    feeder = Feeder(probe)
+    feeder.send_samples(flight, range(0, 40))
+
+    # Contract violations on the position input, with new stamps.
+    for msg in bad_messages(flight['stamp'][40]):
+        feeder.send(0, msg)
+    status = wait_status(probe, feeder, lambda s: counters(s)['bad messages'] == '5')
+    assert status.level == DiagnosticStatus.WARN
+    assert status.name == f'hydrofdi_ros: {ACTUATOR_ID}' and status.hardware_id == ACTUATOR_ID
+
+    # A duplicate and an out-of-order stamp.
+    feeder.send(0, joint_state(flight['stamp'][39], ACTUATOR_ID, flight['x'][39]))
+    feeder.send(0, joint_state(flight['stamp'][30], ACTUATOR_ID, flight['x'][30]))
+    wait_status(probe, feeder, lambda s: counters(s)['duplicate stamps'] == '1'
+                and counters(s)['out-of-order stamps'] == '1')
+
+    # A burst of 10 000 bad messages.
+    burst = bad_messages(flight['stamp'][41])[0]
+    for _ in range(10_000):
+        feeder.send(0, burst)
+    wait_status(probe, feeder, lambda s: counters(s)['bad messages'] == '10005', 60)
+    assert detector.proc.poll() is None
+
+    # Good samples afterwards are processed normally.
+    feeder.send_samples(flight, range(42, 60))
+
+    # The clock jumps back (a bag restarted): the detector restarts.
+    feeder.send_samples(flight, range(0, 30))
+    status = wait_status(probe, feeder, lambda s: counters(s)['restarts'] == '1')
+    assert 'reset' in counters(status)['last problem']
+
+    # The command goes silent: WARN, then STALE when every input is silent.
+    for k in range(30, 45):
+        feeder.send(0, joint_state(flight['stamp'][k], ACTUATOR_ID, flight['x'][k]))
+        feeder.send(2, joint_state(flight['stamp'][k], ACTUATOR_ID, flight['x_m'][k]))
+        spin_until(probe, lambda: False, 0.1)
+    status = wait_status(probe, feeder, lambda s: 'actuator/command' in s.message)
+    assert status.level == DiagnosticStatus.WARN
+    wait_status(probe, feeder, lambda s: s.level == DiagnosticStatus.STALE)
+
+    assert not any(feeder.fault), 'no fault flag from bad input'
+    assert detector.proc.poll() is None
+    assert detector.stop() == 0
+    assert 'Traceback' not in detector.output()
