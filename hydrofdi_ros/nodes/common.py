@@ -236,6 +236,10 @@ def run_node(node_class: Callable[[], Node], args: list[str] | None = None) -> i
         code = EXIT_BAD_PARAMETER
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        if rclpy.ok():
+            raise
+        # Shut down by a signal while the node was being made: a normal stop.
     finally:
         if node is not None:
             node.destroy_node()
