@@ -77,7 +77,7 @@ def start_node() -> Iterator[Callable[..., NodeProcess]]:
 
 @pytest.fixture
 def probe() -> Iterator[Node]:
-    """A test node in this process, on the run's domain."""
+    """Give a test node in this process, on the run's domain."""
     rclpy.init()
     node = rclpy.create_node('probe')
     yield node

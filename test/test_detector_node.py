@@ -21,7 +21,7 @@ ACTUATOR_ID = 'actuator'
 
 
 def make_flight(fault_time: float) -> dict[str, np.ndarray]:
-    """A short flight, its stamps and its Fault Model output."""
+    """Return a short flight, its stamps and its Fault Model output."""
     actuator = ActuatorParameters()
     sampled = simulate(Scenario(duration=30.0, fault_time=fault_time, seed=5), actuator)
     stamps = np.array([sec_to_ns(t) for t in sampled.t])
@@ -31,13 +31,13 @@ def make_flight(fault_time: float) -> dict[str, np.ndarray]:
 
 @pytest.fixture(scope='module')
 def flight() -> dict[str, np.ndarray]:
-    """A flight with a disconnection at 15 s."""
+    """Return a flight with a disconnection at 15 s."""
     return make_flight(15.0)
 
 
 @pytest.fixture(scope='module')
 def nominal_flight() -> dict[str, np.ndarray]:
-    """A flight without disconnection."""
+    """Return a flight without disconnection."""
     return make_flight(-1.0)
 
 

@@ -27,15 +27,14 @@ def run_pipeline(start_node, probe, fault_time: float, seed: int = 3) -> tuple[s
                        '-p', f'duration:={DURATION}', '-p', f'fault_time:={fault_time}',
                        '-p', f'seed:={seed}')
     assert plant.wait(120) == 0, plant.output()
-    assert spin_until(probe, lambda: len(energy) >= N_SAMPLES, 30), (len(energy),
-                                                                      detector.output())
+    assert spin_until(probe, lambda: len(energy) >= N_SAMPLES, 30), detector.output()
     assert fault_model.stop() == 0
     assert detector.stop() == 0
     return detector.output(), energy
 
 
 def flag_changes(log: str) -> list[tuple[str, float]]:
-    """The detector's 'fault flag up/down at T s' lines."""
+    """Return the detector's 'fault flag up/down at T s' lines."""
     return [(m[1], float(m[2])) for m in re.finditer(r'fault flag (up|down) at ([\d.]+) s', log)]
 
 

@@ -80,7 +80,7 @@ RESTART_JUMP_NS = NS_PER_S
 
 
 def joint_state(stamp_ns: int, actuator_id: str, value: float) -> JointState:
-    """A one-joint JointState of the contract: ``name=[actuator_id]``, ``position=[value]``."""
+    """Return a contract JointState: ``name=[actuator_id]``, ``position=[value]``."""
     msg = JointState()
     msg.header.stamp = ns_to_stamp(stamp_ns)
     msg.name = [actuator_id]
@@ -123,7 +123,8 @@ def _descriptor(name: str, spec: ParameterSpec, default: Any) -> ParameterDescri
 
 
 def check_value(name: str, value: Any, spec: ParameterSpec, default: Any) -> Any:
-    """Return ``value`` checked against ``spec`` and the default's type.
+    """
+    Return ``value`` checked against ``spec`` and the default's type.
 
     Raises :class:`ParameterError` naming the parameter and its allowed range
     or choices.
@@ -140,7 +141,8 @@ def check_value(name: str, value: Any, spec: ParameterSpec, default: Any) -> Any
         return value
     if isinstance(default, int):
         if isinstance(value, bool) or not isinstance(value, int):
-            raise ParameterError(f'{name} must be an integer in {_range_text(spec)}, got {value!r}')
+            raise ParameterError(
+                f'{name} must be an integer in {_range_text(spec)}, got {value!r}')
         check_range(name, value, spec)
         return value
     if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -152,7 +154,8 @@ def declare_parameters(node: Node, specs: Mapping[str, ParameterSpec],
                        defaults: Mapping[str, Any],
                        on_change: Callable[[dict[str, Any]], None] | None = None
                        ) -> dict[str, Any]:
-    """Declare one ROS parameter per spec and return the checked values.
+    """
+    Declare one ROS parameter per spec and return the checked values.
 
     The type of each parameter is that of its default (bool, int, float or
     str). An invalid value at start-up raises :class:`ParameterError` naming
@@ -212,7 +215,8 @@ class FinishingNode(Node):
 
 
 def run_node(node_class: Callable[[], Node], args: list[str] | None = None) -> int:
-    """Run a node until it finishes or is interrupted; return the exit code.
+    """
+    Run a node until it finishes or is interrupted; return the exit code.
 
     SIGINT and SIGTERM (both handled by rclpy) stop the node with code 0. A
     :class:`ParameterError` at start-up is logged on one line and gives

@@ -1,4 +1,5 @@
-"""Detector node: pairs x, u and x_M by stamp and runs the energy-balance detector.
+"""
+Detector node: pairs x, u and x_M by stamp and runs the energy-balance detector.
 
 Inputs (stamped JointState): ``actuator/position`` (x), ``actuator/command``
 (u), ``fault_model/position`` (x_M). Samples are paired by exact stamp and fed
@@ -154,7 +155,7 @@ class DetectorNode(Node):
         self._maybe_publish_diagnostics()
 
     def _restart(self, stamp: int, now: int) -> None:
-        """The stamps went back (a bag replayed again): start the detector afresh."""
+        """Start the detector afresh: the stamps went back (a bag replayed again)."""
         self._counters.restarts += 1
         self._problem = (f'stamps jumped back from {self._last_fed / NS_PER_S:.3f} s to'
                          f' {stamp / NS_PER_S:.3f} s: detector reset')

@@ -11,7 +11,8 @@ from .common import (ACTUATOR_ID_SPEC, DEFAULT_ACTUATOR_ID, RESTART_JUMP_NS, SIG
 
 
 class FaultModelNode(Node):
-    """Subscribe ``actuator/command``, publish ``fault_model/position``.
+    """
+    Subscribe ``actuator/command``, publish ``fault_model/position``.
 
     Commands that are not valid contract samples, or whose stamp is not after
     the previous one, are skipped (with a throttled warning); a stamp that

@@ -1,4 +1,5 @@
-"""Plant simulator node: plays a precomputed flight, sample by sample, at its time.
+"""
+Plant simulator node: plays a precomputed flight, sample by sample, at its time.
 
 The flight (measured position, command, ground truth) comes from
 :func:`hydrofdi_ros.scenario.simulate`, computed at start-up, so a run is
@@ -24,8 +25,8 @@ from ..parameters import ACTUATOR_PARAMETER_SPECS, ActuatorParameters, Parameter
 from ..manoeuvres import MANOEUVRES
 from ..scenario import LOAD_FORMS, SCENARIO_PARAMETER_SPECS, Scenario, simulate
 from .common import (ACTUATOR_ID_SPEC, DEFAULT_ACTUATOR_ID, LATCHED_QOS, NS_PER_S, SIGNAL_QOS,
-                     ChoiceSpec, FinishingNode, declare_parameters, joint_state, ns_to_stamp, run_node,
-                     sec_to_ns)
+                     ChoiceSpec, FinishingNode, declare_parameters, joint_state, ns_to_stamp,
+                     run_node, sec_to_ns)
 
 #: The scenario's parameters: the numeric ones of the core and its two choices.
 SCENARIO_SPECS = {
