@@ -1,4 +1,5 @@
-"""Speed-up over real time of the pipeline on simulated time, as fast as possible.
+"""
+Speed-up over real time of the pipeline on simulated time, as fast as possible.
 
 Starts the detector, the Fault Model and the plant simulator as processes (as
 scripts/pipeline.sh does) for a 60 s flight and prints the speed-up, from the
