@@ -2,24 +2,27 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any, Callable, Mapping
 
 import rclpy
 from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
-from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
+from sensor_msgs.msg import JointState
 
 from ..parameters import ParameterError, ParameterSpec, check_range
 
-#: Sampled signals (JointState): reliable, with a deep queue so that a burst
-#: (a bag played fast, the simulator running as fast as possible) is not lost.
-SIGNAL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+#: Sampled signals (JointState): reliable and keep-all, so that nothing is lost
+#: when a publisher outruns a subscriber (the simulator running as fast as
+#: possible, a bag played fast): the subscriber's queue holds the backlog and,
+#: when it is full, DDS holds the publisher back instead of dropping samples.
+SIGNAL_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)
 
@@ -29,6 +32,18 @@ LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 NS_PER_S = 1_000_000_000
+
+
+@dataclass(frozen=True)
+class ChoiceSpec(ParameterSpec):
+    """Spec of a string parameter; ``choices``, when given, are its allowed values."""
+
+    choices: tuple[str, ...] = ()
+
+
+#: ``actuator_id``: the joint name in the JointState messages, shared by the nodes.
+ACTUATOR_ID_SPEC = ChoiceSpec(0, 0, 'joint name of the monitored actuator in JointState.name')
+DEFAULT_ACTUATOR_ID = 'actuator'
 
 #: Exit code of a node whose parameters are invalid at start-up.
 EXIT_BAD_PARAMETER = 2
@@ -60,18 +75,34 @@ def sec_to_stamp(seconds: float) -> Time:
     return ns_to_stamp(sec_to_ns(seconds))
 
 
+#: A stamp this far before the last one means the source restarted (a bag replayed again).
+RESTART_JUMP_NS = NS_PER_S
+
+
+def joint_state(stamp_ns: int, actuator_id: str, value: float) -> JointState:
+    """Return a contract JointState: ``name=[actuator_id]``, ``position=[value]``."""
+    msg = JointState()
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.name = [actuator_id]
+    msg.position = [float(value)]
+    return msg
+
+
+def joint_value(msg: JointState, actuator_id: str) -> float:
+    """Return the one position of a contract JointState, or raise ValueError saying why."""
+    if len(msg.position) != 1 or len(msg.name) != 1:
+        raise ValueError(f'{len(msg.name)} names and {len(msg.position)} positions'
+                         ' (expected one of each)')
+    if msg.name[0] != actuator_id:
+        raise ValueError(f'joint {msg.name[0]!r} is not {actuator_id!r}')
+    value = float(msg.position[0])
+    if not math.isfinite(value):
+        raise ValueError(f'position is {value}')
+    return value
+
+
 def _range_text(spec: ParameterSpec) -> str:
     return f'[{spec.minimum:g}, {spec.maximum:g}]'
-
-
-def _kind(default: Any) -> str:
-    if isinstance(default, bool):
-        return 'true or false'
-    if isinstance(default, int):
-        return 'an integer'
-    if isinstance(default, float):
-        return 'a floating-point number (write 1.0, not 1)'
-    return 'a string'
 
 
 def _descriptor(name: str, spec: ParameterSpec, default: Any) -> ParameterDescriptor:
@@ -92,24 +123,26 @@ def _descriptor(name: str, spec: ParameterSpec, default: Any) -> ParameterDescri
 
 
 def check_value(name: str, value: Any, spec: ParameterSpec, default: Any) -> Any:
-    """Return ``value`` checked against ``spec`` and the default's type.
+    """
+    Return ``value`` checked against ``spec`` and the default's type.
 
     Raises :class:`ParameterError` naming the parameter and its allowed range
     or choices.
     """
     if isinstance(default, bool):
         if not isinstance(value, bool):
-            raise ParameterError(f'{name} must be {_kind(default)}, got {value!r}')
+            raise ParameterError(f'{name} must be true or false, got {value!r}')
         return value
     if isinstance(default, str):
-        choices = getattr(spec, 'choices', None)
+        choices = getattr(spec, 'choices', ())
         if not isinstance(value, str) or (choices and value not in choices):
             allowed = f' (one of {", ".join(choices)})' if choices else ''
             raise ParameterError(f'{name} = {value!r} is not allowed{allowed}: {spec.description}')
         return value
     if isinstance(default, int):
         if isinstance(value, bool) or not isinstance(value, int):
-            raise ParameterError(f'{name} must be an integer in {_range_text(spec)}, got {value!r}')
+            raise ParameterError(
+                f'{name} must be an integer in {_range_text(spec)}, got {value!r}')
         check_range(name, value, spec)
         return value
     if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -121,7 +154,8 @@ def declare_parameters(node: Node, specs: Mapping[str, ParameterSpec],
                        defaults: Mapping[str, Any],
                        on_change: Callable[[dict[str, Any]], None] | None = None
                        ) -> dict[str, Any]:
-    """Declare one ROS parameter per spec and return the checked values.
+    """
+    Declare one ROS parameter per spec and return the checked values.
 
     The type of each parameter is that of its default (bool, int, float or
     str). An invalid value at start-up raises :class:`ParameterError` naming
@@ -133,16 +167,17 @@ def declare_parameters(node: Node, specs: Mapping[str, ParameterSpec],
     values: dict[str, Any] = {}
     for name, spec in specs.items():
         default = defaults[name]
-        try:
-            value = node.declare_parameter(name, default).value
-        except ParameterException:
-            raise ParameterError(
-                f'{name} must be {_kind(default)}, got another type'
-                f' ({spec.description})') from None
+        # Read the override with any type (so that 15 may stand for 15.0), check
+        # it, then declare the parameter for good with its type and range.
+        value = node.declare_parameter(
+            name, default, ParameterDescriptor(dynamic_typing=True)).value
+        if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)
         values[name] = check_value(name, value, spec, default)
+        node.undeclare_parameter(name)
         descriptor = _descriptor(name, spec, default)
         descriptor.read_only = on_change is None
-        node.set_descriptor(name, descriptor)
+        node.declare_parameter(name, values[name], descriptor, ignore_override=True)
 
     def validate(parameters: list[Parameter]) -> SetParametersResult:
         try:
@@ -180,7 +215,8 @@ class FinishingNode(Node):
 
 
 def run_node(node_class: Callable[[], Node], args: list[str] | None = None) -> int:
-    """Run a node until it finishes or is interrupted; return the exit code.
+    """
+    Run a node until it finishes or is interrupted; return the exit code.
 
     SIGINT and SIGTERM (both handled by rclpy) stop the node with code 0. A
     :class:`ParameterError` at start-up is logged on one line and gives
@@ -204,6 +240,10 @@ def run_node(node_class: Callable[[], Node], args: list[str] | None = None) -> i
         code = EXIT_BAD_PARAMETER
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        if rclpy.ok():
+            raise
+        # Shut down by a signal while the node was being made: a normal stop.
     finally:
         if node is not None:
             node.destroy_node()
