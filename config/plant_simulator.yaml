@@ -1,14 +1,14 @@
 # Plant simulator: the scenario flown (hydrofdi_ros/scenario.py) and how it is played.
 /**:  # any node name, so that -p name:=value on the command line wins
   ros__parameters:
-    manoeuvre: mixed          # steps | ramps | roll | calm | mixed
+    manoeuvre: roll           # steps | ramps | roll | calm | mixed
     load_form: hinge          # hinge | eq6
-    amplitude: 0.004          # m, rod command amplitude
+    amplitude: 0.006          # m, rod command amplitude
     trim: 0.0                 # m
     dynamic_pressure: 12000.0 # Pa
-    load_offset: 6000.0       # N, load at zero deflection
+    load_offset: 8000.0       # N, load at zero deflection
     load_exponent: 1.0        # alpha of eq. (6)
-    noise_std: 0.00005        # m, position sensor noise
+    noise_std: 0.00002        # m, position sensor noise
     quantisation: 0.000005    # m, position sensor step (0: none)
     sample_period: 0.1        # s
     fault_time: 22.0          # s, negative = no disconnection

@@ -33,6 +33,9 @@ from .aero_load import VELOCITY_SCALE, AeroLoad
 from .parameters import ActuatorParameters
 
 GAMMA = 1.0 + 1.0 / np.sqrt(2.0)
+#: Sub-steps between Jacobian updates (ROS2 is a W-method: second order for any
+#: Jacobian approximation; the Jacobian is refreshed at least every sample).
+JACOBIAN_EVERY = 5
 
 
 @dataclass(frozen=True)
@@ -100,26 +103,25 @@ class _Plant:
     def friction(self, v: np.ndarray) -> np.ndarray:
         return self.kd * v * np.abs(v) + self.bv * v + self.fc * np.tanh(v / VELOCITY_SCALE)
 
-    def rhs(self, z: np.ndarray, u: np.ndarray) -> np.ndarray:
+    def rhs(self, z: tuple[np.ndarray, ...], u: np.ndarray) -> tuple[np.ndarray, ...]:
         xs, dp, v, x = z
         a = self.a
         i = np.clip(a.position_gain * (u - x), -a.control_input_limit, a.control_input_limit)
         q, _ = self.flow(xs, dp)
         s = a.piston_area
-        return np.stack([
-            (i - xs) / self.p.servo_time_constant,
-            (s * q - s * v - self.p.leakage * dp) * self.inverse_capacity(x),
-            (s * dp - self.friction(v) - self.load_force(x, v)) / self.mass(),
-            v,
-        ])
+        return ((i - xs) / self.p.servo_time_constant,
+                (s * q - s * v - self.p.leakage * dp) * self.inverse_capacity(x),
+                (s * dp - self.friction(v) - self.load_force(x, v)) / self.mass(),
+                v)
 
-    def jacobian(self, z: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """Jacobian (batch, 4, 4), omitting the weak dependence of C_H on x."""
+    def jacobian(self, z: tuple[np.ndarray, ...], u: np.ndarray) -> dict[str, np.ndarray]:
+        """The non-zero Jacobian entries, omitting the weak dependence of C_H on x.
+
+        Order of the state: (x_s, ΔP, v, x); J[3][2] = 1.
+        """
         xs, dp, v, x = z
         a, p = self.a, self.p
         s = a.piston_area
-        n = xs.shape[0]
-        jac = np.zeros((n, 4, 4))
         unsat = np.abs(a.position_gain * (u - x)) < a.control_input_limit
         _, root = self.flow(xs, dp)
         c = self.inverse_capacity(x)
@@ -127,27 +129,46 @@ class _Plant:
         th = np.tanh(v / VELOCITY_SCALE)
         dfx, dfv = self.load.slopes(x, v)
         dfx, dfv = np.where(self.connected, dfx, 0.0), np.where(self.connected, dfv, 0.0)
-        jac[:, 0, 0] = -1.0 / p.servo_time_constant
-        jac[:, 0, 3] = np.where(unsat, -a.position_gain / p.servo_time_constant, 0.0)
-        jac[:, 1, 0] = s * self.kci * root * c
-        jac[:, 1, 1] = -(s * self.kci * np.abs(xs) / (2.0 * a.reference_pressure * root)
-                         + p.leakage) * c
-        jac[:, 1, 2] = -s * c
-        jac[:, 2, 1] = s / m
-        jac[:, 2, 2] = -(2.0 * self.kd * np.abs(v) + self.bv
-                         + self.fc * (1.0 - th * th) / VELOCITY_SCALE + dfv) / m
-        jac[:, 2, 3] = -dfx / m
-        jac[:, 3, 2] = 1.0
-        return jac
+        return {
+            '00': np.full(xs.shape, -1.0 / p.servo_time_constant),
+            '03': np.where(unsat, -a.position_gain / p.servo_time_constant, 0.0),
+            '10': s * self.kci * root * c,
+            '11': -(s * self.kci * np.abs(xs) / (2.0 * a.reference_pressure * root) + p.leakage) * c,
+            '12': -s * c,
+            '21': s / m,
+            '22': -(2.0 * self.kd * np.abs(v) + self.bv
+                    + self.fc * (1.0 - th * th) / VELOCITY_SCALE + dfv) / m,
+            '23': -dfx / m,
+        }
 
-    def initial_state(self, u0: np.ndarray) -> np.ndarray:
+
+    def initial_state(self, u0: np.ndarray) -> tuple[np.ndarray, ...]:
         """Rest at the first command, the pressure holding the load, the valve feeding the leak."""
         a = self.a
         x0 = np.asarray(u0, dtype=float) * np.ones_like(self.kci)
         dp0 = self.load_force(x0, np.zeros_like(x0)) / a.piston_area
         root = np.sqrt(np.maximum(a.supply_pressure - np.abs(dp0), 1.0) / a.reference_pressure)
         xs0 = self.p.leakage * dp0 / (a.piston_area * self.kci * root)
-        return np.stack([xs0, dp0, np.zeros_like(x0), x0 - xs0 / a.position_gain])
+        return (xs0, dp0, np.zeros_like(x0), x0 - xs0 / a.position_gain)
+
+
+class _LinearSolve:
+    """Solve (I - c J) k = r for the sparse Jacobian of :meth:`_Plant.jacobian` (per batch element)."""
+
+    def __init__(self, j: dict[str, np.ndarray], c: float) -> None:
+        self.c, self.j = c, j
+        self.w00 = 1.0 - c * j['00']
+        self.w11 = 1.0 - c * j['11']
+        self.b0 = c * c * j['03'] / self.w00
+        self.b1 = (c * j['10'] * self.b0 + c * j['12']) / self.w11
+        self.den = 1.0 - c * j['22'] - c * j['21'] * self.b1 - c * c * j['23']
+
+    def __call__(self, r: tuple[np.ndarray, ...]) -> tuple[np.ndarray, ...]:
+        c, j = self.c, self.j
+        a0 = (r[0] + c * j['03'] * r[3]) / self.w00
+        a1 = (r[1] + c * j['10'] * a0) / self.w11
+        k2 = (r[2] + c * j['21'] * a1 + c * j['23'] * r[3]) / self.den
+        return (a0 + self.b0 * k2, a1 + self.b1 * k2, k2, r[3] + c * k2)
 
 
 def simulate_plant(actuator: ActuatorParameters, plant: PlantParameters, load: AeroLoad,
@@ -165,7 +186,6 @@ def simulate_plant(actuator: ActuatorParameters, plant: PlantParameters, load: A
     sys = _Plant(actuator, plant, load, batch)
     n_sub = max(1, int(np.ceil(sample_period / max_step - 1e-9)))
     h = sample_period / n_sub
-    eye = np.eye(4)
     z = sys.initial_state(u[:, 0])
     t = np.arange(n) * sample_period
     x_out = np.empty((batch, n))
@@ -176,9 +196,12 @@ def simulate_plant(actuator: ActuatorParameters, plant: PlantParameters, load: A
         disc[:, k] = ~sys.connected
         uk = u[:, k]
         for j in range(n_sub):
-            sys.connected = t[k] + j * h < fault_time
-            w_inv = np.linalg.inv(eye - GAMMA * h * sys.jacobian(z, uk))
-            k1 = np.einsum('bij,jb->ib', w_inv, sys.rhs(z, uk))
-            k2 = np.einsum('bij,jb->ib', w_inv, sys.rhs(z + h * k1, uk) - 2.0 * k1)
-            z = z + 1.5 * h * k1 + 0.5 * h * k2
+            connected = t[k] + j * h < fault_time
+            if j % JACOBIAN_EVERY == 0 or np.any(connected != sys.connected):
+                sys.connected = connected
+                solve = _LinearSolve(sys.jacobian(z, uk), GAMMA * h)
+            k1 = solve(sys.rhs(z, uk))
+            f2 = sys.rhs(tuple(zi + h * ki for zi, ki in zip(z, k1)), uk)
+            k2 = solve(tuple(fi - 2.0 * ki for fi, ki in zip(f2, k1)))
+            z = tuple(zi + 1.5 * h * a1 + 0.5 * h * a2 for zi, a1, a2 in zip(z, k1, k2))
     return PlantRun(t=t, position=x_out, disconnected=disc)

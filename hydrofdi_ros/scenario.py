@@ -40,16 +40,20 @@ SCENARIO_PARAMETER_SPECS: dict[str, ParameterSpec] = {
 
 @dataclass(frozen=True)
 class Scenario:
-    """One simulated flight (SI units). ``fault_time`` < 0 means a nominal flight."""
+    """One simulated flight (SI units). ``fault_time`` < 0 means a nominal flight.
 
-    manoeuvre: str = 'mixed'
+    The defaults are a roll manoeuvre in cruise (12 kPa) with a detectable
+    load signature (SNR over 5 s about 10 at 0.1 s, 35 at 0.01 s).
+    """
+
+    manoeuvre: str = 'roll'
     load_form: str = 'hinge'
-    amplitude: float = 0.004
+    amplitude: float = 0.006
     trim: float = 0.0
     dynamic_pressure: float = 12e3
-    load_offset: float = 6e3
+    load_offset: float = 8e3
     load_exponent: float = 1.0
-    noise_std: float = 50e-6
+    noise_std: float = 20e-6
     quantisation: float = 5e-6
     sample_period: float = 0.1
     fault_time: float = 22.0

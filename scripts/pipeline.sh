@@ -2,25 +2,27 @@
 # Run one scenario through the pipeline: plant simulator, Fault Model and
 # detector as separate processes on simulated time; print a summary.
 #   scripts/pipeline.sh [--fault-time S] [--seed N] [--duration S] [--manoeuvre M]
-#                       [--time-scale X] [--preset P] [--namespace NS] [--record DIR]
-#                       [-- extra ROS args for the plant simulator]
-# --time-scale 0 (the default) runs as fast as possible. --record DIR also runs
-# the bag recorder (.venv/bin/recorder) when it is installed.
+#                       [--time-scale X] [--preset P] [--namespace NS]
+#                       [--record DIR | --no-record] [-- extra ROS args for the plant simulator]
+# --time-scale 0 (the default) runs as fast as possible. Every run is recorded
+# by the bag recorder into a new bag directory, runs/<date>-<time>-seed<N> by
+# default (--record DIR names it, --no-record skips it).
 set -euo pipefail
 source "$(dirname "$0")/env.sh"
-plant_args=() detector_args=() namespace='' record=''
+plant_args=() detector_args=() namespace='' record='' seed=0 no_record=0
 while [ $# -gt 0 ]; do
   case $1 in
     --fault-time) plant_args+=(-p "fault_time:=$2"); shift 2 ;;
-    --seed) plant_args+=(-p "seed:=$2"); shift 2 ;;
+    --seed) plant_args+=(-p "seed:=$2"); seed=$2; shift 2 ;;
     --duration) plant_args+=(-p "duration:=$2"); shift 2 ;;
     --manoeuvre) plant_args+=(-p "manoeuvre:=$2"); shift 2 ;;
     --time-scale) plant_args+=(-p "time_scale:=$2"); shift 2 ;;
     --preset) detector_args+=(-p "preset:=$2"); shift 2 ;;
     --namespace) namespace=$2; shift 2 ;;
     --record) record=$2; shift 2 ;;
+    --no-record) no_record=1; shift ;;
     --) shift; plant_args+=("$@"); break ;;
-    -h|--help) sed -n '2,9p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,10p' "$0"; exit 0 ;;
     *) echo "pipeline: unknown option $1" >&2; exit 2 ;;
   esac
 done
@@ -28,26 +30,33 @@ common=(-p use_sim_time:=true)
 if [ -n "$namespace" ]; then common+=(-r "__ns:=$namespace"); fi
 logs=$(mktemp -d)
 pids=()
+recorder_pid=''
+# Stop the nodes, the recorder last so that it keeps their final outputs.
 stop() { for pid in "${pids[@]}"; do kill -INT "$pid" 2>/dev/null || true; done
-         for pid in "${pids[@]}"; do wait "$pid" 2>/dev/null || true; done; }
+         for pid in "${pids[@]}"; do wait "$pid" 2>/dev/null || true; done
+         if [ -n "$recorder_pid" ]; then sleep 0.5; kill -INT "$recorder_pid" 2>/dev/null || true
+           wait "$recorder_pid" 2>/dev/null || true; fi; }
 trap stop EXIT
 run() { local name=$1; shift; bash "$root/scripts/run_node.sh" "$name" "${common[@]}" "$@" \
           > "$logs/$name.log" 2>&1 & pids+=($!); }
 
-if [ -n "$record" ]; then
-  if [ -x "$venv/bin/recorder" ]; then
-    "$venv/bin/recorder" --ros-args "${common[@]}" -p "output:=$record" \
-      > "$logs/recorder.log" 2>&1 & pids+=($!)
-  else
-    echo "pipeline: no recorder installed ($venv/bin/recorder); not recording" >&2
-  fi
+if [ "$no_record" = 0 ]; then
+  record=${record:-$root/runs/$(date +%Y%m%d-%H%M%S)-seed$seed}
+  mkdir -p "$(dirname "$record")"
+  "$venv/bin/recorder" --ros-args "${common[@]}" -p "output:=$record" \
+    > "$logs/recorder.log" 2>&1 & recorder_pid=$!
 fi
 run detector "${detector_args[@]}"
 run fault_model
 bash "$root/scripts/run_node.sh" plant_simulator "${common[@]}" -p time_scale:=0.0 \
   -p publish_clock:=true -p wait_for_pipeline:=true "${plant_args[@]}" \
   > "$logs/plant_simulator.log" 2>&1 || { cat "$logs/plant_simulator.log" >&2; exit 1; }
+sleep 0.5  # the last outputs in flight
 stop; trap - EXIT
 echo "pipeline summary (logs in $logs)"
 grep -ho 'plant_simulator\]: .*' "$logs/plant_simulator.log" | sed 's/^/  /'
-grep -ho 'detector\]: .*' "$logs/detector.log" | sed 's/^/  /'
+grep -ho 'detector[.a-z]*\]: .*' "$logs/detector.log" | sed 's/^/  /'
+if [ "$no_record" = 0 ]; then
+  grep -ho 'recorder[.a-z]*\]: .*' "$logs/recorder.log" | sed 's/^/  /'
+  echo "  bag: $record"
+fi

@@ -214,6 +214,11 @@ class FinishingNode(Node):
             self.done.set_result(exit_code)
 
 
+def log_at_exit(node: Node, message: str) -> None:
+    """Log ``message`` once the context may be shut down (no rosout publisher involved)."""
+    rclpy.logging.get_logger(f'{node.get_name()}.exit').info(message)
+
+
 def run_node(node_class: Callable[[], Node], args: list[str] | None = None) -> int:
     """
     Run a node until it finishes or is interrupted; return the exit code.

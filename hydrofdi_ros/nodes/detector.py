@@ -25,12 +25,12 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64
 
-from ..detector import DETECTOR_PARAMETER_SPECS, PRESETS, DetectorOutput, detector_defaults
-from ..detector import make_detector
+from ..detector import (DETECTOR_PARAMETER_SPECS, PRESETS, STATE_NAMES, DetectorOutput,
+                        detector_defaults, make_detector)
 from ..parameters import ACTUATOR_PARAMETER_SPECS, ActuatorParameters, ParameterSpec
 from .common import (ACTUATOR_ID_SPEC, DEFAULT_ACTUATOR_ID, LATCHED_QOS, NS_PER_S,
                      RESTART_JUMP_NS, SIGNAL_QOS, ChoiceSpec, declare_parameters, joint_value,
-                     run_node, stamp_to_ns)
+                     log_at_exit, run_node, stamp_to_ns)
 
 #: The three inputs, in the order of a paired sample (x, u, x_M).
 INPUTS = ('actuator/position', 'actuator/command', 'fault_model/position')
@@ -202,8 +202,8 @@ class DetectorNode(Node):
 
     def destroy_node(self) -> None:
         """Log what was done with the input, then destroy the node."""
-        self.get_logger().info('; '.join(f'{k.replace("_", " ")} {v}'
-                                         for k, v in vars(self._counters).items()))
+        log_at_exit(self, '; '.join(f'{k.replace("_", " ")} {v}'
+                                    for k, v in vars(self._counters).items()))
         super().destroy_node()
 
     # Diagnostics -------------------------------------------------------------
@@ -236,7 +236,7 @@ class DetectorNode(Node):
             'ΔE_S': f'{out.energy_difference:.6g}' if out else 'n/a',
             'r': f'{out.residual:.6g}' if out else 'n/a',
             'd': str(bool(out.fault)).lower() if out else 'n/a',
-            'detector state': out.state if out else 'waiting for input',
+            'detector state': STATE_NAMES[int(out.state)] if out else 'waiting for input',
             'samples': str(c.samples),
             'bad messages': str(c.bad),
             'duplicate stamps': str(c.duplicates),
