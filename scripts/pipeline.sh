@@ -4,7 +4,8 @@
 #   scripts/pipeline.sh [--fault-time S] [--seed N] [--duration S] [--manoeuvre M]
 #                       [--time-scale X] [--preset P] [--namespace NS]
 #                       [--record DIR | --no-record] [-- extra ROS args for the plant simulator]
-# --time-scale 0 (the default) runs as fast as possible. Every run is recorded
+# --time-scale 20 (the default) runs 20x faster than real time (0: as fast as
+# possible; the log times of a recorded bag then lag the stamps). Every run is recorded
 # by the bag recorder into a new bag directory, runs/<date>-<time>-seed<N> by
 # default (--record DIR names it, --no-record skips it).
 set -euo pipefail
@@ -48,7 +49,7 @@ if [ "$no_record" = 0 ]; then
 fi
 run detector "${detector_args[@]}"
 run fault_model
-bash "$root/scripts/run_node.sh" plant_simulator "${common[@]}" -p time_scale:=0.0 \
+bash "$root/scripts/run_node.sh" plant_simulator "${common[@]}" -p time_scale:=20.0 \
   -p publish_clock:=true -p wait_for_pipeline:=true "${plant_args[@]}" \
   > "$logs/plant_simulator.log" 2>&1 || { cat "$logs/plant_simulator.log" >&2; exit 1; }
 sleep 0.5  # the last outputs in flight

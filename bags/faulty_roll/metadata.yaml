@@ -3,20 +3,20 @@ rosbag2_bagfile_information:
   compression_mode: ''
   custom_data: null
   duration:
-    nanoseconds: 58900000000
+    nanoseconds: 59800000000
   files:
   - duration:
-      nanoseconds: 58900000000
-    message_count: 4211
+      nanoseconds: 59800000000
+    message_count: 4214
     path: faulty_roll_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1000000000
-  message_count: 4211
+      nanoseconds_since_epoch: 100000000
+  message_count: 4214
   relative_file_paths:
   - faulty_roll_0.mcap
   ros_distro: rosbags
   starting_time:
-    nanoseconds_since_epoch: 1000000000
+    nanoseconds_since_epoch: 100000000
   storage_identifier: mcap
   topics_with_message_count:
   - message_count: 600
@@ -180,7 +180,7 @@ rosbag2_bagfile_information:
       type: std_msgs/msg/Bool
       type_description_hash: 
         RIHS01_feb91e995ff9ebd09c0cb3d2aed18b11077585839fb5db80193b62d74528f6c9
-  - message_count: 9
+  - message_count: 12
     topic_metadata:
       name: /diagnostics
       offered_qos_profiles:
