@@ -1,4 +1,5 @@
-"""Throughput of read_flight on a 1-hour, 100 Hz flight, against a bare mcap read.
+"""
+Throughput of read_flight on a 1-hour, 100 Hz flight, against a bare mcap read.
 
     .venv/bin/python bench/bag_read.py [--duration S] [--runs N] [--keep DIR]
 

@@ -32,7 +32,7 @@ FLUSH_PERIOD = 0.25
 
 
 def assert_decoding_matches_rosbags(bag_path: Path) -> None:
-    """The numpy CDR decoding gives what rosbags' deserialiser gives, message by message."""
+    """Check that the numpy CDR decoding gives what rosbags gives, message by message."""
     with open_bag(bag_path) as bag:
         raw = bag.messages(list(bag.topics))
     for topic in raw.values():
@@ -147,7 +147,7 @@ def test_sigkill_loses_at_most_the_open_chunk(tmp_path: Path) -> None:
 
 
 def cut_bag(path: Path) -> Path:
-    """A 1000-sample bag with small chunks whose only file is cut in half."""
+    """Write a 1000-sample bag with small chunks whose only file is cut in half."""
     with SplitWriter(path, chunk_bytes=4096) as writer:
         pos = writer.add_connection('/actuator/position', JOINT_STATE, typestore=TYPESTORE)
         cmd = writer.add_connection('/actuator/command', JOINT_STATE, typestore=TYPESTORE)
@@ -240,7 +240,7 @@ def test_bag_of_another_tool(tmp_path: Path) -> None:
 
 @pytest.fixture
 def listener():
-    """An rclpy node in this process collecting (stamp ns, position) per topic."""
+    """Make an rclpy node in this process collecting (stamp ns, position) per topic."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rosgraph_msgs.msg import Clock

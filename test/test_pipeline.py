@@ -21,6 +21,7 @@ def run_pipeline(start_node, probe, fault_time: float, seed: int = 3) -> tuple[s
                               lambda m: energy.append(m.data), SIGNAL_QOS)
     sim = ('-p', 'use_sim_time:=true')
     detector = start_node('detector', *sim)
+    assert spin_until(probe, lambda: probe.count_publishers('detector/energy_difference') >= 1, 30)
     fault_model = start_node('fault_model', *sim)
     plant = start_node('plant_simulator', *sim, '-p', 'time_scale:=0.0',
                        '-p', 'publish_clock:=true', '-p', 'wait_for_pipeline:=true',

@@ -1,4 +1,5 @@
-"""Publish synthetic INTERFACE.md traffic with real rclpy (run as a child process).
+"""
+Publish synthetic INTERFACE.md traffic with real rclpy (run as a child process).
 
     python test/traffic.py NAMESPACE SAMPLES RATE [FAULT_AT [clock]]
 

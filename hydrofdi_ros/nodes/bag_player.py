@@ -1,4 +1,5 @@
-"""Bag player: a bag's messages, raw, on their recorded topics with the recorded timing.
+"""
+Bag player: a bag's messages, raw, on their recorded topics with the recorded timing.
 
     ros2 run hydrofdi_ros bag_player --ros-args -p bag:=runs/flight1 -p rate:=2.0
 

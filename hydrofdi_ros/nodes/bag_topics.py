@@ -16,7 +16,7 @@ LATCHED = {'detector/fault', 'plant/disconnected'}
 
 
 def message_class(msgtype: str) -> Any:
-    """The rclpy message class of ``pkg/msg/Type``; ImportError/AttributeError if unknown."""
+    """Return the rclpy message class of ``pkg/msg/Type`` (ImportError if unknown)."""
     package, _, name = msgtype.split('/')
     return getattr(importlib.import_module(f'{package}.msg'), name)
 

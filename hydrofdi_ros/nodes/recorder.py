@@ -1,4 +1,5 @@
-"""Recorder: the contract topics, as received (raw CDR), to a rosbag2/MCAP directory.
+"""
+Recorder: the contract topics, as received (raw CDR), to a rosbag2/MCAP directory.
 
     ros2 run hydrofdi_ros recorder --ros-args -r __ns:=/left_aileron -p output:=runs/flight1
 
@@ -54,7 +55,7 @@ DEFAULTS = {'output': '', 'split_duration': 60.0, 'flush_period': 0.25, 'wait_ti
 
 
 def rosbags_qos(profile: QoSProfile) -> Qos:
-    """A rclpy QoS profile in rosbags' form (for ``offered_qos_profiles``)."""
+    """Convert a rclpy QoS profile to rosbags. form (for ``offered_qos_profiles``)."""
     zero = QosTime(0, 0)
     return Qos(QosHistory(profile.history.value), profile.depth,
                QosReliability(profile.reliability.value), QosDurability(profile.durability.value),
