@@ -7,7 +7,8 @@ Parameters: ``bag`` (directory; an incomplete bag of a killed recorder is
 played from what :mod:`hydrofdi_ros.bag_storage` recovers), ``rate`` (factor
 on the recorded log-time spacing; 0 = as fast as possible), ``publish_clock``
 (publish ``/clock`` from the log times, instead of any recorded ``/clock``),
-``namespace`` (move the contract topics of the bag's one namespace there;
+``topics`` (the recorded topics to play, by relative or full name; all by
+default), ``namespace`` (move the contract topics of the bag's one namespace there;
 empty: as recorded), ``wait_timeout`` (s to wait for every topic to have a
 subscriber) and ``start_delay`` (s more before the first message).
 
@@ -59,6 +60,9 @@ class BagPlayer(FinishingNode):
     def __init__(self) -> None:
         super().__init__(self.node_name)
         self.params = declare_parameters(self, SPECS, DEFAULTS)
+        # Which recorded topics to play, by relative name ('actuator/position') or
+        # full name ('/clock'); [''] (the default) plays them all.
+        self.topics = {t for t in self.declare_parameter('topics', ['']).value if t}
         if not self.params['bag']:
             raise ParameterError('bag must name a bag directory (-p bag:=DIR)')
         try:
@@ -87,6 +91,9 @@ class BagPlayer(FinishingNode):
         publishers, stamps, index, data = [], [], [], []
         for name, topic in raw.items():
             parts = split_topic(name)
+            if self.topics and name not in self.topics and (parts is None
+                                                            or parts[1] not in self.topics):
+                continue
             out = name if parts is None or not target else (
                 f'{normalise_namespace(target)}/{parts[1]}')
             try:

@@ -1,0 +1,38 @@
+"""A recorded flight replayed by bag_player into the live Fault Model and detector."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from std_msgs.msg import Bool
+
+from hydrofdi_ros.bag_reader import read_flight
+from hydrofdi_ros.nodes.common import SIGNAL_QOS
+
+from conftest import spin_until
+
+BAG = Path(__file__).resolve().parents[1] / 'bags' / 'faulty_roll'
+
+
+def test_replayed_bag_gives_the_recorded_decisions(start_node, probe):
+    recorded = read_flight(BAG)
+    assert recorded.online_fault is not None and recorded.online_fault.any()
+    flags: list[bool] = []
+    probe.create_subscription(Bool, '/replay/detector/fault',
+                              lambda m: flags.append(m.data), SIGNAL_QOS)
+    ns = ('-r', '__ns:=/replay', '-p', 'use_sim_time:=true')
+    detector = start_node('detector', *ns)
+    fault_model = start_node('fault_model', *ns)
+    assert spin_until(probe, lambda: probe.count_publishers('/replay/detector/fault') >= 1
+                      and probe.count_subscribers('/replay/actuator/command') >= 2, 30)
+    player = start_node('bag_player', '-p', f'bag:={BAG}', '-p', 'namespace:=/replay',
+                        '-p', 'topics:=[actuator/position,actuator/command]',
+                        '-p', 'publish_clock:=true', '-p', 'rate:=0.0', params_files=())
+    assert player.wait(120) == 0, player.output()
+    assert spin_until(probe, lambda: len(flags) >= len(recorded.online_fault), 30), \
+        f'{len(flags)} of {len(recorded.online_fault)} decisions; {detector.output()}'
+    assert fault_model.stop() == 0
+    assert detector.stop() == 0
+    replayed = np.array(flags[:len(recorded.online_fault)])
+    assert np.array_equal(replayed, recorded.online_fault), (
+        f'first difference at sample {np.argmax(replayed != recorded.online_fault)}')
