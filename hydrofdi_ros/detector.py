@@ -1,0 +1,247 @@
+"""The streaming disconnection detector: one object for the nodes and the offline tools.
+
+:class:`StreamingDetector` takes one paired sample (stamp t, measured
+position x, command u, Fault Model position x_M) at a time, any batch shape,
+with O(1) work per sample. Around a pluggable decision statistic it does what
+every method shares:
+
+* the steady-state gate of Remark 1: the actuator is *in motion* while the
+  Fault Model's speed |dx_M/dt| (from the command and the model, never from
+  the measurement or a ground truth) exceeded ``motion_threshold`` within the
+  last ``motion_hold`` seconds; no decision is taken otherwise, and the
+  statistic is told when motion restarts (the paper's statistic resets its
+  integrators then);
+* confirmation: the statistic's raw alarm must hold for ``confirmation_time``
+  of consecutive active samples before the flag d (eq. 28) rises;
+* latching: a disconnection is permanent, so the confirmed flag stays up
+  until :meth:`StreamingDetector.reset`.
+
+Statistics (``preset``): ``paper`` (eqs. 26-27, :mod:`.paper_statistic`),
+``tuned`` (:mod:`.tuned_statistic`, the default everywhere) and ``residual``
+(the classical eq. 19, :mod:`.residual_baseline`). A statistic is any object
+with ``update(x, u, x_m, restart) -> StatisticOutput`` built by a factory
+``(actuator, config, sample_period)``; register new ones in
+:data:`STATISTICS`.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields, replace
+from typing import Any, Callable, Mapping, NamedTuple
+
+import numpy as np
+
+from .paper_statistic import PaperStatistic
+from .parameters import ActuatorParameters, ParameterError, ParameterSpec, check_range
+from .residual_baseline import ResidualStatistic
+from .statistic import DecisionStatistic
+from .tuned_statistic import TunedStatistic
+
+STATE_NAMES = ('warming_up', 'idle', 'monitoring', 'fault')
+WARMING_UP, IDLE, MONITORING, FAULT = range(4)
+
+
+@dataclass(frozen=True)
+class DetectorConfig:
+    """Detector parameters (ROS parameter names). A threshold of 0 means unset (see
+    :func:`resolve_threshold`)."""
+
+    preset: str = 'tuned'
+    sample_period: float = 0.0
+    threshold: float = 0.0
+    tuned_threshold: float = 0.0
+    paper_threshold: float = 0.0
+    residual_threshold: float = 0.0
+    confirmation_time: float = 0.3
+    motion_threshold: float = 2e-4
+    motion_hold: float = 2.0
+    prefilter_order: int = 50
+    window: float = 2.0
+    noise_std: float = 0.0
+    noise_memory: float = 10.0
+    reference_delay: float = 8.0
+    reference_memory: float = 60.0
+    load_significance: float = 30.0
+
+    def __post_init__(self) -> None:
+        if self.preset not in STATISTICS:
+            raise ParameterError(f'preset = {self.preset!r} is not one of {", ".join(PRESETS)}')
+        for name, spec in DETECTOR_PARAMETER_SPECS.items():
+            value = getattr(self, name)
+            value = check_range(name, value, spec)
+            object.__setattr__(self, name, int(value) if name == 'prefilter_order' else value)
+
+    def to_mapping(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any]) -> 'DetectorConfig':
+        """Build from a mapping (unknown keys ignored); preset defaults fill the rest."""
+        names = {f.name for f in fields(cls)}
+        given = {k: v for k, v in values.items() if k in names}
+        preset = given.get('preset', cls.preset)
+        return cls(**{**detector_defaults(preset), **given})
+
+
+DETECTOR_PARAMETER_SPECS: dict[str, ParameterSpec] = {
+    'sample_period': ParameterSpec(0.0, 10.0, 'sample period, s (0: from the stamps)'),
+    'threshold': ParameterSpec(0.0, 1e12, 'decision threshold of the active preset (0: the'
+                               ' preset\'s own threshold below)'),
+    'tuned_threshold': ParameterSpec(0.0, 1e12, 'CUSUM level h of the tuned preset (0: built-in'
+                                     ' calibration)'),
+    'paper_threshold': ParameterSpec(0.0, 1e12, 'th of eq. (28) for the paper preset, J^2 (0:'
+                                     ' built-in Remark 2 calibration)'),
+    'residual_threshold': ParameterSpec(0.0, 1e12, 'th of the classical residual, m (0:'
+                                        ' built-in calibration)'),
+    'confirmation_time': ParameterSpec(0.0, 60.0, 'time the raw alarm must hold, s'),
+    'motion_threshold': ParameterSpec(0.0, 1.0, 'Fault Model speed that counts as motion, m/s'),
+    'motion_hold': ParameterSpec(0.0, 600.0, 'time motion keeps the detector active, s'),
+    'prefilter_order': ParameterSpec(0, 10000, 'order of the moving-average FIR prefilter'),
+    'window': ParameterSpec(1e-3, 600.0, 'window T of eqs. (26)-(27), s'),
+    'noise_std': ParameterSpec(0.0, 1.0, 'sensor noise std, m (0: estimated online)'),
+    'noise_memory': ParameterSpec(0.1, 1e5, 'memory of the online noise estimate, s'),
+    'reference_delay': ParameterSpec(0.0, 600.0, 'age of the data the load reference is made of, s'),
+    'reference_memory': ParameterSpec(1.0, 1e5, 'memory of the load reference, s'),
+    'load_significance': ParameterSpec(0.0, 1e9, 'chi-square the load reference needs to be used'),
+}
+
+#: Preset defaults (the paper's filter and window for ``paper`` and ``residual``).
+PRESET_DEFAULTS: dict[str, dict[str, Any]] = {
+    'paper': {'prefilter_order': 50, 'window': 2.0},
+    'residual': {'prefilter_order': 50},
+    'tuned': {},
+}
+#: Calibrated thresholds per preset and sample period (s), from
+#: `hydrofdi calibrate` on simulated nominal flights (docs/detector.md). An unset
+#: (0) threshold takes the entry of the nearest sample period.
+DEFAULT_THRESHOLDS: dict[str, dict[float, float]] = {
+    'paper': {0.1: 2.54e-6, 0.01: 1.98e-5},
+    'residual': {0.1: 2.64e-6, 0.01: 2.79e-6},
+    'tuned': {0.1: 19.7, 0.01: 22.0},
+}
+
+
+def default_threshold(preset: str, sample_period: float) -> float:
+    """The calibrated threshold of ``preset`` for the nearest tabulated sample period."""
+    table = DEFAULT_THRESHOLDS[preset]
+    nearest = min(table, key=lambda p: abs(math.log(p / sample_period)))
+    return table[nearest]
+
+
+def resolve_threshold(config: DetectorConfig, sample_period: float) -> float:
+    """``threshold`` if set (> 0), else ``<preset>_threshold`` if set, else the built-in default."""
+    for value in (config.threshold, getattr(config, f'{config.preset}_threshold')):
+        if value > 0.0:
+            return value
+    return default_threshold(config.preset, sample_period)
+
+
+def detector_defaults(preset: str = 'tuned') -> dict[str, Any]:
+    """Every detector parameter's default for ``preset``."""
+    if preset not in PRESET_DEFAULTS:
+        raise ParameterError(f'preset = {preset!r} is not one of {", ".join(PRESETS)}')
+    base = {f.name: f.default for f in fields(DetectorConfig)}
+    return {**base, **PRESET_DEFAULTS[preset], 'preset': preset}
+
+
+class DetectorOutput(NamedTuple):
+    """One sample's outputs (arrays of the batch shape)."""
+
+    energy_difference: np.ndarray
+    residual: np.ndarray
+    fault: np.ndarray
+    state: np.ndarray  #: index into STATE_NAMES
+
+
+class StreamingDetector:
+    """Gate + statistic + confirmation + latch, sample by sample (see module doc)."""
+
+    def __init__(self, actuator: ActuatorParameters, config: DetectorConfig | None = None) -> None:
+        self.actuator = actuator
+        self.config = config or DetectorConfig()
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget everything (a new flight, or the clock jumped backwards)."""
+        self._stat: DecisionStatistic | None = None
+        self._first: tuple | None = None
+        self._period = self.config.sample_period or None
+
+    @property
+    def sample_period(self) -> float | None:
+        return self._period
+
+    def _start(self, x: np.ndarray) -> None:
+        c, ts = self.config, self._period
+        c = replace(c, threshold=resolve_threshold(c, ts))
+        self.threshold = c.threshold
+        self._stat = STATISTICS[c.preset](self.actuator, c, ts)
+        shape = np.shape(x)
+        self._xm_prev: np.ndarray | None = None
+        self._since_motion = np.full(shape, np.inf)
+        self._active = np.zeros(shape, dtype=bool)
+        self._count = np.zeros(shape, dtype=int)
+        self._latched = np.zeros(shape, dtype=bool)
+        self._n_confirm = max(1, int(round(c.confirmation_time / ts)))
+
+    def update(self, t: float, x: Any, u: Any, x_m: Any) -> DetectorOutput:
+        """Take the paired sample of stamp ``t`` (s) and return the outputs at ``t``."""
+        x, u, x_m = (np.asarray(v, dtype=float) for v in (x, u, x_m))
+        if self._stat is None:
+            if self._period is None:
+                if self._first is None:
+                    self._first = (t, x, u, x_m)
+                    return self._idle_output(x)
+                self._period = t - self._first[0]
+                if not self._period > 0.0:
+                    raise ValueError('stamps must increase to derive the sample period')
+            self._start(x)
+            if self._first is not None:
+                self._step(*self._first[1:])
+                self._first = None
+        return self._step(x, u, x_m)
+
+    def _idle_output(self, x: np.ndarray) -> DetectorOutput:
+        zero = np.zeros(np.shape(x))
+        return DetectorOutput(zero, zero, np.zeros(np.shape(x), dtype=bool),
+                              np.full(np.shape(x), WARMING_UP))
+
+    def _step(self, x: np.ndarray, u: np.ndarray, x_m: np.ndarray) -> DetectorOutput:
+        c, ts = self.config, self._period
+        if self._xm_prev is not None:
+            moving = np.abs(x_m - self._xm_prev) > c.motion_threshold * ts
+            self._since_motion = np.where(moving, 0.0, self._since_motion + ts)
+        self._xm_prev = x_m
+        active = self._since_motion <= c.motion_hold
+        restart = active & ~self._active
+        self._active = active
+        out = self._stat.update(x, u, x_m, restart)
+        deciding = active & out.ready
+        self._count = np.where(deciding & out.alarm, self._count + 1, 0)
+        self._latched = self._latched | (self._count >= self._n_confirm)
+        state = np.where(self._latched, FAULT,
+                         np.where(~out.ready, WARMING_UP, np.where(active, MONITORING, IDLE)))
+        return DetectorOutput(out.energy_difference, out.residual, self._latched.copy(), state)
+
+
+def run_detector(detector: StreamingDetector, t: np.ndarray, x: np.ndarray, u: np.ndarray,
+                 x_m: np.ndarray) -> dict[str, np.ndarray]:
+    """Batch form: feed arrays (..., n) sample by sample; return the outputs stacked on the last axis."""
+    outs = [detector.update(float(t[k]), x[..., k], u[..., k], x_m[..., k]) for k in range(len(t))]
+    return {name: np.stack([o[i] for o in outs], axis=-1)
+            for i, name in enumerate(DetectorOutput._fields)}
+
+
+def make_detector(actuator: ActuatorParameters, preset: str = 'tuned',
+                  sample_period: float | None = None, **params: Any) -> StreamingDetector:
+    """A detector with ``preset``'s defaults, overridden by ``params`` (ROS parameter names)."""
+    values = {**detector_defaults(preset), **params, 'preset': preset}
+    if sample_period is not None:
+        values['sample_period'] = sample_period
+    return StreamingDetector(actuator, DetectorConfig.from_mapping(values))
+
+
+#: Decision statistics by preset name: factories ``(actuator, config, sample_period)``.
+STATISTICS: dict[str, Callable[..., DecisionStatistic]] = {
+    'tuned': TunedStatistic, 'paper': PaperStatistic, 'residual': ResidualStatistic}
+PRESETS = tuple(STATISTICS)
