@@ -62,28 +62,62 @@ def boolean(value: bool) -> bytes:
     return bytes(TYPESTORE.serialize_cdr(TYPESTORE.types[BOOL](data=value), BOOL))
 
 
+@dataclass(frozen=True)
+class BagSignals:
+    """Per-sample arrays to write, each message logged at its sample stamp."""
+
+    stamps_ns: np.ndarray
+    command: np.ndarray
+    position: np.ndarray
+    fault_model: np.ndarray | None = None
+    """x_M on ``fault_model/position`` (None: no such topic)."""
+    disconnected: np.ndarray | None = None
+    """Ground truth per sample; written on ``plant/disconnected`` once a second and when
+    it changes (None: no such topic)."""
+    online_fault: np.ndarray | None = None
+    """The online detector's flag per sample on ``detector/fault`` (None: no such topic)."""
+
+
+def write_bag(path: Path | str, signals: BagSignals, actuator: str = 'left_aileron',
+              namespaces: tuple[str, ...] = ('',)) -> Path:
+    """Write ``signals`` under each namespace (e.g. ``''`` or ``'/left_aileron'``)."""
+    path = Path(path)
+    s = signals
+    stamps = s.stamps_ns.tolist()
+    second = ((s.stamps_ns - s.stamps_ns[0]) // 10**9).tolist()
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        for ns in namespaces:
+            def conn(topic: str, msgtype: str, present: object = True):  # noqa: ANN202
+                return (None if present is None else
+                        writer.add_connection(f'{ns}/{topic}', msgtype, typestore=TYPESTORE))
+            position = conn('actuator/position', JOINT_STATE)
+            command = conn('actuator/command', JOINT_STATE)
+            model = conn('fault_model/position', JOINT_STATE, s.fault_model)
+            truth = conn('plant/disconnected', BOOL, s.disconnected)
+            fault = conn('detector/fault', BOOL, s.online_fault)
+            for k, stamp in enumerate(stamps):
+                writer.write(command, stamp, joint_state(stamp, actuator, s.command[k]))
+                writer.write(position, stamp, joint_state(stamp, actuator, s.position[k]))
+                if model is not None:
+                    writer.write(model, stamp, joint_state(stamp, actuator, s.fault_model[k]))
+                if truth is not None and (k == 0 or second[k] != second[k - 1]
+                                          or s.disconnected[k] != s.disconnected[k - 1]):
+                    writer.write(truth, stamp, boolean(bool(s.disconnected[k])))
+                if fault is not None:
+                    writer.write(fault, stamp, boolean(bool(s.online_fault[k])))
+    return path
+
+
 def write_synthetic_flight(path: Path | str, flight: SyntheticFlight = SyntheticFlight(),
                            namespaces: tuple[str, ...] = ('',)) -> Path:
     """Write ``flight`` under each namespace (e.g. ``''`` or ``'/left_aileron'``)."""
-    path = Path(path)
     stamps = flight.stamps_ns()
     u, x = flight.signals()
-    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
-        for ns in namespaces:
-            def conn(topic: str, msgtype: str):  # noqa: ANN202
-                return writer.add_connection(f'{ns}/{topic}', msgtype, typestore=TYPESTORE)
-            position = conn('actuator/position', JOINT_STATE)
-            command = conn('actuator/command', JOINT_STATE)
-            model = conn('fault_model/position', JOINT_STATE) if flight.fault_model else None
-            truth = conn('plant/disconnected', BOOL) if flight.ground_truth else None
-            fault_ns = (None if flight.ground_truth_time is None
-                        else flight.start_ns + int(flight.ground_truth_time * 1e9))
-            for k, stamp in enumerate(stamps.tolist()):
-                writer.write(command, stamp, joint_state(stamp, flight.actuator, u[k]))
-                writer.write(position, stamp, joint_state(stamp, flight.actuator, x[k]))
-                if model is not None:
-                    writer.write(model, stamp, joint_state(stamp, flight.actuator, u[k]))
-                if truth is not None and (k % int(flight.rate) == 0 or (
-                        fault_ns is not None and stamps[k - 1] < fault_ns <= stamp)):
-                    writer.write(truth, stamp, boolean(fault_ns is not None and stamp >= fault_ns))
-    return path
+    fault_ns = (None if flight.ground_truth_time is None
+                else flight.start_ns + int(flight.ground_truth_time * 1e9))
+    truth = None
+    if flight.ground_truth:
+        truth = np.zeros(len(stamps), bool) if fault_ns is None else stamps >= fault_ns
+    return write_bag(path, BagSignals(stamps, u, x, fault_model=u if flight.fault_model else None,
+                                      disconnected=truth),
+                     flight.actuator, namespaces)

@@ -1,0 +1,134 @@
+"""ROS 2 parameter files for the offline tools: read them as a node would, and write them.
+
+A parameter file maps node names to ``ros__parameters`` (``detector:``,
+``/left_aileron/detector:``, the ``/**`` wildcard, or nested namespace keys
+``left_aileron: detector: ros__parameters:``). The offline tools monitor one
+actuator and have no node name, so every ``ros__parameters`` block of the file
+applies, in file order (a later value wins). Nested mappings inside a block are
+parameter namespaces and flatten to dotted names, as ROS does.
+
+Of the flat parameters only the INTERFACE.md actuator parameters
+(:data:`ACTUATOR_PARAMETER_SPECS`), the detector parameters
+(:data:`DETECTOR_PARAMETER_SPECS`) and ``preset`` are used; any other key is
+ignored, as a node ignores parameters it does not declare. A bad value raises
+:class:`ParameterError` naming the file and the key.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterator, Mapping
+
+import yaml
+
+from .detector import DETECTOR_PARAMETER_SPECS, PRESETS, DetectorConfig, StreamingDetector
+from .detector import make_detector
+from .parameters import ACTUATOR_PARAMETER_SPECS, ActuatorParameters, ParameterError
+
+ROS_PARAMETERS = 'ros__parameters'
+WILDCARD = '/**'
+
+
+@dataclass(frozen=True)
+class ToolParameters:
+    """What an offline tool takes from a parameter file: actuator, preset, detector settings."""
+
+    actuator: ActuatorParameters = field(default_factory=ActuatorParameters)
+    preset: str = 'tuned'
+    detector: dict[str, Any] = field(default_factory=dict)
+    """The detector parameters the file sets (DETECTOR_PARAMETER_SPECS names), checked."""
+
+    def make_detector(self, sample_period: float | None = None) -> StreamingDetector:
+        """The streaming detector these parameters describe (as the detector node builds it)."""
+        return make_detector(self.actuator, self.preset, sample_period, **self.detector)
+
+    def with_preset(self, preset: str | None) -> 'ToolParameters':
+        """The same parameters with another preset (None: unchanged)."""
+        if preset is None:
+            return self
+        return ToolParameters.from_flat({**self.to_flat(), 'preset': preset})
+
+    def to_flat(self) -> dict[str, Any]:
+        """Flat ``{name: value}`` of everything set (actuator parameters in full)."""
+        return {**self.actuator.to_mapping(), 'preset': self.preset, **self.detector}
+
+    @classmethod
+    def from_flat(cls, values: Mapping[str, Any], source: str = 'parameters') -> 'ToolParameters':
+        """Check and split flat parameters; ``source`` prefixes error messages."""
+        try:
+            for name in (*ACTUATOR_PARAMETER_SPECS, *DETECTOR_PARAMETER_SPECS):
+                if isinstance(values.get(name), bool):
+                    raise ParameterError(f'{name} must be a number, got {values[name]!r}')
+            preset = values.get('preset', 'tuned')
+            if preset not in PRESETS:
+                raise ParameterError(f'preset = {preset!r} is not one of {", ".join(PRESETS)}')
+            detector = {k: v for k, v in values.items() if k in DETECTOR_PARAMETER_SPECS}
+            checked = DetectorConfig.from_mapping({**detector, 'preset': preset}).to_mapping()
+            return cls(actuator=ActuatorParameters.from_mapping(values), preset=preset,
+                       detector={k: checked[k] for k in detector})
+        except ParameterError as error:
+            raise ParameterError(f'{source}: {error}') from None
+
+
+def _blocks(tree: Any, where: str) -> Iterator[tuple[str, Mapping[str, Any]]]:
+    """Every ``ros__parameters`` mapping below ``tree`` with its node path, in file order."""
+    if not isinstance(tree, Mapping):
+        return
+    for key, value in tree.items():
+        path = f'{where}/{key}'.replace('//', '/')
+        if key == ROS_PARAMETERS:
+            if not isinstance(value, Mapping):
+                raise ParameterError(f'{where}: {ROS_PARAMETERS} must be a mapping')
+            yield where, value
+        else:
+            yield from _blocks(value, path)
+
+
+def _flatten(block: Mapping[str, Any], prefix: str = '') -> dict[str, Any]:
+    """Nested parameter namespaces to dotted names."""
+    flat: dict[str, Any] = {}
+    for key, value in block.items():
+        name = f'{prefix}{key}'
+        if isinstance(value, Mapping):
+            flat.update(_flatten(value, name + '.'))
+        else:
+            flat[name] = value
+    return flat
+
+
+def read_parameters(path: Path | str) -> dict[str, Any]:
+    """The flat parameters of every node entry of the file at ``path``, merged in file order."""
+    path = Path(path)
+    try:
+        tree = yaml.safe_load(path.read_text())
+    except OSError as error:
+        raise ParameterError(f'{path}: cannot read ({error.strerror})') from None
+    except yaml.YAMLError as error:
+        mark = getattr(error, 'problem_mark', None)
+        where = f' at line {mark.line + 1}' if mark else ''
+        raise ParameterError(f'{path}: not valid YAML{where}') from None
+    blocks = list(_blocks(tree, ''))
+    if not blocks:
+        raise ParameterError(f'{path}: no "<node name>: {ROS_PARAMETERS}:" entry'
+                             ' (not a ROS 2 parameter file)')
+    flat: dict[str, Any] = {}
+    for _, block in blocks:
+        flat.update(_flatten(block))
+    return flat
+
+
+def load_tool_parameters(path: Path | str | None) -> ToolParameters:
+    """:class:`ToolParameters` of the file at ``path`` (defaults when None)."""
+    if path is None:
+        return ToolParameters()
+    return ToolParameters.from_flat(read_parameters(path), source=str(path))
+
+
+def write_parameters(path: Path | str, values: Mapping[str, Any], comment: str = '') -> Path:
+    """Write ``values`` as a parameter file for any node (``/**: ros__parameters:``)."""
+    path = Path(path)
+    header = ''.join(f'# {line}\n' for line in comment.splitlines())
+    body = yaml.safe_dump({WILDCARD: {ROS_PARAMETERS: dict(values)}}, sort_keys=False,
+                          default_flow_style=False)
+    path.write_text(header + body)
+    return path
