@@ -1,9 +1,15 @@
 """The ``hydrofdi`` command: campaigns, plots, calibration and bag evaluation.
 
     hydrofdi campaign [--preset paper|tuned] [--grid paper|random --n N --seed S] [--json FILE]
-    hydrofdi plot (--scenario ... | BAG) --out FILE.png
-    hydrofdi calibrate ...
-    hydrofdi evaluate BAG [BAG ...] [--params FILE] [--json FILE]
+                      [--png FILE]
+    hydrofdi evaluate BAG [BAG ...] [--params FILE] [--json FILE] [--namespace NS] [--preset P]
+    hydrofdi calibrate NOMINAL_BAG [...] [--params FILE] [--namespace NS] --out FILE
+    hydrofdi plot (BAG | --scenario [--seed S --fault-time T ...]) [--params FILE] [--preset P]
+                  --out FILE.png
+
+Errors in the input (a bag, a parameter) are one line ``hydrofdi: <message>``
+on stderr and exit code 2; ``evaluate`` over several bags reports a bad one,
+evaluates the others and exits with 1. See docs/offline.md.
 """
 from __future__ import annotations
 
@@ -12,13 +18,20 @@ import json
 import math
 import sys
 import time
+from dataclasses import fields
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
+from .bag_reader import BagError
 from .campaign import run_campaign, with_twins
+from .detector import PRESETS
 from .evaluation import markdown_table
 from .flight_conditions import paper_grid, random_scenarios
+from .offline import BagEvaluation, calibrate_bags, evaluate_bag, find_bags, summary
+from .params_file import load_tool_parameters, write_parameters
 from .parameters import ActuatorParameters, ParameterError
+from .plots import detectability_map, plot_bag, plot_scenario
+from .scenario import Scenario
 
 #: What a campaign preset means: the flights it runs (the detectors always run side by side).
 GRIDS = ('paper', 'random')
@@ -27,8 +40,8 @@ GRIDS = ('paper', 'random')
 class Progress:
     """A one-line progress bar on stderr (quiet when stderr is not a terminal and CI is set)."""
 
-    def __init__(self, label: str) -> None:
-        self.label, self.start = label, time.monotonic()
+    def __init__(self, label: str, unit: str = 'runs') -> None:
+        self.label, self.unit, self.start = label, unit, time.monotonic()
 
     def __call__(self, done: int, total: int) -> None:
         width = 30
@@ -36,7 +49,7 @@ class Progress:
         elapsed = time.monotonic() - self.start
         eta = elapsed / done * (total - done) if done else 0.0
         sys.stderr.write(f'\r{self.label} [{"#" * filled}{"." * (width - filled)}] '
-                         f'{done}/{total} runs, {elapsed:.0f} s elapsed, ~{eta:.0f} s left ')
+                         f'{done}/{total} {self.unit}, {elapsed:.0f} s elapsed, ~{eta:.0f} s left ')
         if done >= total:
             sys.stderr.write('\n')
         sys.stderr.flush()
@@ -73,7 +86,139 @@ def _campaign(args: argparse.Namespace) -> int:
             {'grid': args.grid, 'preset': args.preset, 'methods': summary, **summary,
              'runs': result.runs()}), indent=1))
         print(f'\nwrote {args.json}')
+    if args.png:
+        detectability_map(args.png, {p: summary[p] for p in presets},
+                          f'Detectability map: {args.grid} grid, {len(scenarios)} runs')
+        print(f'wrote {args.png}')
     return 0
+
+
+#: A bag this long (paired samples) shows its own progress bar.
+LARGE_BAG = 100_000
+
+
+def _large_bag_progress(label: str) -> Callable[[int, int], None]:
+    """A progress callback that draws only for a large bag."""
+    bar = Progress(label, unit='samples')
+
+    def report(done: int, total: int) -> None:
+        if total >= LARGE_BAG:
+            bar(done, total)
+    return report
+
+
+def _outcome(record: dict[str, Any]) -> str:
+    flagged = record['first_alarm_time'] is not None
+    if record['faulty'] is None:
+        return 'flagged' if flagged else 'not flagged'
+    if record['false_alarm']:
+        return 'FALSE ALARM'
+    if record['faulty']:
+        return 'detected' if record['detected'] else 'MISSED'
+    return 'no alarm'
+
+
+def _fmt(value: float | None, digits: int = 2) -> str:
+    return '-' if value is None else f'{value:.{digits}f}'
+
+
+def bag_table(records: Sequence[dict[str, Any]]) -> str:
+    """Markdown table of per-bag evaluation records."""
+    lines = ['| bag | samples | Ts (s) | fault (truth, s) | first flag (s) | outcome | t_d (s) |'
+             ' online agreement |', '|---|---|---|---|---|---|---|---|']
+    for r in records:
+        truth = ('no truth' if r['faulty'] is None else _fmt(r['fault_time']) if r['faulty']
+                 else 'nominal')
+        online = r['online_agreement']
+        agree = '-' if online is None else (
+            f"{100 * online['fraction']:.2f} % of {online['compared']}"
+            + (f" (first differs at {online['first_disagreement_time']:.2f} s)"
+               if online['first_disagreement_time'] is not None else ''))
+        period = '-' if r['sample_period'] is None else f"{r['sample_period']:g}"
+        lines.append(f"| {r['bag']} | {r['samples']} | {period} | {truth} |"
+                     f" {_fmt(r['first_alarm_time'])} | {_outcome(r)} |"
+                     f" {_fmt(r['detection_time'])} | {agree} |")
+    return '\n'.join(lines)
+
+
+def _error(message: object) -> None:
+    print(f'hydrofdi: {message}', file=sys.stderr)
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    params = load_tool_parameters(args.params).with_preset(args.preset)
+    bags = find_bags(args.bags)
+    overall = Progress('evaluate', unit='bags') if len(bags) > 1 else None
+    done: list[BagEvaluation] = []
+    failed: list[dict[str, str]] = []
+    for i, bag in enumerate(bags):
+        try:
+            done.append(evaluate_bag(bag, params, args.namespace, _large_bag_progress(bag.name)))
+        except (BagError, ParameterError) as exc:
+            _error(exc)
+            failed.append({'bag': bag.name, 'path': str(bag), 'error': str(exc)})
+        if overall:
+            overall(i + 1, len(bags))
+    records = [e.to_dict() for e in done]
+    total = summary(done, failed=len(failed))
+    if records:
+        print(f'# Offline evaluation: {len(records)} bag(s), preset {params.preset}\n')
+        print(bag_table(records))
+    if len(records) > 1:
+        print('\n## Over the bags with ground truth\n')
+        print(markdown_table([(f"{total['scored_bags']} bags", total)]))
+    for record in records:
+        for warning in record['warnings']:
+            _error(f'warning: {warning}')
+    if args.json:
+        Path(args.json).write_text(json.dumps(json_safe(
+            {'preset': params.preset, 'parameters': params.to_flat(), 'bags': records,
+             'failed': failed, 'summary': total}), indent=1))
+        print(f'\nwrote {args.json}')
+    if not records:
+        return 2
+    return 1 if failed else 0
+
+
+def _calibrate(args: argparse.Namespace) -> int:
+    params = load_tool_parameters(args.params)
+    bags = find_bags(args.bags)
+    values = calibrate_bags(bags, params, args.namespace,
+                            Progress('calibrate', unit='bags') if len(bags) > 1 else None)
+    write_parameters(args.out, values, comment=(
+        f'hydrofdi calibrate: thresholds from {len(bags)} nominal bag(s):\n'
+        + '\n'.join(f'  {b}' for b in bags)))
+    thresholds = ', '.join(f'{k} = {v:.6g}' for k, v in values.items() if k.endswith('threshold'))
+    print(f"sample_period = {values['sample_period']:g} s: {thresholds}")
+    print(f'wrote {args.out}')
+    return 0
+
+
+#: Scenario fields settable on the command line of ``plot --scenario``.
+SCENARIO_FIELDS = {f.name: f for f in fields(Scenario)}
+
+
+def _plot(args: argparse.Namespace) -> int:
+    params = load_tool_parameters(args.params).with_preset(args.preset)
+    if args.scenario == (args.bag is not None):
+        raise ParameterError('plot takes a BAG or --scenario (one of them)')
+    if args.scenario:
+        scenario = Scenario.from_mapping({name: getattr(args, name) for name in SCENARIO_FIELDS
+                                          if getattr(args, name) is not None})
+        plot_scenario(args.out, scenario, params)
+    else:
+        (bag,) = find_bags([args.bag])
+        plot_bag(args.out, evaluate_bag(bag, params, args.namespace, _large_bag_progress(bag.name)))
+    print(f'wrote {args.out}')
+    return 0
+
+
+def _add_bag_options(parser: argparse.ArgumentParser, preset: bool = True) -> None:
+    parser.add_argument('--params', help='ROS 2 parameter file (actuator and detector parameters)')
+    parser.add_argument('--namespace', help='the actuator namespace, in a bag that holds several')
+    if preset:
+        parser.add_argument('--preset', choices=PRESETS,
+                            help='detector preset (default: the file\'s, else tuned)')
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -87,7 +232,32 @@ def build_parser() -> argparse.ArgumentParser:
     camp.add_argument('--seed', type=int, default=0)
     camp.add_argument('--sample-period', type=float, default=0.1, help='of the paper grid, s')
     camp.add_argument('--json', help='write the results here')
+    camp.add_argument('--png', help='write the detectability map (PNG) here')
     camp.set_defaults(func=_campaign)
+
+    ev = sub.add_parser('evaluate', help='run the detector over recorded bags and score it')
+    ev.add_argument('bags', nargs='+', metavar='BAG', help='a bag directory or a folder of bags')
+    _add_bag_options(ev)
+    ev.add_argument('--json', help='write the results here')
+    ev.set_defaults(func=_evaluate)
+
+    cal = sub.add_parser('calibrate', help='thresholds from nominal bags, as a parameter file')
+    cal.add_argument('bags', nargs='+', metavar='NOMINAL_BAG',
+                     help='a nominal bag directory or a folder of them')
+    _add_bag_options(cal, preset=False)
+    cal.add_argument('--out', required=True, help='the parameter file to write')
+    cal.set_defaults(func=_calibrate)
+
+    plot = sub.add_parser('plot', help="the paper's Fig. 2 and Fig. 3 of a bag or a simulation")
+    plot.add_argument('bag', nargs='?', metavar='BAG', help='a bag directory')
+    plot.add_argument('--scenario', action='store_true',
+                      help='simulate a flight (and its nominal twin) instead')
+    _add_bag_options(plot)
+    plot.add_argument('--out', required=True, help='the PNG to write')
+    scen = plot.add_argument_group('scenario (with --scenario; defaults of scenario.py)')
+    for name, f in SCENARIO_FIELDS.items():
+        scen.add_argument('--' + name.replace('_', '-'), type=type(f.default), dest=name)
+    plot.set_defaults(func=_plot)
     return parser
 
 
@@ -95,8 +265,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except ParameterError as exc:
-        print(f'hydrofdi: {exc}', file=sys.stderr)
+    except (ParameterError, BagError) as exc:
+        _error(exc)
         return 2
 
 

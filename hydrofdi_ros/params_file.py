@@ -39,8 +39,12 @@ class ToolParameters:
     """The detector parameters the file sets (DETECTOR_PARAMETER_SPECS names), checked."""
 
     def make_detector(self, sample_period: float | None = None) -> StreamingDetector:
-        """The streaming detector these parameters describe (as the detector node builds it)."""
-        return make_detector(self.actuator, self.preset, sample_period, **self.detector)
+        """The streaming detector these parameters describe (as the detector node builds it).
+
+        ``sample_period``, when given, overrides the file's.
+        """
+        given = {} if sample_period is None else {'sample_period': sample_period}
+        return make_detector(self.actuator, self.preset, **{**self.detector, **given})
 
     def with_preset(self, preset: str | None) -> 'ToolParameters':
         """The same parameters with another preset (None: unchanged)."""

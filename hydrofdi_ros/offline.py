@@ -1,0 +1,238 @@
+"""Offline evaluation and calibration of the detector on recorded bags.
+
+A bag is replayed through the very objects the nodes run: the Fault Model
+(:class:`FaultModel`, driven by the command samples at their stamps) and the
+streaming detector (:func:`make_detector` with the parameter file's settings;
+its sample period comes from the stamps unless the file sets it). Scoring
+follows :mod:`.evaluation`: with ground truth (``plant/disconnected``), the
+fault time is the first true message; a flag before it, or in a bag whose
+truth never turns true, is a false alarm. Times are seconds on the bag clock
+from its first message.
+
+When the bag holds the online detector's ``detector/fault``, its messages are
+matched to the samples the node fed (position, command and Fault Model all
+present), one message per sample in log-time order, and compared with the
+offline decision.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Iterable, Sequence
+
+import numpy as np
+
+from .bag_reader import BagError, FlightRecord, read_flight
+from .calibration import Flight, calibrate_threshold
+from .detector import PRESETS, run_detector
+from .evaluation import RunScore, first_alarm, summarise
+from .fault_model import FaultModel
+from .params_file import ToolParameters
+
+#: Samples per detector call, so that a long bag reports progress.
+CHUNK = 20_000
+#: Relative difference of the file's sample period from the stamps' that is warned about.
+PERIOD_TOLERANCE = 0.01
+
+Progress = Callable[[int, int], None]
+
+
+def is_bag(path: Path) -> bool:
+    """A rosbag2 directory: ``metadata.yaml`` or MCAP files (a killed recorder's bag)."""
+    return path.is_dir() and ((path / 'metadata.yaml').exists() or any(path.glob('*.mcap')))
+
+
+def find_bags(paths: Iterable[Path | str]) -> list[Path]:
+    """Each path if it is a bag, else the bags directly inside it (sorted by name)."""
+    bags: list[Path] = []
+    for path in map(Path, paths):
+        if is_bag(path):
+            bags.append(path)
+            continue
+        if not path.is_dir():
+            raise BagError(f'{path}: no such bag directory')
+        inside = sorted(p for p in path.iterdir() if is_bag(p))
+        if not inside:
+            raise BagError(f'{path}: neither a bag nor a folder of bags')
+        bags.extend(inside)
+    return bags
+
+
+def fault_model_positions(flight: FlightRecord, params: ToolParameters) -> np.ndarray:
+    """x_M at each paired sample, from the commands at their stamps (as the node computes it)."""
+    model = FaultModel(params.actuator)
+    return np.array([model.update(u, t) for u, t in
+                     zip(flight.command.tolist(), flight.t.tolist())], dtype=float)
+
+
+@dataclass
+class FlightRun:
+    """The Fault Model and detector outputs of one flight, and the detector's settings."""
+
+    x_m: np.ndarray
+    outputs: dict[str, np.ndarray]
+    threshold: float | None
+    sample_period: float | None
+
+
+def run_flight(flight: FlightRecord, params: ToolParameters,
+               progress: Progress | None = None) -> FlightRun:
+    """Run the Fault Model and the streaming detector over ``flight``, sample by sample."""
+    x_m = fault_model_positions(flight, params)
+    detector = params.make_detector()
+    n = len(flight.t)
+    chunks = []
+    for start in range(0, n, CHUNK):
+        part = slice(start, start + CHUNK)
+        chunks.append(run_detector(detector, flight.t[part], flight.position[part],
+                                   flight.command[part], x_m[part]))
+        if progress:
+            progress(min(start + CHUNK, n), n)
+    outputs = {k: np.concatenate([c[k] for c in chunks]) for k in chunks[0]}
+    return FlightRun(x_m, outputs, getattr(detector, 'threshold', None), detector.sample_period)
+
+
+@dataclass
+class OnlineAgreement:
+    """The recorded online flags against the offline decisions of the same samples."""
+
+    compared: int
+    fraction: float
+    first_disagreement_time: float | None
+    messages: int
+    fed_samples: int
+
+    def to_dict(self) -> dict[str, Any]:
+        return dict(vars(self))
+
+
+def online_agreement(flight: FlightRecord, fault: np.ndarray) -> OnlineAgreement | None:
+    """Compare ``detector/fault`` (one message per fed sample, log order) with ``fault``."""
+    if flight.online_fault is None:
+        return None
+    fed = (np.arange(len(flight.t)) if flight.fault_model_position is None
+           else np.flatnonzero(np.isfinite(flight.fault_model_position)))
+    n = min(len(fed), len(flight.online_fault))
+    same = flight.online_fault[:n] == fault[fed[:n]]
+    differ = np.flatnonzero(~same)
+    return OnlineAgreement(
+        compared=n, fraction=float(same.mean()) if n else math.nan,
+        first_disagreement_time=float(flight.t[fed[differ[0]]]) if differ.size else None,
+        messages=len(flight.online_fault), fed_samples=len(fed))
+
+
+@dataclass
+class BagEvaluation:
+    """The offline outcome of one bag."""
+
+    path: Path
+    flight: FlightRecord
+    run: FlightRun
+    score: RunScore
+    preset: str
+    online: OnlineAgreement | None
+    warnings: list[str] = field(default_factory=list)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON record (INTERFACE of ``hydrofdi evaluate --json``)."""
+        s, f = self.score, self.flight
+        flagged = s.first_alarm_time is not None
+        known = s.faulty is not None
+        return {
+            'bag': self.path.name, 'path': str(self.path), 'namespace': f.namespace or '/',
+            'faulty': s.faulty, 'fault_time': s.fault_time,
+            'detected': s.detected if known else flagged,
+            'detection_time': s.detection_time, 'false_alarm': s.false_alarm if known else None,
+            'first_alarm_time': s.first_alarm_time,
+            'preset': self.preset, 'threshold': self.run.threshold,
+            'sample_period': self.run.sample_period, 'samples': len(f.t),
+            'duration': float(f.t[-1] - f.t[0]) if len(f.t) else 0.0,
+            'online_agreement': self.online.to_dict() if self.online else None,
+            'warnings': self.warnings,
+        }
+
+
+def _period_warnings(flight: FlightRecord, run: FlightRun) -> list[str]:
+    if len(flight.t) < 2 or run.sample_period is None:
+        return []
+    stamps = float(np.median(np.diff(flight.t)))
+    if abs(run.sample_period - stamps) <= PERIOD_TOLERANCE * stamps:
+        return []
+    return [f'{flight.name}: the parameter file sets sample_period = {run.sample_period:g} s'
+            f' but the stamps are {stamps:g} s apart']
+
+
+def score_flight(flight: FlightRecord, fault: np.ndarray) -> RunScore:
+    """Score the decisions against the bag's ground truth (faulty None without one)."""
+    faulty = flight.ground_truth_time is not None if flight.has_ground_truth else None
+    return RunScore(faulty=faulty, fault_time=flight.ground_truth_time,
+                    first_alarm_time=first_alarm(flight.t, fault))
+
+
+def evaluate_bag(path: Path | str, params: ToolParameters, namespace: str | None = None,
+                 progress: Progress | None = None) -> BagEvaluation:
+    """Read, replay and score one bag."""
+    path = Path(path)
+    flight = read_flight(path, namespace)
+    run = run_flight(flight, params, progress)
+    fault = run.outputs['fault']
+    return BagEvaluation(path=path, flight=flight, run=run, score=score_flight(flight, fault),
+                         preset=params.preset, online=online_agreement(flight, fault),
+                         warnings=flight.warnings + _period_warnings(flight, run))
+
+
+def summary(evaluations: Sequence[BagEvaluation], failed: int = 0) -> dict[str, Any]:
+    """The paper's table over the bags that have a ground truth, with bag counts."""
+    scored = [e.score for e in evaluations if e.score.faulty is not None]
+    return {**summarise(scored), 'bags': len(evaluations), 'scored_bags': len(scored),
+            'failed_bags': failed}
+
+
+# Calibration ------------------------------------------------------------------
+
+
+def sample_period_of(flight: FlightRecord) -> float:
+    """The median stamp spacing, to the nanosecond."""
+    if len(flight.t) < 2:
+        raise BagError(f'{flight.name}: fewer than two paired samples')
+    return round(float(np.median(np.diff(flight.t))), 9)
+
+
+def nominal_flight(path: Path | str, params: ToolParameters,
+                   namespace: str | None = None) -> tuple[FlightRecord, Flight]:
+    """Read a nominal bag as a calibration flight (t, x, u, x_M); refuse a faulty one."""
+    flight = read_flight(path, namespace)
+    if flight.ground_truth_time is not None:
+        raise BagError(f'{path}: the ground truth says the surface disconnects at'
+                       f' {flight.ground_truth_time:.3f} s; calibrate takes nominal flights only')
+    return flight, (flight.t, flight.position, flight.command,
+                    fault_model_positions(flight, params))
+
+
+def calibrate_bags(paths: Sequence[Path | str], params: ToolParameters,
+                   namespace: str | None = None,
+                   progress: Progress | None = None) -> dict[str, Any]:
+    """Thresholds of every preset from nominal bags, as a flat parameter mapping.
+
+    The result holds the actuator parameters, the detector parameters the
+    input set (except thresholds, which it replaces), ``<preset>_threshold``
+    for each preset and the common ``sample_period``.
+    """
+    flights, periods = [], {}
+    for i, path in enumerate(paths):
+        record, flight = nominal_flight(path, params, namespace)
+        flights.append(flight)
+        periods[record.name] = params.detector.get('sample_period') or sample_period_of(record)
+        if progress:
+            progress(i + 1, len(paths))
+    if len({round(p, 6) for p in periods.values()}) > 1:
+        listing = ', '.join(f'{name} {p:g} s' for name, p in periods.items())
+        raise BagError(f'the bags have different sample periods ({listing}); calibrate per'
+                       ' sample period')
+    period = next(iter(periods.values()))
+    kept = {k: v for k, v in params.detector.items() if not k.endswith('threshold')}
+    detector = {**kept, 'sample_period': period}
+    thresholds = {f'{preset}_threshold': float(calibrate_threshold(
+        flights, params.actuator, preset, detector)) for preset in PRESETS}
+    return {**params.actuator.to_mapping(), **detector, **thresholds}
