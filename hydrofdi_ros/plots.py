@@ -185,44 +185,45 @@ def plot_scenario(path: Path | str, scenario: Scenario, params: ToolParameters) 
 
 def detectability_map(path: Path | str, summary: Mapping[str, Mapping[str, Any]],
                       title: str = 'Detectability map') -> Path:
-    """Write detection rate, false alarms and detection times per SNR bin and method."""
+    """Write detection rate, false alarm rate and detection times per SNR bin and method."""
     methods = list(summary)
-    bins = [b['snr_bin'] for b in summary[methods[0]]['snr_bins']]
-    x = np.arange(len(bins))
+    first = summary[methods[0]]['snr_bins']
+    x = np.arange(len(first))
     width = 0.8 / len(methods)
     colours = dict(zip(methods, plt.rcParams['axes.prop_cycle'].by_key()['color']))
-    fig, (ax_rate, ax_time) = plt.subplots(2, 1, figsize=(10, 8), sharex=True)
+    fig, (ax_det, ax_fa, ax_time) = plt.subplots(3, 1, figsize=(11, 10), sharex=True)
 
-    def value(b: Mapping[str, Any], key: str) -> float:
-        return np.nan if b[key] is None else b[key]
+    def column(rows: Sequence[Mapping[str, Any]], key: str, scale: float = 1.0) -> list[float]:
+        return [np.nan if b[key] is None else scale * b[key] for b in rows]
 
     for i, m in enumerate(methods):
-        rows = summary[m]['snr_bins']
-        offset = x - 0.4 + width * (i + 0.5)
-        rate = [100 * value(b, 'detection_rate') for b in rows]
-        bars = ax_rate.bar(offset, rate, width, color=colours[m], label=f'{m}: detection')
-        ax_rate.bar(offset, [100 * value(b, 'false_alarm_rate') for b in rows], width * 0.5,
-                    color='black', alpha=0.6, label='false alarms' if i == 0 else None)
-        for bar, b in zip(bars, rows):
-            ax_rate.annotate(f"{b['faulty_runs']}", (bar.get_x() + bar.get_width() / 2, 1),
-                             ha='center', fontsize=7, color='white')
-        ax_time.plot(offset, [value(b, 'mean_detection_time') for b in rows], 'o',
-                     color=colours[m], label=f'{m}: mean')
-        ax_time.plot(offset, [value(b, 'max_detection_time') for b in rows], 'v',
-                     color=colours[m], mfc='none', label=f'{m}: max')
-    ax_rate.set_ylabel('rate (%)')
-    ax_rate.set_ylim(0, 105)
-    ax_rate.set_title('detection rate (bars; faulty runs per bin at the foot) and false alarm'
-                      ' rate (black)', loc='left', fontsize=10)
+        rows, offset = summary[m]['snr_bins'], x - 0.4 + width * (i + 0.5)
+        ax_det.bar(offset, column(rows, 'detection_rate', 100), width, color=colours[m], label=m)
+        ax_fa.bar(offset, column(rows, 'false_alarm_rate', 100), width, color=colours[m], label=m)
+        ax_time.plot(offset, column(rows, 'mean_detection_time'), 'o', color=colours[m],
+                     label=f'{m}: mean')
+        ax_time.plot(offset, column(rows, 'max_detection_time'), 'v', color=colours[m],
+                     mfc='none', label=f'{m}: max')
+    ax_det.set_ylabel('detection rate (%)')
+    ax_det.set_title('faulty runs detected after the disconnection, without a flag before',
+                     loc='left', fontsize=10)
+    ax_fa.set_ylabel('false alarm rate (%)')
+    ax_fa.set_title('runs with a flag before the disconnection or in a nominal flight',
+                    loc='left', fontsize=10)
+    for ax in (ax_det, ax_fa):
+        ax.set_ylim(0, 105)
     ax_time.axhline(REQUIREMENT, color='tab:red', ls='--', lw=1.0,
                     label=f'requirement {REQUIREMENT:g} s')
+    ax_time.set_ylim(bottom=0)
     ax_time.set_ylabel('detection time (s)')
-    ax_time.set_title('detection time after the disconnection', loc='left', fontsize=10)
-    ax_time.set_xticks(x, [f'SNR {b}' for b in bins])
+    ax_time.set_title('detection time after the disconnection (detected runs)', loc='left',
+                      fontsize=10)
+    ax_time.set_xticks(x, [f"SNR {b['snr_bin']}\n{b['faulty_runs']} faulty / {b['runs']} runs"
+                           for b in first])
     ax_time.set_xlabel('signature-to-noise ratio over 5 s')
-    for ax in (ax_rate, ax_time):
+    for ax in (ax_det, ax_fa, ax_time):
         ax.grid(alpha=0.3, axis='y')
-        ax.legend(fontsize=8, ncol=len(methods) + 1, loc='upper left')
+        ax.legend(fontsize=8, loc='upper left', bbox_to_anchor=(1.005, 1.0))
     fig.suptitle(title, fontsize=12)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
