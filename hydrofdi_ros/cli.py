@@ -49,7 +49,8 @@ class Progress:
         elapsed = time.monotonic() - self.start
         eta = elapsed / done * (total - done) if done else 0.0
         sys.stderr.write(f'\r{self.label} [{"#" * filled}{"." * (width - filled)}] '
-                         f'{done}/{total} {self.unit}, {elapsed:.0f} s elapsed, ~{eta:.0f} s left ')
+                         f'{done}/{total} {self.unit}, {elapsed:.0f} s elapsed,'
+                         f' ~{eta:.0f} s left ')
         if done >= total:
             sys.stderr.write('\n')
         sys.stderr.flush()
@@ -208,7 +209,8 @@ def _plot(args: argparse.Namespace) -> int:
         plot_scenario(args.out, scenario, params)
     else:
         (bag,) = find_bags([args.bag])
-        plot_bag(args.out, evaluate_bag(bag, params, args.namespace, _large_bag_progress(bag.name)))
+        evaluation = evaluate_bag(bag, params, args.namespace, _large_bag_progress(bag.name))
+        plot_bag(args.out, evaluation)
     print(f'wrote {args.out}')
     return 0
 

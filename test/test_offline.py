@@ -1,0 +1,237 @@
+"""Offline tools on real bags (simulated flights bagged with rosbags): evaluate, calibrate, plot."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rosbags.rosbag2 import StoragePlugin, Writer
+
+from hydrofdi_ros.campaign import run_campaign
+from hydrofdi_ros.cli import main
+from hydrofdi_ros.detector import make_detector, run_detector
+from hydrofdi_ros.fault_model import simulate_fault_model
+from hydrofdi_ros.offline import evaluate_bag
+from hydrofdi_ros.parameters import ActuatorParameters, ParameterError
+from hydrofdi_ros.params_file import ToolParameters, load_tool_parameters
+from hydrofdi_ros.plots import detectability_map
+from hydrofdi_ros.scenario import Scenario, simulate
+from hydrofdi_ros.synthetic_bag import JOINT_STATE, TYPESTORE, BagSignals, joint_state, write_bag
+
+ACTUATOR = ActuatorParameters()
+START_NS = 1_700_000_000_000_000_000
+#: A flight the default detector flags a few seconds after t_f, and its nominal twin.
+FAULTY = Scenario(sample_period=0.01, seed=1, fault_time=22.0, duration=60.0)
+NOMINAL = FAULTY.with_fault(-1.0)
+BAG_KEYS = {'bag', 'faulty', 'fault_time', 'detected', 'detection_time', 'false_alarm',
+            'first_alarm_time', 'online_agreement', 'warnings', 'sample_period', 'samples'}
+SUMMARY_KEYS = {'detection_rate', 'missed_detection_rate', 'false_alarm_rate',
+                'mean_detection_time', 'max_detection_time', 'bags'}
+
+
+def offline_reference(scenario: Scenario) -> tuple[np.ndarray, dict[str, np.ndarray], object]:
+    """x_M and the detector outputs of the simulated arrays (what the node would publish)."""
+    f = simulate(scenario, ACTUATOR)
+    x_m = simulate_fault_model(ACTUATOR, f.command, f.t)
+    return x_m, run_detector(make_detector(ACTUATOR), f.t, f.position, f.command, x_m), f
+
+
+def write_scenario_bag(path: Path, scenario: Scenario, truth: bool = True,
+                       online: bool = False, flip_online_at: int | None = None) -> Path:
+    """Bag a simulated flight; ``online`` adds x_M and the online flags as the nodes publish."""
+    x_m, out, f = offline_reference(scenario)
+    stamps = START_NS + np.round(f.t * 1e9).astype(np.int64)
+    flags = out['fault'].copy()
+    if flip_online_at is not None:
+        flags[flip_online_at] = ~flags[flip_online_at]
+    return write_bag(path, BagSignals(stamps, f.command, f.position,
+                                      fault_model=x_m if online else None,
+                                      disconnected=f.disconnected if truth else None,
+                                      online_fault=flags if online else None))
+
+
+@pytest.fixture(scope='module')
+def bags(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A folder with the faulty flight (with online outputs) and its nominal twin."""
+    folder = tmp_path_factory.mktemp('bags')
+    write_scenario_bag(folder / 'faulty', FAULTY, online=True)
+    write_scenario_bag(folder / 'nominal', NOMINAL)
+    return folder
+
+
+def run_cli(*args: str) -> int:
+    return main([str(a) for a in args])
+
+
+def test_evaluate_faulty_and_nominal(bags: Path, tmp_path: Path) -> None:
+    out = tmp_path / 'eval.json'
+    assert run_cli('evaluate', bags / 'faulty', bags / 'nominal', '--json', out) == 0
+    result = json.loads(out.read_text())
+    faulty, nominal = result['bags']
+    assert BAG_KEYS <= set(faulty) and SUMMARY_KEYS <= set(result['summary'])
+    assert faulty['bag'] == 'faulty' and faulty['faulty'] is True
+    assert faulty['fault_time'] == pytest.approx(22.0)
+    assert faulty['detected'] and not faulty['false_alarm']
+    assert faulty['detection_time'] == pytest.approx(
+        faulty['first_alarm_time'] - faulty['fault_time'])
+    assert 0.0 < faulty['detection_time'] < 10.0
+    assert faulty['sample_period'] == pytest.approx(0.01) and faulty['samples'] == 6000
+    assert nominal['faulty'] is False and not nominal['detected'] and not nominal['false_alarm']
+    assert nominal['first_alarm_time'] is None
+    summary = result['summary']
+    assert summary['bags'] == 2 and summary['detection_rate'] == 1.0
+    assert summary['missed_detection_rate'] == 0.0 and summary['false_alarm_rate'] == 0.0
+    assert summary['mean_detection_time'] == pytest.approx(faulty['detection_time'])
+
+
+def test_folder_of_bags_gives_the_summary(bags: Path, tmp_path: Path,
+                                          capsys: pytest.CaptureFixture) -> None:
+    out = tmp_path / 'eval.json'
+    assert run_cli('evaluate', bags, '--json', out) == 0
+    result = json.loads(out.read_text())
+    assert [b['bag'] for b in result['bags']] == ['faulty', 'nominal']
+    assert result['summary']['bags'] == 2 and result['summary']['false_alarm_rate'] == 0.0
+    printed = capsys.readouterr().out
+    assert '| faulty |' in printed and 'detection' in printed and '100.0 %' in printed
+
+
+def test_offline_decisions_equal_run_detector(bags: Path) -> None:
+    x_m, reference, _ = offline_reference(FAULTY)
+    evaluation = evaluate_bag(bags / 'faulty', ToolParameters())
+    np.testing.assert_allclose(evaluation.run.x_m, x_m, rtol=0, atol=1e-12)
+    for name in ('fault', 'state'):
+        np.testing.assert_array_equal(evaluation.run.outputs[name], reference[name])
+    np.testing.assert_allclose(evaluation.run.outputs['residual'], reference['residual'],
+                               rtol=1e-9, atol=1e-12)
+
+
+def test_online_agreement(bags: Path, tmp_path: Path) -> None:
+    agree = evaluate_bag(bags / 'faulty', ToolParameters()).online
+    assert agree.fraction == 1.0 and agree.compared == 6000
+    assert agree.first_disagreement_time is None
+    flipped = write_scenario_bag(tmp_path / 'flipped', FAULTY, online=True, flip_online_at=1234)
+    agree = evaluate_bag(flipped, ToolParameters()).online
+    assert agree.compared == 6000 and agree.fraction == pytest.approx(1 - 1 / 6000)
+    assert agree.first_disagreement_time == pytest.approx(12.34)
+
+
+def test_position_and_command_only_at_0_1_s(tmp_path: Path) -> None:
+    bag = write_scenario_bag(tmp_path / 'bare', Scenario(sample_period=0.1, duration=30.0),
+                             truth=False)
+    record = evaluate_bag(bag, ToolParameters()).to_dict()
+    assert record['sample_period'] == pytest.approx(0.1) and record['samples'] == 300
+    assert record['faulty'] is None and record['false_alarm'] is None
+    assert record['detection_time'] is None and record['online_agreement'] is None
+
+
+def position_only_bag(path: Path) -> Path:
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        conn = writer.add_connection('/actuator/position', JOINT_STATE, typestore=TYPESTORE)
+        for k in range(10):
+            stamp = START_NS + k * 10_000_000
+            writer.write(conn, stamp, joint_state(stamp, 'a', 0.0))
+    return path
+
+
+def test_missing_command_is_one_line_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    bag = position_only_bag(tmp_path / 'no_command')
+    assert run_cli('evaluate', bag) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith('hydrofdi: ') and 'actuator/command' in err[0]
+
+
+def test_a_bad_bag_among_several(bags: Path, tmp_path: Path,
+                                 capsys: pytest.CaptureFixture) -> None:
+    bad = position_only_bag(tmp_path / 'no_command')
+    out = tmp_path / 'eval.json'
+    assert run_cli('evaluate', bags / 'nominal', bad, '--json', out) == 1
+    result = json.loads(out.read_text())
+    assert [b['bag'] for b in result['bags']] == ['nominal']
+    assert result['failed'][0]['bag'] == 'no_command'
+    assert 'Traceback' not in capsys.readouterr().err
+
+
+PARAMS = """\
+/left_aileron:
+  detector:
+    ros__parameters:
+      piston_area: 0.003
+      staleness_timeout: 5.0   # a node option, not used offline
+      nested:
+        window: 9.0            # nested.window: not the detector's window
+/**:
+  ros__parameters:
+    preset: paper
+    flow_gain: 0.1
+    paper_threshold: 1.0e-5
+    prefilter_order: 20
+plant_simulator:
+  ros__parameters:
+    seed: 3
+"""
+
+
+def test_params_file(tmp_path: Path) -> None:
+    path = tmp_path / 'params.yaml'
+    path.write_text(PARAMS)
+    params = load_tool_parameters(path)
+    assert params.actuator.piston_area == 0.003 and params.actuator.flow_gain == 0.1
+    assert params.actuator.supply_pressure == ActuatorParameters().supply_pressure
+    assert params.preset == 'paper'
+    assert params.detector == {'paper_threshold': 1e-5, 'prefilter_order': 20}
+    detector = params.make_detector(sample_period=0.1)
+    assert detector.config.window == 2.0 and detector.config.prefilter_order == 20
+
+
+@pytest.mark.parametrize('text, named', [
+    ('/**:\n  ros__parameters:\n    piston_area: -1.0\n', 'piston_area'),
+    ('/**:\n  ros__parameters:\n    window: fast\n', 'window'),
+    ('/**:\n  ros__parameters:\n    motion_hold: true\n', 'motion_hold'),
+    ('/**:\n  ros__parameters:\n    preset: best\n', 'preset'),
+    ('piston_area: 0.003\n', 'ros__parameters'),
+])
+def test_params_file_bad_value_named(tmp_path: Path, text: str, named: str) -> None:
+    path = tmp_path / 'bad.yaml'
+    path.write_text(text)
+    with pytest.raises(ParameterError, match=named) as error:
+        load_tool_parameters(path)
+    assert str(path) in str(error.value)
+
+
+def test_calibrate_then_evaluate(bags: Path, tmp_path: Path) -> None:
+    cal = tmp_path / 'calibrated.yaml'
+    assert run_cli('calibrate', bags / 'nominal', '--out', cal) == 0
+    assert cal.read_text().lstrip('# \n').find('/**:') >= 0
+    params = load_tool_parameters(cal)
+    assert params.actuator == ActuatorParameters()
+    assert params.detector['sample_period'] == pytest.approx(0.01)
+    for preset in ('tuned', 'paper', 'residual'):
+        out = tmp_path / f'{preset}.json'
+        assert run_cli('evaluate', bags / 'faulty', '--params', cal, '--preset', preset,
+                       '--json', out) == 0
+        record = json.loads(out.read_text())['bags'][0]
+        assert record['threshold'] == pytest.approx(params.detector[f'{preset}_threshold'])
+
+
+def test_calibrate_refuses_a_faulty_bag(bags: Path, tmp_path: Path,
+                                        capsys: pytest.CaptureFixture) -> None:
+    assert run_cli('calibrate', bags, '--out', tmp_path / 'cal.yaml') == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and 'faulty' in err[0] and 'nominal flights' in err[0]
+    assert not (tmp_path / 'cal.yaml').exists()
+
+
+def is_png(path: Path) -> bool:
+    return path.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+
+
+def test_plots(bags: Path, tmp_path: Path) -> None:
+    assert run_cli('plot', bags / 'faulty', '--out', tmp_path / 'bag.png') == 0
+    assert run_cli('plot', '--scenario', '--duration', '30', '--fault-time', '12',
+                   '--preset', 'paper', '--out', tmp_path / 'scenario.png') == 0
+    scenarios = [Scenario(duration=30.0, fault_time=12.0), Scenario(duration=30.0, fault_time=-1)]
+    summary = run_campaign(scenarios, ACTUATOR).summary()
+    detectability_map(tmp_path / 'map.png', summary)
+    for name in ('bag.png', 'scenario.png', 'map.png'):
+        assert is_png(tmp_path / name)
