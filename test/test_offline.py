@@ -1,4 +1,4 @@
-"""Offline tools on real bags (simulated flights bagged with rosbags): evaluate, calibrate, plot."""
+"""Offline tools on real bags (simulated flights bagged with rosbags): evaluate, calibrate, plot"""
 from __future__ import annotations
 
 import json
