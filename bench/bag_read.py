@@ -45,6 +45,16 @@ def median_rate(function, bag: Path, messages: int, runs: int) -> float:
     return messages / statistics.median(times)
 
 
+def bench_bag(bag: Path, duration: float) -> tuple[SyntheticFlight, int]:
+    """Write the benchmark flight to ``bag`` unless it exists; return it and its message count."""
+    flight = SyntheticFlight(duration=duration, fault_model=False, ground_truth=False)
+    if not bag.exists():
+        start = time.perf_counter()
+        write_synthetic_flight(bag, flight)
+        print(f'wrote {bag} in {time.perf_counter() - start:.1f} s')
+    return flight, 2 * len(flight.stamps_ns())
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--duration', type=float, default=3600.0, help='flight length, s')
@@ -53,12 +63,7 @@ def main() -> None:
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         bag = args.keep or Path(tmp) / 'bench_flight'
-        flight = SyntheticFlight(duration=args.duration, fault_model=False, ground_truth=False)
-        if not bag.exists():
-            start = time.perf_counter()
-            write_synthetic_flight(bag, flight)
-            print(f'wrote {bag} in {time.perf_counter() - start:.1f} s')
-        messages = 2 * len(flight.stamps_ns())
+        flight, messages = bench_bag(bag, args.duration)
         ours = median_rate(read_flight, bag, messages, args.runs)
         base = median_rate(baseline, bag, messages, args.runs)
     print(f'{messages} messages ({args.duration:g} s at {flight.rate:g} Hz, 2 topics)')

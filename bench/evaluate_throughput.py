@@ -21,13 +21,12 @@ import tempfile
 import time
 from pathlib import Path
 
-from bag_read import baseline, median_rate
+from bag_read import baseline, bench_bag, median_rate
 
 from hydrofdi_ros.bag_reader import read_flight
 from hydrofdi_ros.detector import PRESETS, run_detector
 from hydrofdi_ros.offline import evaluate_bag, fault_model_positions
 from hydrofdi_ros.params_file import ToolParameters
-from hydrofdi_ros.synthetic_bag import SyntheticFlight, write_synthetic_flight
 
 
 def stages(bag: Path, params: ToolParameters) -> dict[str, float]:
@@ -53,12 +52,7 @@ def main() -> None:
     params = ToolParameters().with_preset(args.preset)
     with tempfile.TemporaryDirectory() as tmp:
         bag = args.keep or Path(tmp) / 'bench_flight'
-        flight = SyntheticFlight(duration=args.duration, fault_model=False, ground_truth=False)
-        if not bag.exists():
-            start = time.perf_counter()
-            write_synthetic_flight(bag, flight)
-            print(f'wrote {bag} in {time.perf_counter() - start:.1f} s')
-        messages = 2 * len(flight.stamps_ns())
+        flight, messages = bench_bag(bag, args.duration)
         ours = median_rate(lambda b: evaluate_bag(b, params), bag, messages, args.runs)
         base = median_rate(baseline, bag, messages, args.runs)
         split = stages(bag, params)
