@@ -100,6 +100,7 @@ class TunedStatistic:
         zeros = np.zeros(shape)
         self._prev: tuple | None = None
         self._s = np.zeros(shape + (N_REG - 1,))
+        self._one = np.ones(shape + (1,))
         self._v_prev = zeros
         self._d = [zeros, zeros]
         self._n_d2 = np.zeros(shape, dtype=int)
@@ -143,7 +144,7 @@ class TunedStatistic:
             self._v_prev = v
             self._s = decay[..., None] * self._s + gain[..., None] * forcing
         self._prev = (u, x_m)
-        return np.concatenate([self._s, np.ones(self._shape + (1,))], axis=-1)
+        return np.concatenate([self._s, self._one], axis=-1)
 
     def _noise(self, residual: np.ndarray) -> np.ndarray:
         """Sensor σ from the mean |second difference| of the fit residual (robust, online)."""
@@ -185,7 +186,8 @@ class TunedStatistic:
         self._usable = (chi2 > self.significance) & (dof > 0)
         shrink = np.clip(1.0 - N_LOAD / np.maximum(chi2, 1e-30), 0.0, 1.0)
         self._theta = theta * shrink[..., None]
-        self._cov_load = cov[..., :N_LOAD, :N_LOAD] * (self._sigma_eff ** 2)[..., None, None]
+        self._cov_load = np.nan_to_num(
+            cov[..., :N_LOAD, :N_LOAD] * (self._sigma_eff ** 2)[..., None, None])
         self._beta = beta
 
     def update(self, x: np.ndarray, u: np.ndarray, x_m: np.ndarray,
@@ -210,7 +212,7 @@ class TunedStatistic:
         phi_load = phi[..., :N_LOAD]
         load = np.einsum('...i,...i->...', phi_load, self._theta)
         load_sd = np.sqrt(np.maximum(np.einsum(
-            '...i,...ij,...j->...', phi_load, np.nan_to_num(self._cov_load), phi_load), 0.0))
+            '...i,...ij,...j->...', phi_load, self._cov_load, phi_load), 0.0))
         load = np.sign(load) * np.maximum(np.abs(load) - PREDICTION_SIGMAS * load_sd, 0.0)
         nuisance = fitted - np.einsum('...i,...i->...', phi_load, self._beta[..., :N_LOAD])
         mu0 = expected_energy(e_m, nuisance + load, sigma)
