@@ -1,0 +1,232 @@
+"""The streaming detector: batch = scalar, motion gate, confirmation, the three presets, calibration.
+
+One batch of simulated flights (0.1 s, 30 s, full plant) serves every test here.
+"""
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from hydrofdi_ros.calibration import REMARK2_MARGIN, TUNED_FLOOR, TUNED_MARGIN, calibrate_threshold
+from hydrofdi_ros.detector import (FAULT, IDLE, MONITORING, PRESETS, WARMING_UP, make_detector,
+                                   run_detector)
+from hydrofdi_ros.fault_model import simulate_fault_model
+from hydrofdi_ros.flight_conditions import random_scenarios
+from hydrofdi_ros.manoeuvres import command_profile
+from hydrofdi_ros.parameters import ActuatorParameters
+from hydrofdi_ros.scenario import Scenario, simulate_batch
+
+A = ActuatorParameters()
+TS, DUR, T_F = 0.1, 30.0, 15.0
+
+HIGH_SNR = [Scenario(manoeuvre='roll', amplitude=8e-3, dynamic_pressure=12e3, load_offset=13e3,
+                     noise_std=20e-6, fault_time=T_F, duration=DUR, sample_period=TS, seed=s)
+            for s in (1, 2)]
+#: Small steps, light load: the signature x - x_M stays far inside the noise band.
+SMALL = Scenario(manoeuvre='steps', amplitude=0.5e-3, dynamic_pressure=7e3, load_offset=3e3,
+                 noise_std=60e-6, fault_time=T_F, duration=DUR, sample_period=TS, seed=3)
+RESOLUTION = [Scenario(manoeuvre='resolution', amplitude=0.3e-3, dynamic_pressure=9e3,
+                       load_offset=0.0, noise_std=60e-6, fault_time=-1.0, duration=DUR,
+                       sample_period=TS, seed=100 + i) for i in range(2)]
+RANDOM_NOMINAL = [replace(s, fault_time=-1.0) for s in
+                  random_scenarios(4, seed=77, sample_periods=(TS,), duration=DUR)]
+SCENARIOS = ([s2 for s in HIGH_SNR + [SMALL] for s2 in (s, s.with_fault(-1.0))]
+             + RESOLUTION + RANDOM_NOMINAL)
+I_HIGH = [0, 2]          # faulty high-SNR runs; +1 their nominal twins
+I_SMALL = 4              # faulty small-signature run; 5 its twin
+I_RES = slice(6, 8)
+I_RANDOM = slice(8, 12)
+
+
+@pytest.fixture(scope='module')
+def flights():
+    f = simulate_batch(SCENARIOS, A)
+    return f, simulate_fault_model(A, f.command, f.t)
+
+
+def _first_flag(t, flag):
+    idx = np.flatnonzero(flag)
+    return float(t[idx[0]]) if idx.size else None
+
+
+@pytest.mark.parametrize('preset', PRESETS)
+def test_batch_equals_per_flight_scalar_streaming(flights, preset):
+    """run_detector over the batch == StreamingDetector.update per flight with Python floats."""
+    f, xm = flights
+    batch = run_detector(make_detector(A, preset, sample_period=TS), f.t, f.position, f.command, xm)
+    flagged = 0
+    for j in range(len(SCENARIOS)):
+        det = make_detector(A, preset, sample_period=TS)
+        outs = [det.update(float(f.t[k]), float(f.position[j, k]), float(f.command[j, k]),
+                           float(xm[j, k])) for k in range(f.t.size)]
+        fault = np.array([bool(o.fault) for o in outs])
+        residual = np.array([float(o.residual) for o in outs])
+        state = np.array([int(o.state) for o in outs])
+        np.testing.assert_array_equal(fault, batch['fault'][j])
+        np.testing.assert_array_equal(state, batch['state'][j])
+        np.testing.assert_allclose(residual, batch['residual'][j], rtol=1e-9, atol=1e-300)
+        flagged += fault.any()
+    # Not a vacuous comparison: the statistic moves and (for tuned and residual) some flags rise.
+    assert np.ptp(batch['residual']) > 0.0
+    if preset != 'paper':
+        assert flagged >= 2, flagged
+
+
+def test_sample_period_from_the_stamps_gives_the_same_outputs(flights):
+    f, xm = flights
+    a = run_detector(make_detector(A, 'tuned', sample_period=TS), f.t, f.position[:2],
+                     f.command[:2], xm[:2])
+    b = run_detector(make_detector(A, 'tuned'), f.t, f.position[:2], f.command[:2], xm[:2])
+    np.testing.assert_array_equal(a['fault'], b['fault'])
+    np.testing.assert_allclose(a['residual'], b['residual'], rtol=1e-12)
+
+
+@pytest.mark.parametrize('ts', [0.1, 0.01])
+@pytest.mark.parametrize('preset', PRESETS)
+def test_motion_gate_never_decides_at_rest(preset, ts):
+    """Constant command (Remark 1): no preset ever monitors or flags, whatever its raw alarm."""
+    n = int(round(60.0 / ts))
+    t = np.arange(n) * ts
+    rng = np.random.default_rng(5)
+    u = np.full(n, 2e-3)
+    xm = simulate_fault_model(A, u, t)
+    assert np.all(xm == u)
+    x = u + 50e-6 * rng.standard_normal(n)
+    # The residual preset with a wide threshold: its raw alarm (r < th) is on at every sample.
+    extra = {'threshold': 1e-3} if preset == 'residual' else {}
+    det = make_detector(A, preset, sample_period=ts, **extra)
+    out = run_detector(det, t, x, u, xm)
+    assert not out['fault'].any()
+    assert set(np.unique(out['state'])) <= {WARMING_UP, IDLE}, np.unique(out['state'])
+    assert out['state'][-1] == IDLE
+    if preset == 'residual':
+        # Only the gate keeps the flag down.
+        assert np.all(out['residual'] < det.threshold)
+
+
+def test_confirmation_single_sample_alarm_cannot_raise_the_flag():
+    """Residual preset without prefilter: r = |x - x_M|, raw alarm exactly where x = x_M."""
+    ts, n = 0.1, 200
+    t = np.arange(n) * ts
+    u = 2e-3 * np.sin(2 * np.pi * 0.2 * t)           # always in motion
+    xm = simulate_fault_model(A, u, t)
+    th, conf = 1e-4, 0.3
+    n_conf = int(round(conf / ts))                   # 3 samples
+    params = dict(sample_period=ts, threshold=th, prefilter_order=0, confirmation_time=conf)
+
+    def run(alarm_at):
+        x = xm + 1e-3                                # r = 1 mm >> th: no raw alarm
+        x[list(alarm_at)] = xm[list(alarm_at)]       # r = 0 < th: raw alarm
+        return run_detector(make_detector(A, 'residual', **params), t, x, u, xm)
+
+    out = run([100])
+    assert out['state'][100] == MONITORING and out['residual'][100] < th
+    assert not out['fault'].any()
+    # n_conf - 1 consecutive samples, repeated: still nothing (the count restarts).
+    out = run([60, 61, 80, 81, 120, 121])
+    assert not out['fault'].any()
+    # n_conf consecutive samples: the flag rises on the last of them and latches.
+    out = run(range(100, 100 + n_conf))
+    assert _first_flag(t, out['fault']) == pytest.approx(t[100 + n_conf - 1])
+    assert out['fault'][100 + n_conf - 1:].all()
+    assert (out['state'][100 + n_conf - 1:] == FAULT).all()
+
+
+def test_classical_residual_fails_when_the_signature_is_inside_the_noise(flights):
+    """eq. (19) with its Remark 2 threshold on a flight where RMS(x - x_M) < σ.
+
+    Measured: RMS of the noise-free signature ~1 µm against σ = 60 µm; the
+    residual baseline flags the nominal flight (false alarm, ~9 s) and the faulty
+    one before its fault.
+    """
+    f, xm = flights
+    res = f.t, f.position[I_RES], f.command[I_RES], xm[I_RES]
+    th = calibrate_threshold([res], A, 'residual', {'sample_period': TS})
+    faulty, nominal = I_SMALL, I_SMALL + 1
+    before = f.t < T_F
+    rms = {j: float(np.sqrt(np.mean((f.true_position[j] - xm[j])[before] ** 2)))
+           for j in (faulty, nominal)}
+    assert max(rms.values()) < SMALL.noise_std, rms
+    out = run_detector(make_detector(A, 'residual', sample_period=TS, threshold=th),
+                       f.t, f.position[[faulty, nominal]], f.command[[faulty, nominal]],
+                       xm[[faulty, nominal]])
+    t_faulty, t_nominal = (_first_flag(f.t, out['fault'][k]) for k in range(2))
+    false_alarm = t_nominal is not None or (t_faulty is not None and t_faulty < T_F)
+    missed = t_faulty is None or t_faulty < T_F
+    msg = (f'threshold {th * 1e6:.2f} µm, signature RMS {rms[faulty] * 1e6:.2f}/'
+           f'{rms[nominal] * 1e6:.2f} µm vs σ {SMALL.noise_std * 1e6:.0f} µm; first flag faulty run'
+           f' {t_faulty} s (t_f {T_F} s), nominal run {t_nominal} s')
+    print(msg)
+    assert false_alarm or missed, 'the classical residual unexpectedly worked: ' + msg
+
+
+def test_tuned_detects_a_high_snr_disconnection_within_5s(flights):
+    """Roll 8 mm, q = 12 kPa, F_0 = 13 kN, σ = 20 µm: flag within 5 s of t_f, none without fault.
+
+    Measured: 0.5-1.4 s after t_f.
+    """
+    f, xm = flights
+    rows = I_HIGH + [j + 1 for j in I_HIGH]
+    out = run_detector(make_detector(A, 'tuned', sample_period=TS), f.t, f.position[rows],
+                       f.command[rows], xm[rows])
+    times = [_first_flag(f.t, out['fault'][k]) for k in range(len(rows))]
+    print('tuned first flags (faulty..., nominal...):', times)
+    for tk in times[:len(I_HIGH)]:
+        assert tk is not None and T_F <= tk <= T_F + 5.0, times
+    assert all(tk is None for tk in times[len(I_HIGH):]), times
+
+
+def test_paper_preset_runs_with_finite_outputs(flights):
+    f, xm = flights
+    out = run_detector(make_detector(A, 'paper', sample_period=TS), f.t, f.position, f.command, xm)
+    assert out['residual'].shape == f.position.shape
+    for name in ('energy_difference', 'residual'):
+        assert np.all(np.isfinite(out[name])), name
+    assert np.all(out['residual'] >= 0.0)          # a variance (eq. 27)
+    monitored = out['state'] == MONITORING
+    assert monitored.mean() > 0.3
+    assert np.ptp(out['energy_difference'][monitored]) > 0.0
+
+
+def test_calibrate_tuned_threshold_above_nominal_maximum(flights):
+    f, xm = flights
+    rows = [j + 1 for j in I_HIGH] + list(range(12))[I_RANDOM]
+    cal = f.t, f.position[rows], f.command[rows], xm[rows]
+    th = calibrate_threshold([cal], A, 'tuned', {'sample_period': TS})
+    peak = float(np.max(run_detector(make_detector(A, 'tuned', sample_period=TS, threshold=1e12),
+                                     *cal)['residual']))
+    assert th >= TUNED_FLOOR
+    assert th > peak
+    assert th == pytest.approx(max(TUNED_MARGIN * peak, TUNED_FLOOR))
+    print(f'tuned calibration: nominal peak {peak:.3g}, threshold {th:.3g}')
+
+
+@pytest.mark.parametrize('preset', ['paper', 'residual'])
+def test_remark2_threshold_between_zero_and_r_delta(flights, preset):
+    f, xm = flights
+    cal = f.t, f.position[I_RES], f.command[I_RES], xm[I_RES]
+    th = calibrate_threshold([cal], A, preset, {'sample_period': TS})
+    out = run_detector(make_detector(A, preset, sample_period=TS, threshold=0.0), *cal)
+    r_delta = float(np.median(out['residual'][out['state'] == MONITORING]))
+    assert 0.0 < th < r_delta, (th, r_delta)
+    assert th == pytest.approx(REMARK2_MARGIN * r_delta)
+
+
+def test_remark2_calibration_refuses_flights_without_motion():
+    t = np.arange(300) * TS
+    u = np.full(300, 1e-3)
+    x = u + 30e-6 * np.random.default_rng(0).standard_normal(300)
+    with pytest.raises(ValueError, match='motion'):
+        calibrate_threshold([(t, x, u, u.copy())], A, 'paper', {'sample_period': TS})
+
+
+def test_manoeuvre_commands_respect_the_rate_limit():
+    from hydrofdi_ros.manoeuvres import FLIGHT_MANOEUVRES, RATE_LIMIT
+    for ts in (0.1, 0.01):
+        t = np.arange(int(60 / ts)) * ts
+        for m in FLIGHT_MANOEUVRES:
+            u = command_profile(m, t, 8e-3, 1e-3, np.random.default_rng(0))
+            assert np.max(np.abs(np.diff(u))) <= RATE_LIMIT * ts * (1 + 1e-9), m
+            assert np.max(np.abs(u - 1e-3)) <= 8e-3 * (1 + 1e-9), m
