@@ -1,0 +1,172 @@
+"""Campaign: run_campaign, scoring arithmetic, SNR, and the ``hydrofdi campaign`` command."""
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hydrofdi_ros.campaign import run_campaign, signature_to_noise, with_twins
+from hydrofdi_ros.evaluation import REQUIREMENT, SNR_BINS, RunScore, first_alarm, snr_bins, summarise
+from hydrofdi_ros.flight_conditions import paper_grid, random_scenarios
+from hydrofdi_ros.parameters import ActuatorParameters
+from hydrofdi_ros.scenario import SampledFlight, Scenario
+
+A = ActuatorParameters()
+SUMMARY_KEYS = {'runs', 'faulty_runs', 'detection_rate', 'missed_detection_rate',
+                'false_alarm_rate', 'false_alarms', 'within_requirement_rate',
+                'mean_detection_time', 'max_detection_time'}
+
+
+# --- Scoring arithmetic on hand-made runs ---------------------------------------------------
+
+def test_run_score_outcomes():
+    assert RunScore(True, 20.0, 25.0).detected
+    assert RunScore(True, 20.0, 25.0).detection_time == pytest.approx(5.0)
+    assert RunScore(True, 20.0, 20.0).detected            # at t_f counts as a detection
+    early = RunScore(True, 20.0, 19.9)
+    assert early.false_alarm and not early.detected and early.detection_time is None
+    missed = RunScore(True, 20.0, None)
+    assert not missed.detected and not missed.false_alarm
+    assert RunScore(False, None, 3.0).false_alarm
+    quiet = RunScore(False, None, None)
+    assert not quiet.false_alarm and not quiet.detected
+    d = early.to_dict()
+    assert d['false_alarm'] is True and d['detection_time'] is None and d['fault_time'] == 20.0
+
+
+def test_summarise_arithmetic():
+    scores = [
+        RunScore(True, 20.0, 24.0, snr=1.0),     # detected, 4 s
+        RunScore(True, 20.0, 32.0, snr=3.0),     # detected, 12 s (beyond the requirement)
+        RunScore(True, 20.0, 10.0, snr=30.0),    # false alarm before t_f
+        RunScore(True, 20.0, None, snr=7.0),     # missed
+        RunScore(False, None, None, snr=15.0),   # nominal, quiet
+        RunScore(False, None, 5.0, snr=25.0),    # nominal, false alarm
+    ]
+    s = summarise(scores)
+    assert set(s) == SUMMARY_KEYS
+    assert s['runs'] == 6 and s['faulty_runs'] == 4
+    assert s['detection_rate'] == pytest.approx(2 / 4)
+    assert s['missed_detection_rate'] == pytest.approx(2 / 4)
+    assert s['false_alarms'] == 2
+    assert s['false_alarm_rate'] == pytest.approx(2 / 6)
+    assert s['within_requirement_rate'] == pytest.approx(1 / 4)
+    assert s['mean_detection_time'] == pytest.approx(8.0)
+    assert s['max_detection_time'] == pytest.approx(12.0)
+    empty = summarise([])
+    assert empty['runs'] == 0 and empty['detection_rate'] is None
+    assert empty['false_alarm_rate'] is None and empty['mean_detection_time'] is None
+    only_nominal = summarise(scores[4:])
+    assert only_nominal['detection_rate'] is None and only_nominal['false_alarm_rate'] == 0.5
+    assert REQUIREMENT == 10.0
+
+    bins = snr_bins(scores)
+    assert [b['snr_bin'] for b in bins] == ['< 2', '2-5', '5-10', '10-20', '>= 20']
+    assert [(b['snr_low'], b['snr_high']) for b in bins] == \
+        [(lo, None if math.isinf(hi) else hi) for lo, hi in SNR_BINS]
+    assert [b['runs'] for b in bins] == [1, 1, 1, 1, 2]
+    assert sum(b['runs'] for b in bins) == len(scores)
+    assert bins[0]['detection_rate'] == 1.0 and bins[0]['mean_detection_time'] == 4.0
+    assert bins[1]['within_requirement_rate'] == 0.0
+    assert bins[2]['missed_detection_rate'] == 1.0
+    assert bins[3]['faulty_runs'] == 0 and bins[3]['false_alarm_rate'] == 0.0
+    assert bins[4]['false_alarms'] == 2 and bins[4]['detection_rate'] == 0.0
+
+
+def test_first_alarm():
+    t = np.arange(5) * 0.1
+    assert first_alarm(t, np.array([0, 0, 1, 0, 1], bool)) == pytest.approx(0.2)
+    assert first_alarm(t, np.zeros(5, bool)) is None
+
+
+def test_signature_to_noise_by_hand():
+    t = np.arange(100) * 0.1
+    x_m = np.zeros(100)
+    true = np.where(t < 5.0, 10e-6, 500e-6)             # after the fault: ignored
+    flight = SampledFlight(t, true, np.zeros(100), true, t >= 5.0, np.array(5.0))
+    s = Scenario(noise_std=50e-6, fault_time=5.0, duration=10.0, sample_period=0.1)
+    assert signature_to_noise(flight, x_m, s) == pytest.approx(10e-6 * math.sqrt(5.0 / 0.1) / 50e-6)
+    nominal = s.with_fault(-1.0)                        # the whole flight counts
+    rms = math.sqrt(np.mean(true ** 2))
+    assert signature_to_noise(flight, x_m, nominal) == pytest.approx(rms * math.sqrt(50.0) / 50e-6)
+    assert signature_to_noise(flight, x_m, replace(s, noise_std=0.0)) == math.inf
+
+
+# --- Flight-condition sets ------------------------------------------------------------------
+
+def test_paper_grid_and_twins():
+    grid = paper_grid()
+    assert len(grid) == 324
+    assert all(s.faulty and s.fault_time == 22.0 and s.duration == 60.0 for s in grid)
+    assert len({s.seed for s in grid}) == 324
+    twins = with_twins(grid[:3])
+    assert len(twins) == 6
+    assert [s.faulty for s in twins] == [True, False] * 3
+    assert twins[1] == replace(twins[0], fault_time=-1.0)
+    r = random_scenarios(20, seed=3)
+    assert r == random_scenarios(20, seed=3) and {s.sample_period for s in r} == {0.1, 0.01}
+    assert all(15.0 <= s.fault_time <= 40.0 for s in r)
+
+
+# --- run_campaign -----------------------------------------------------------------------------
+
+def test_run_campaign_small_batch():
+    base = [Scenario(manoeuvre='roll', amplitude=8e-3, dynamic_pressure=12e3, load_offset=13e3,
+                     noise_std=20e-6, fault_time=10.0, duration=20.0, seed=1),
+            Scenario(manoeuvre='steps', amplitude=2.5e-3, dynamic_pressure=7e3, load_offset=-6e3,
+                     load_form='eq6', noise_std=60e-6, fault_time=12.0, duration=20.0, seed=2)]
+    scenarios = with_twins(base)
+    seen = []
+    result = run_campaign(scenarios, A, progress=lambda done, total: seen.append((done, total)))
+    assert set(result.scores) == {'paper', 'tuned', 'residual'}
+    assert seen[-1] == (4, 4)
+    for preset, scores in result.scores.items():
+        assert len(scores) == 4
+        for sc, s in zip(scores, scenarios):
+            assert isinstance(sc, RunScore)
+            assert sc.faulty == s.faulty
+            assert sc.fault_time == (s.fault_time if s.faulty else None)
+            assert sc.first_alarm_time is None or 0.0 <= sc.first_alarm_time < s.duration
+            assert math.isfinite(sc.snr) and sc.snr > 0.0
+    # Twins share the flight up to t_f: the same SNR basis, the same command.
+    tuned = result.scores['tuned']
+    assert tuned[0].detected, tuned[0]            # the high-SNR roll of test_core_detector
+    summary = result.summary()
+    for preset in result.scores:
+        assert SUMMARY_KEYS <= set(summary[preset])
+        assert len(summary[preset]['snr_bins']) == len(SNR_BINS)
+        assert set(summary[preset]['by_sample_period']) == {'0.1'}
+        assert summary[preset]['runs'] == 4 and summary[preset]['faulty_runs'] == 2
+    runs = result.runs()
+    assert len(runs) == 4 and {'paper', 'tuned', 'residual', 'snr', 'seed'} <= set(runs[0])
+
+
+def test_cli_campaign_random_writes_json(tmp_path: Path):
+    out = tmp_path / 'out.json'
+    exe = Path(sys.executable).with_name('hydrofdi')
+    cmd = [str(exe)] if exe.exists() else [sys.executable, '-m', 'hydrofdi_ros.cli']
+    proc = subprocess.run(cmd + ['campaign', '--grid', 'random', '--n', '4', '--json', str(out)],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert '| tuned |' in proc.stdout and 'Detectability map' in proc.stdout
+    data = json.loads(out.read_text())
+    assert data['grid'] == 'random'
+    assert set(data['methods']) == {'tuned', 'paper', 'residual'}
+    for method, s in data['methods'].items():
+        for key in ('detection_rate', 'missed_detection_rate', 'false_alarm_rate',
+                    'mean_detection_time', 'max_detection_time'):
+            assert key in s, (method, key)
+        assert s['runs'] == 8 and s['faulty_runs'] == 4
+        assert s['false_alarm_rate'] is not None and 0.0 <= s['false_alarm_rate'] <= 1.0
+        bins = s['snr_bins']
+        assert [b['snr_bin'] for b in bins] == ['< 2', '2-5', '5-10', '10-20', '>= 20']
+        assert sum(b['runs'] for b in bins) == 8
+        for b in bins:
+            assert {'detection_rate', 'false_alarm_rate', 'mean_detection_time'} <= set(b)
+    assert len(data['runs']) == 8
