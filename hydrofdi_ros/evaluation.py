@@ -83,7 +83,8 @@ def snr_bins(scores: Sequence[RunScore]) -> list[dict]:
     """:func:`summarise` per SNR bin (the detectability map)."""
     out = []
     for lo, hi in SNR_BINS:
-        inside = [s for s in scores if lo <= s.snr < hi]
+        # The open top bin takes SNR = inf (a noise-free sensor); NaN (unknown) is in no bin.
+        inside = [s for s in scores if lo <= s.snr and (s.snr < hi or math.isinf(hi))]
         label = f'< {hi:g}' if lo == 0 else (f'>= {lo:g}' if math.isinf(hi) else f'{lo:g}-{hi:g}')
         out.append({'snr_bin': label, 'snr_low': lo, 'snr_high': None if math.isinf(hi) else hi,
                     **summarise(inside)})

@@ -79,6 +79,15 @@ def test_summarise_arithmetic():
     assert bins[4]['false_alarms'] == 2 and bins[4]['detection_rate'] == 0.0
 
 
+def test_snr_bins_put_a_noise_free_run_in_the_top_bin():
+    """signature_to_noise gives inf for σ = 0 (allowed by Scenario); such a run is 'SNR >= 20'."""
+    scores = [RunScore(True, 10.0, 12.0, snr=math.inf), RunScore(True, 10.0, 11.0, snr=25.0),
+              RunScore(True, 10.0, 13.0, snr=1.0)]
+    bins = snr_bins(scores)
+    assert [b['runs'] for b in bins] == [1, 0, 0, 0, 2]
+    assert bins[-1]['mean_detection_time'] == pytest.approx(1.5)
+
+
 def test_first_alarm():
     t = np.arange(5) * 0.1
     assert first_alarm(t, np.array([0, 0, 1, 0, 1], bool)) == pytest.approx(0.2)
