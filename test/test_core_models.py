@@ -102,8 +102,10 @@ def test_fault_model_tracks_unloaded_plant_at_0p1s(plant_runs):
     What the Fault Model omits is the servo-valve lag (T_S = 2 ms) and the oil
     compliance with the 810 kg moving mass: after each change of commanded
     speed Δv the plant lags by about Δv·T_S (8 mm/s · 2 ms = 16 µm at most).
-    10 µm is half the smallest sensor noise. (At the campaign step, 2 ms; see
-    test_plant_hydraulic_mode_is_stable_at_rest for what a much finer step shows.)
+    10 µm is half the smallest sensor noise. This is at the campaign step (2 ms)
+    and 1 ms; with 100 N Coulomb friction a 0.125 ms plant is still within 8.2 µm
+    of x_M, but the frictionless default plant is not (45 µm, its unstable
+    hydraulic mode: test_plant_hydraulic_mode_is_stable_at_rest).
     """
     t, u, runs = plant_runs
     xm = simulate_fault_model(A, u[:2], t)
@@ -146,6 +148,12 @@ def test_plant_step_halving_converges_with_hinge_load_and_disconnection(plant_ru
 
     Measured: 0.17-0.35 µm unloaded, 0.57 µm (roll, hinge, fault inside the run),
     1.5 µm (steps, hinge, fault inside the run).
+
+    Caveat (bench/plant_accuracy.py): halving from 2 ms is not in the asymptotic
+    regime (servo 1/T_S = 500 1/s and the 463 rad/s hydraulic mode are not
+    resolved, h·λ ~ 1), so it understates the discretisation error: against a
+    0.125 ms run a stable plant (100 N Coulomb friction) is 4-9 µm away, and
+    the frictionless default plant 45 µm (see the xfail below).
     """
     _, _, runs = plant_runs
     d = np.max(np.abs(runs[2e-3].position[:6] - runs[1e-3].position[:6]), axis=1)
