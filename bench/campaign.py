@@ -7,7 +7,8 @@
    (batched ROS2 plant, batched Fault Model and detectors). Target <= 30 s.
 2. A per-run ``scipy.integrate.solve_ivp`` loop (Radau or LSODA, analytic
    Jacobian) on the same right-hand side (``hydrofdi_ros.plant._Plant``) for a
-   few of the same runs (LSODA by default; Radau measured ~25x slower still), the command held over each sample (one solve per
+   few of the same runs (LSODA by default; Radau measured ~25x slower still),
+   the command held over each sample (one solve per
    sample interval, the fault applied at its sample), extrapolated to 648 runs.
    The plant only: the detectors would come on top.
 
@@ -30,7 +31,7 @@ from hydrofdi_ros.plant import PlantParameters, _Plant, simulate_plant
 
 
 def _plant_of(s, actuator):
-    """(_Plant for one scenario, its plant parameters, load, command) as simulate_batch builds them."""
+    """(_Plant, plant parameters, load, t, command) of a scenario, as simulate_batch does."""
     load = AeroLoad(stiffness=np.array([s.dynamic_pressure * STIFFNESS_PER_DYNAMIC_PRESSURE]),
                     offset=np.array([s.load_offset]), exponent=np.array([s.load_exponent]),
                     velocity_sign=np.array([s.load_form == 'eq6']))
@@ -54,9 +55,9 @@ def ivp_run(s, actuator, method):
         x[k] = z[3]
         sys.connected = np.array([t[k] < fault])
         uk = u[k:k + 1]
-        sol = solve_ivp(lambda _t, y: sys.rhs(y[:, None], uk)[:, 0], (t[k], t[k] + s.sample_period),
-                        z, method=method, rtol=1e-6, atol=atol,
-                        jac=(lambda _t, y: sys.jacobian(y[:, None], uk)[0]) if method != 'RK45' else None)
+        sol = solve_ivp(lambda _t, y: sys.rhs(y[:, None], uk)[:, 0],
+                        (t[k], t[k] + s.sample_period), z, method=method, rtol=1e-6, atol=atol,
+                        jac=lambda _t, y: sys.jacobian(y[:, None], uk)[0])
         z = sol.y[:, -1]
     return t, x, u
 
@@ -81,7 +82,8 @@ def main() -> None:
               f' = {1e3 * t_campaign / len(scenarios):.1f} ms per run')
         for p in ('tuned', 'paper', 'residual'):
             s = summary[p]
-            print(f"  {p:8s} detection {s['detection_rate']:.3f}  false alarms {s['false_alarm_rate']:.3f}"
+            print(f"  {p:8s} detection {s['detection_rate']:.3f}"
+                  f"  false alarms {s['false_alarm_rate']:.3f}"
                   f"  mean t_d {s['mean_detection_time']}  max t_d {s['max_detection_time']}")
     # solve_ivp on a few runs spread over the grid, against the batched ROS2 plant.
     pick = np.linspace(0, len(scenarios) - 1, args.ivp_runs).round().astype(int)
@@ -97,8 +99,9 @@ def main() -> None:
                                 fault_time=s.fault_time if s.faulty else np.inf,
                                 max_step=2e-3).position[0]
         diffs.append(np.max(np.abs(x_ivp - x_ros2)))
-        print(f'  solve_ivp {args.method} run {i} ({s.manoeuvre}, {s.load_form}, q={s.dynamic_pressure:g},'
-              f' F0={s.load_offset:g}, faulty={s.faulty}): {t_run:.1f} s,'
+        print(f'  solve_ivp {args.method} run {i} ({s.manoeuvre}, {s.load_form},'
+              f' q={s.dynamic_pressure:g}, F0={s.load_offset:g}, faulty={s.faulty}):'
+              f' {t_run:.1f} s,'
               f' max |x_ivp - x_ROS2(2 ms)| = {1e6 * diffs[-1]:.1f} µm')
     per_run = t_ivp / len(pick)
     extrapolated = per_run * len(scenarios)

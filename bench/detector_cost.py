@@ -28,7 +28,8 @@ from hydrofdi_ros.parameters import ActuatorParameters
 def _inputs(n: int, batch: int, ts: float, actuator: ActuatorParameters):
     t = np.arange(n) * ts
     rng = np.random.default_rng(0)
-    u = np.stack([command_profile('mixed', t, 4e-3, 0.0, np.random.default_rng(i)) for i in range(batch)])
+    u = np.stack([command_profile('mixed', t, 4e-3, 0.0, np.random.default_rng(i))
+                  for i in range(batch)])
     xm = simulate_fault_model(actuator, u, t)
     x = xm + 5e-6 * np.tanh((u - xm) / 1e-3) + 50e-6 * rng.standard_normal(u.shape)
     return t, x, u, xm
@@ -63,13 +64,14 @@ def main() -> None:
     t, x, u, xm = _inputs(args.samples, args.batch, ts, a)
     rows = {}
     for preset in PRESETS:
-        sc = statistics.median(_scalar(a, preset, ts, t, x[0], u[0], xm[0]) for _ in range(args.repeats))
+        sc = statistics.median(_scalar(a, preset, ts, t, x[0], u[0], xm[0])
+                               for _ in range(args.repeats))
         bt = statistics.median(_batch(a, preset, ts, t, x, u, xm) for _ in range(args.repeats))
         rows[preset] = (sc, bt)
     print(f'streaming detector cost, {args.samples} samples at {ts:g} s, median of {args.repeats}'
           f' repeats (µs per sample)\n')
-    print(f'| preset | scalar (1 actuator) | batch of {args.batch}, per call | batch, per actuator |'
-          f' batch call / scalar | scalar / batch per actuator |')
+    print(f'| preset | scalar (1 actuator) | batch of {args.batch}, per call |'
+          f' batch, per actuator | batch call / scalar | scalar / batch per actuator |')
     print('|---|---|---|---|---|---|')
     for preset, (sc, bt) in rows.items():
         print(f'| {preset} | {1e6 * sc:.1f} | {1e6 * bt:.1f} | {1e6 * bt / args.batch:.2f} |'

@@ -37,8 +37,8 @@ def main() -> None:
     xm = simulate_fault_model(a, u, t)
     for label, fc in (('no friction (Scenario default)', 0.0), ('Coulomb friction 100 N', 100.0)):
         plant = PlantParameters(coulomb_friction=np.full(n, fc))
-        sys = _Plant(a, PlantParameters(coulomb_friction=fc), AeroLoad(*(np.zeros(1),) * 2, np.ones(1),
-                                                                       np.zeros(1, bool)), 1)
+        one = AeroLoad(np.zeros(1), np.zeros(1), np.ones(1), np.zeros(1, bool))
+        sys = _Plant(a, PlantParameters(coulomb_friction=fc), one, 1)
         z = sys.initial_state(np.zeros(1))
         eig = np.linalg.eigvals(sys.jacobian(z, np.zeros(1))[0])
         print(f'{label}: eigenvalues at rest {np.round(eig, 2)}')
@@ -47,12 +47,14 @@ def main() -> None:
             t0 = time.perf_counter()
             runs[h] = simulate_plant(a, plant, load, u, ts, max_step=h).position
             fm = np.max(np.abs(runs[h] - xm), axis=1)
+            per_kind = ', '.join(f'{k} {1e6 * d:.1f}' for k, d in zip(kinds, fm))
             print(f'  max_step {h * 1e3:g} ms ({time.perf_counter() - t0:.1f} s):'
-                  f' max |x - x_M| {", ".join(f"{k} {1e6 * d:.1f}" for k, d in zip(kinds, fm))} µm')
+                  f' max |x - x_M| {per_kind} µm')
         halving = np.max(np.abs(runs[2e-3] - runs[1e-3]), axis=1)
         true_err = np.max(np.abs(runs[2e-3] - runs[args.fine]), axis=1)
-        print(f'  2 ms vs 1 ms: {", ".join(f"{1e6 * d:.2f}" for d in halving)} µm;'
-              f' 2 ms vs {args.fine * 1e3:g} ms: {", ".join(f"{1e6 * d:.2f}" for d in true_err)} µm')
+        h_txt = ', '.join(f'{1e6 * d:.2f}' for d in halving)
+        e_txt = ', '.join(f'{1e6 * d:.2f}' for d in true_err)
+        print(f'  2 ms vs 1 ms: {h_txt} µm; 2 ms vs {args.fine * 1e3:g} ms: {e_txt} µm')
 
 
 if __name__ == '__main__':

@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from hydrofdi_ros.campaign import run_campaign, signature_to_noise, with_twins
-from hydrofdi_ros.evaluation import REQUIREMENT, SNR_BINS, RunScore, first_alarm, snr_bins, summarise
+from hydrofdi_ros.evaluation import (REQUIREMENT, SNR_BINS, RunScore, first_alarm, snr_bins,
+                                     summarise)
 from hydrofdi_ros.flight_conditions import paper_grid, random_scenarios
 from hydrofdi_ros.parameters import ActuatorParameters
 from hydrofdi_ros.scenario import SampledFlight, Scenario
@@ -100,7 +101,8 @@ def test_signature_to_noise_by_hand():
     true = np.where(t < 5.0, 10e-6, 500e-6)             # after the fault: ignored
     flight = SampledFlight(t, true, np.zeros(100), true, t >= 5.0, np.array(5.0))
     s = Scenario(noise_std=50e-6, fault_time=5.0, duration=10.0, sample_period=0.1)
-    assert signature_to_noise(flight, x_m, s) == pytest.approx(10e-6 * math.sqrt(5.0 / 0.1) / 50e-6)
+    expected = 10e-6 * math.sqrt(5.0 / 0.1) / 50e-6
+    assert signature_to_noise(flight, x_m, s) == pytest.approx(expected)
     nominal = s.with_fault(-1.0)                        # the whole flight counts
     rms = math.sqrt(np.mean(true ** 2))
     assert signature_to_noise(flight, x_m, nominal) == pytest.approx(rms * math.sqrt(50.0) / 50e-6)

@@ -1,4 +1,4 @@
-"""The streaming detector: batch = scalar, motion gate, confirmation, the three presets, calibration.
+"""The streaming detector: batch = scalar, gate, confirmation, the three presets, calibration.
 
 One batch of simulated flights (0.1 s, 30 s, full plant) serves every test here.
 """
@@ -55,7 +55,8 @@ def _first_flag(t, flag):
 def test_batch_equals_per_flight_scalar_streaming(flights, preset):
     """run_detector over the batch == StreamingDetector.update per flight with Python floats."""
     f, xm = flights
-    batch = run_detector(make_detector(A, preset, sample_period=TS), f.t, f.position, f.command, xm)
+    det = make_detector(A, preset, sample_period=TS)
+    batch = run_detector(det, f.t, f.position, f.command, xm)
     flagged = 0
     for j in range(len(SCENARIOS)):
         det = make_detector(A, preset, sample_period=TS)
@@ -156,8 +157,8 @@ def test_classical_residual_fails_when_the_signature_is_inside_the_noise(flights
     false_alarm = t_nominal is not None or (t_faulty is not None and t_faulty < T_F)
     missed = t_faulty is None or t_faulty < T_F
     msg = (f'threshold {th * 1e6:.2f} µm, signature RMS {rms[faulty] * 1e6:.2f}/'
-           f'{rms[nominal] * 1e6:.2f} µm vs σ {SMALL.noise_std * 1e6:.0f} µm; first flag faulty run'
-           f' {t_faulty} s (t_f {T_F} s), nominal run {t_nominal} s')
+           f'{rms[nominal] * 1e6:.2f} µm vs σ {SMALL.noise_std * 1e6:.0f} µm;'
+           f' first flag faulty run {t_faulty} s (t_f {T_F} s), nominal run {t_nominal} s')
     print(msg)
     assert false_alarm or missed, 'the classical residual unexpectedly worked: ' + msg
 

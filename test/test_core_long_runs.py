@@ -55,7 +55,7 @@ _KCI, _KP, _KD, _IM = A.flow_gain, A.position_gain, A.damping_coefficient, A.con
 
 
 def _velocity(e: float, force: float) -> float:
-    """eq. (17) with the saturated input of eq. (15), scalar (same as reduced_model.rod_velocity)."""
+    """eq. (17) with the saturated input of eq. (15), scalar (as reduced_model.rod_velocity)."""
     i = max(-_IM, min(_IM, _KP * e))
     sign = (i > 0.0) - (i < 0.0)
     drive = max(_P - sign * force / _S, 0.0)

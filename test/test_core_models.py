@@ -87,7 +87,8 @@ ROWS = [
 def plant_runs():
     ts, dur = 0.1, 16.0
     t = np.arange(int(round(dur / ts))) * ts
-    u = np.stack([command_profile(m, t, amp, 1e-3, np.random.default_rng(7)) for m, amp, _, _ in ROWS])
+    u = np.stack([command_profile(m, t, amp, 1e-3, np.random.default_rng(7))
+                  for m, amp, _, _ in ROWS])
     load = _load([r[2] for r in ROWS])
     fault = np.array([r[3] for r in ROWS])
     runs = {h: simulate_plant(A, PlantParameters(), load, u, ts, fault_time=fault, max_step=h)
@@ -112,7 +113,8 @@ def test_fault_model_tracks_unloaded_plant_at_0p1s(plant_runs):
     for h, run in runs.items():
         d = run.position[:2] - xm
         assert np.max(np.abs(d)) < 10e-6, (h, np.max(np.abs(d), axis=1))
-        assert np.max(np.sqrt(np.mean(d ** 2, axis=1))) < 2e-6, (h, np.sqrt(np.mean(d ** 2, axis=1)))
+        rms = np.sqrt(np.mean(d ** 2, axis=1))
+        assert np.max(rms) < 2e-6, (h, rms)
     # The slow manoeuvres do move the rod: millimetres, i.e. >100x the tolerance.
     assert np.ptp(u[:2], axis=1).min() > 1e-3
 
@@ -121,7 +123,8 @@ def test_fault_model_tracks_unloaded_plant_at_0p01s():
     """Same at 0.01 s: measured 5.5 µm (ramps) and 4.7 µm (calm) max; tolerance 10 µm."""
     ts, dur = 0.01, 8.0
     t = np.arange(int(round(dur / ts))) * ts
-    u = np.stack([command_profile(m, t, 4e-3, 1e-3, np.random.default_rng(3)) for m in ('ramps', 'calm')])
+    u = np.stack([command_profile(m, t, 4e-3, 1e-3, np.random.default_rng(3))
+                  for m in ('ramps', 'calm')])
     load = _load([(0.0, 0.0, False)] * 2)
     x = simulate_plant(A, PlantParameters(), load, u, ts, max_step=2e-3).position
     d = x - simulate_fault_model(A, u, t)

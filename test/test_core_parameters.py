@@ -27,7 +27,8 @@ def test_defaults_are_the_documented_a320_class_figures():
     # The valve saturates at a position error of 1/K_p = 6 mm.
     assert a.control_input_limit / a.position_gain == pytest.approx(6e-3, rel=1e-9)
     # The damping takes 5 % of the stall force at the no-load speed K_ci.
-    assert a.damping_coefficient * a.flow_gain ** 2 == pytest.approx(0.05 * a.stall_force, rel=1e-9)
+    assert a.damping_coefficient * a.flow_gain ** 2 == pytest.approx(0.05 * a.stall_force,
+                                                                     rel=1e-9)
 
 
 @pytest.mark.parametrize('name, value', [
@@ -76,7 +77,8 @@ def test_eq6_velocity_sign_part_dissipates_energy():
     """(F - F_0)·v >= 0 for all x, v: the eq. (6) form never feeds energy into the rod."""
     load = _loads(True)
     x = np.linspace(-0.02, 0.02, 401)[:, None, None]
-    v = np.concatenate([-np.logspace(-7, -0.5, 60), [0.0], np.logspace(-7, -0.5, 60)])[None, :, None]
+    speeds = np.logspace(-7, -0.5, 60)
+    v = np.concatenate([-speeds, [0.0], speeds])[None, :, None]
     f = load.force(x, v)
     power = (f - load.offset) * v
     assert power.min() >= 0.0, power.min()
@@ -117,7 +119,8 @@ def test_load_slopes_match_finite_differences(velocity_sign):
         hx, hv = 1e-8, 1e-9
         num_x = (load.force(x + hx, v) - load.force(x - hx, v)) / (2 * hx)
         num_v = (load.force(x, v + hv) - load.force(x, v - hv)) / (2 * hv)
-        assert np.all(np.abs(dfx - num_x) <= 1e-4 * np.abs(num_x) + 1e-3 * load.stiffness), (dfx, num_x)
+        tol_x = 1e-4 * np.abs(num_x) + 1e-3 * load.stiffness
+        assert np.all(np.abs(dfx - num_x) <= tol_x), (dfx, num_x)
         assert np.all(np.abs(dfv - num_v) <= 1e-4 * np.abs(num_v) + 1.0), (dfv, num_v)
 
 

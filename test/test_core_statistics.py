@@ -68,8 +68,8 @@ def test_input_power_is_eq26_integrand():
     """P(e) = K(e)·K_IN·K_p·e² with K of eq. (18) and K_IN = S·ΔP_ext / i_max."""
     e = np.linspace(-8e-3, 8e-3, 33)
     k = A.flow_gain * A.position_gain * np.sqrt(A.supply_pressure / (
-        A.reference_pressure + A.damping_coefficient * A.flow_gain ** 2 * A.position_gain ** 2 * e ** 2
-        / A.piston_area))
+        A.reference_pressure
+        + A.damping_coefficient * (A.flow_gain * A.position_gain * e) ** 2 / A.piston_area))
     np.testing.assert_allclose(loop_gain(A, e), k, rtol=1e-12)
     assert force_gain(A) == pytest.approx(A.piston_area * A.supply_pressure)
     np.testing.assert_allclose(input_power(A, e), k * force_gain(A) * A.position_gain * e ** 2,
@@ -79,7 +79,7 @@ def test_input_power_is_eq26_integrand():
 
 
 def test_paper_statistic_is_eqs_26_27_on_filtered_signals():
-    """Direct numpy eqs. (26)-(27) over the last T, after the order-50 FIR, vs the streaming class."""
+    """Direct numpy eqs. (26)-(27) over the last T after the order-50 FIR vs the streaming one."""
     ts, n = 0.1, 400
     t = np.arange(n) * ts
     rng = np.random.default_rng(3)
