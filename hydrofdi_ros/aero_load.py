@@ -8,7 +8,7 @@ over a batch of flight conditions):
   zero and helps it back (the behaviour Sec. 2.1 describes); it is
   conservative, so it never feeds net energy into the rod.
 * eq. (6) with a smooth velocity sign,
-  F = K_aero |x|^α tanh(ẋ / v_ε) + F_0. Eq. (6) as printed multiplies by
+  F = K_aero |x|^α tanh(ẋ / v_ε) + F_0 (v_ε = 2 mm/s). Eq. (6) as printed multiplies by
   sgn(x)·sgn(ẋ), which for x < 0 pushes *with* the motion and feeds energy
   into the rod (high-load runs then oscillate and depend on the step size);
   here the velocity-sign part always opposes the motion, and equals eq. (6)
@@ -28,8 +28,13 @@ import numpy as np
 STIFFNESS_PER_DYNAMIC_PRESSURE = 2.0e6 / 15.0e3
 #: Position scale (m) that regularises |x|^α near zero for α < 1.
 POSITION_SCALE = 1e-4
-#: Velocity scale (m/s) of the smooth sign tanh(ẋ / v_ε).
-VELOCITY_SCALE = 1e-4
+#: Velocity scale (m/s) of the smooth sign of Coulomb friction, tanh(ẋ / v_ε).
+VELOCITY_SCALE = 1e-3
+#: Velocity scale (m/s) of eq. (6)'s smooth velocity sign: the load there is up
+#: to tens of kN, so a sharper sign acts as a huge Coulomb friction (stick-slip
+#: at each reversal, sampled trajectories that depend on the step size); over
+#: ±2 mm/s it stays a few per cent of the manoeuvre speeds.
+LOAD_VELOCITY_SCALE = 2e-3
 #: Reference position (m) for K_aero: K_aero |x|^α equals stiffness·x at 10 mm.
 REFERENCE_POSITION = 0.01
 
@@ -66,16 +71,16 @@ class AeroLoad:
     def force(self, x: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Load force F_L (N); positive F_L opposes positive rod motion (eq. 4)."""
         power = self.stiffness * _signed_power(x, self.exponent)
-        eq6 = np.abs(power) * np.tanh(v / VELOCITY_SCALE)
+        eq6 = np.abs(power) * np.tanh(v / LOAD_VELOCITY_SCALE)
         return np.where(self.velocity_sign, eq6, power) + self.offset
 
     def slopes(self, x: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(dF/dx, dF/dv), for the implicit integrator's Jacobian."""
         slope = self.stiffness * _signed_power_slope(x, self.exponent)
-        th = np.tanh(v / VELOCITY_SCALE)
+        th = np.tanh(v / LOAD_VELOCITY_SCALE)
         mag = self.stiffness * np.abs(_signed_power(x, self.exponent))
         dfx = np.where(self.velocity_sign, slope * np.sign(x) * th, slope)
-        dfv = np.where(self.velocity_sign, mag * (1.0 - th * th) / VELOCITY_SCALE, 0.0)
+        dfv = np.where(self.velocity_sign, mag * (1.0 - th * th) / LOAD_VELOCITY_SCALE, 0.0)
         return dfx, dfv
 
     def max_force(self, deflection: float | np.ndarray) -> np.ndarray:

@@ -115,8 +115,8 @@ PRESET_DEFAULTS: dict[str, dict[str, Any]] = {
 #: `hydrofdi calibrate` on simulated nominal flights (docs/detector.md). An unset
 #: (0) threshold takes the entry of the nearest sample period.
 DEFAULT_THRESHOLDS: dict[str, dict[float, float]] = {
-    'paper': {0.1: 2.54e-6, 0.01: 1.98e-5},
-    'residual': {0.1: 2.64e-6, 0.01: 2.79e-6},
+    'paper': {0.1: 2.54e-6, 0.01: 1.96e-5},
+    'residual': {0.1: 3.96e-6, 0.01: 2.79e-6},
     'tuned': {0.1: 19.7, 0.01: 22.0},
 }
 

@@ -33,9 +33,6 @@ from .aero_load import VELOCITY_SCALE, AeroLoad
 from .parameters import ActuatorParameters
 
 GAMMA = 1.0 + 1.0 / np.sqrt(2.0)
-#: Sub-steps between Jacobian updates (ROS2 is a W-method: second order for any
-#: Jacobian approximation; the Jacobian is refreshed at least every sample).
-JACOBIAN_EVERY = 5
 
 
 @dataclass(frozen=True)
@@ -45,7 +42,10 @@ class PlantParameters:
     Sources (public figures for A320-class aileron servo-controls):
     servo-valve time constant 1-3 ms; bulk modulus 1.0-1.5 GPa; chamber volumes
     about 7e-5 m³; equivalent surface mass at the rod up to about 1000 kg.
-    The rod + piston mass, leakage and frictions are not public: chosen.
+    The rod + piston mass, leakage and frictions are not public: chosen. The rod
+    seals always rub (``seal_friction``, Coulomb, N): without any friction the
+    hydraulic mode in the position loop is unstable at rest (+4 ± 463j 1/s),
+    and 50 N makes it decay.
     Fields that vary between flights accept arrays over the batch.
     """
 
@@ -55,6 +55,7 @@ class PlantParameters:
     rod_mass: float = 10.0
     surface_mass: float = 800.0
     leakage: float = 1e-14
+    seal_friction: float = 50.0
     flow_gain_factor: float | np.ndarray = 1.0
     damping_factor: float | np.ndarray = 1.0
     viscous_friction: float | np.ndarray = 0.0
@@ -81,7 +82,7 @@ class _Plant:
         self.kci = a.flow_gain * plant.flow_gain_factor * ones
         self.kd = a.damping_coefficient * plant.damping_factor * ones
         self.bv = plant.viscous_friction * ones
-        self.fc = plant.coulomb_friction * ones
+        self.fc = (plant.coulomb_friction + plant.seal_friction) * ones
         self.connected = np.ones(batch, dtype=bool)
 
     def mass(self) -> np.ndarray:
@@ -196,10 +197,8 @@ def simulate_plant(actuator: ActuatorParameters, plant: PlantParameters, load: A
         disc[:, k] = ~sys.connected
         uk = u[:, k]
         for j in range(n_sub):
-            connected = t[k] + j * h < fault_time
-            if j % JACOBIAN_EVERY == 0 or np.any(connected != sys.connected):
-                sys.connected = connected
-                solve = _LinearSolve(sys.jacobian(z, uk), GAMMA * h)
+            sys.connected = t[k] + j * h < fault_time
+            solve = _LinearSolve(sys.jacobian(z, uk), GAMMA * h)
             k1 = solve(sys.rhs(z, uk))
             f2 = sys.rhs(tuple(zi + h * ki for zi, ki in zip(z, k1)), uk)
             k2 = solve(tuple(fi - 2.0 * ki for fi, ki in zip(f2, k1)))
