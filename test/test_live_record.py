@@ -1,0 +1,40 @@
+"""A live run recorded by the recorder, then evaluated offline: the same decisions."""
+from __future__ import annotations
+
+from hydrofdi_ros.offline import evaluate_bag
+from hydrofdi_ros.params_file import ToolParameters
+
+from conftest import spin_until
+
+FAULT_TIME = 15.0
+DURATION = 30.0
+
+
+def test_recorded_live_run_evaluates_to_the_live_decisions(start_node, probe, tmp_path):
+    bag = tmp_path / 'live'
+    sim = ('-p', 'use_sim_time:=true')
+    recorder = start_node('recorder', *sim, '-p', f'output:={bag}', params_files=())
+    detector = start_node('detector', *sim)
+    fault_model = start_node('fault_model', *sim)
+    assert spin_until(probe, lambda: probe.count_subscribers('detector/fault') >= 1
+                      and probe.count_subscribers('actuator/position') >= 2
+                      and probe.count_subscribers('actuator/command') >= 3, 30)
+    plant = start_node('plant_simulator', *sim, '-p', 'time_scale:=20.0',
+                       '-p', 'publish_clock:=true', '-p', 'wait_for_pipeline:=true',
+                       '-p', f'duration:={DURATION}', '-p', f'fault_time:={FAULT_TIME}')
+    assert plant.wait(120) == 0, plant.output()
+    spin_until(probe, lambda: False, 1.0)  # the last outputs in flight
+    assert detector.stop() == 0
+    assert fault_model.stop() == 0
+    assert recorder.stop() == 0, recorder.output()
+
+    result = evaluate_bag(bag, ToolParameters())
+    n = int(round(DURATION / 0.1))
+    assert len(result.flight.t) == n
+    assert result.online is not None and result.online.compared == n, result.online
+    assert result.online.fraction == 1.0, result.online
+    assert result.score.detected, result.score
+    assert 0.0 < result.score.detection_time <= 10.0
+    # The ground truth has no stamp: its log time must land on the fault's sample.
+    fault_on_bag_clock = result.flight.t[0] + FAULT_TIME  # the first stamp is 0
+    assert abs(result.flight.ground_truth_time - fault_on_bag_clock) < 0.5
