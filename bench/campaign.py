@@ -1,4 +1,5 @@
-"""Wall time of the 648-run paper campaign, against a per-run scipy solve_ivp loop.
+"""
+Wall time of the 648-run paper campaign, against a per-run scipy solve_ivp loop.
 
     .venv/bin/python bench/campaign.py [--ivp-runs 4] [--method Radau] [--skip-campaign]
 

@@ -1,4 +1,5 @@
-"""Throughput of ``hydrofdi evaluate`` on a 1-hour, 100 Hz flight, against a bare mcap read.
+"""
+Throughput of ``hydrofdi evaluate`` on a 1-hour, 100 Hz flight, against a bare mcap read.
 
     .venv/bin/python bench/evaluate_throughput.py [--duration S] [--runs N] [--keep DIR]
                                                   [--preset P]

@@ -1,4 +1,5 @@
-"""Accuracy of the full plant's ROS2 integration against step halving and a fine-step reference.
+"""
+Accuracy of the full plant's ROS2 integration against step halving and a fine-step reference.
 
     .venv/bin/python bench/plant_accuracy.py [--duration 8] [--fine 1.25e-4]
 

@@ -1,4 +1,5 @@
-"""Aerodynamic load on the rod (eq. 6), as replaceable pieces.
+"""
+Aerodynamic load on the rod (eq. 6), as replaceable pieces.
 
 Two forms, chosen per flight condition in one :class:`AeroLoad` (vectorised
 over a batch of flight conditions):
@@ -55,7 +56,8 @@ def _signed_power_slope(x: np.ndarray, alpha: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class AeroLoad:
-    """Aerodynamic load on the rod, arrays over the batch of flight conditions.
+    """
+    Aerodynamic load on the rod, arrays over the batch of flight conditions.
 
     ``stiffness``: K_aero expressed as the stiffness at the rod (N/m) at the
     10 mm reference deflection; ``offset``: F_0 (N); ``exponent``: α;

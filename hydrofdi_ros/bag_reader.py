@@ -1,4 +1,5 @@
-"""One monitored actuator's flight, read from a rosbag2/MCAP bag (no ROS needed).
+"""
+One monitored actuator's flight, read from a rosbag2/MCAP bag (no ROS needed).
 
 :func:`read_flight` finds the INTERFACE.md topics by their relative names under
 the bag's namespace, pairs position and command samples by their exact

@@ -1,4 +1,5 @@
-"""Raw messages of a rosbag2/MCAP directory: the format layer of the bag reader.
+"""
+Raw messages of a rosbag2/MCAP directory: the format layer of the bag reader.
 
 A complete bag (``metadata.yaml`` and indexed MCAP files) is read through
 ``rosbags``. A bag without ``metadata.yaml``, or one whose files rosbags cannot

@@ -1,4 +1,5 @@
-"""A rosbags MCAP writer that bounds what a killed process loses.
+"""
+A rosbags MCAP writer that bounds what a killed process loses.
 
 :class:`SplitWriter` is ``rosbags.rosbag2.Writer`` (version 9, MCAP storage)
 with two additions:

@@ -1,4 +1,5 @@
-"""Threshold calibration from nominal flights, simulated or recorded.
+"""
+Threshold calibration from nominal flights, simulated or recorded.
 
 * ``tuned``: the CUSUM level h is ``margin`` times the largest value the
   statistic reaches over nominal flights (connected surface), and at least

@@ -1,4 +1,5 @@
-"""Campaigns: simulate many flights, run every detector, score them.
+"""
+Campaigns: simulate many flights, run every detector, score them.
 
 Flights are simulated in batches (one numpy computation per sample period),
 then the Fault Model and each detector preset run over the whole batch with
@@ -67,7 +68,8 @@ def run_campaign(scenarios: Sequence[Scenario], actuator: ActuatorParameters,
                  detector_params: Mapping[str, Mapping[str, Any]] | None = None,
                  batch_size: int = 324, progress: Callable[[int, int], None] | None = None
                  ) -> CampaignResult:
-    """Simulate ``scenarios`` and score each detector preset on every run.
+    """
+    Simulate ``scenarios`` and score each detector preset on every run.
 
     ``detector_params``: per preset, detector parameters overriding the
     preset's defaults (e.g. calibrated thresholds).

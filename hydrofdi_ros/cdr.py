@@ -1,4 +1,5 @@
-"""Vectorised CDR decoding of the few contract messages the offline tools read.
+"""
+Vectorised CDR decoding of the few contract messages the offline tools read.
 
 Only what the evaluator needs is decoded: the stamp and first position of a
 ``sensor_msgs/msg/JointState``, and the value of a ``std_msgs/msg/Bool``.
@@ -22,7 +23,8 @@ _U32 = struct.Struct('<I')
 
 
 class _Layout:
-    """Offsets of a little-endian JointState, from one message's bytes.
+    """
+    Offsets of a little-endian JointState, from one message's bytes.
 
     ``checks`` are the offsets of every length field that fixes the layout;
     ``position`` is the offset of position[0], or None when it is empty.

@@ -1,4 +1,5 @@
-"""The ``hydrofdi`` command: campaigns, plots, calibration and bag evaluation.
+"""
+The ``hydrofdi`` command: campaigns, plots, calibration and bag evaluation.
 
     hydrofdi campaign [--preset paper|tuned] [--grid paper|random --n N --seed S] [--json FILE]
                       [--png FILE]

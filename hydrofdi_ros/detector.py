@@ -1,4 +1,5 @@
-"""The streaming disconnection detector: one object for the nodes and the offline tools.
+"""
+The streaming disconnection detector: one object for the nodes and the offline tools.
 
 :class:`StreamingDetector` takes one paired sample (stamp t, measured
 position x, command u, Fault Model position x_M) at a time, any batch shape,
@@ -43,7 +44,8 @@ WARMING_UP, IDLE, MONITORING, FAULT = range(4)
 
 @dataclass(frozen=True)
 class DetectorConfig:
-    """Detector parameters (ROS parameter names). A threshold of 0 means unset (see
+    """
+    Detector parameters (ROS parameter names). A threshold of 0 means unset (see
     :func:`resolve_threshold`)."""
 
     preset: str = 'tuned'

@@ -1,4 +1,5 @@
-"""Input power of the actuator, the integrand of eqs. (22) and (26).
+"""
+Input power of the actuator, the integrand of eqs. (22) and (26).
 
 The force input is F_IN = K_IN i = K_IN K_p (u - x) (Sec. 3), and with the
 Fault Model's velocity K(u, x)(u - x) in place of the unmeasurable ẋ the

@@ -1,4 +1,5 @@
-"""Scoring of detector runs: the paper's table and the detectability map.
+"""
+Scoring of detector runs: the paper's table and the detectability map.
 
 A run is scored from its first confirmed flag. In a faulty run the detection
 time is that flag's time minus the fault time t_f; a flag before t_f, or any

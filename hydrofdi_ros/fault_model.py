@@ -1,4 +1,5 @@
-"""The Fault Model (eq. 18): the actuator with the load neglected.
+"""
+The Fault Model (eq. 18): the actuator with the load neglected.
 
     dx_M/dt = K(u, x_M) (u - x_M),
     K(u, x_M) = K_ci K_p sqrt(ΔP_ext / (ΔP_ref + K_d K_ci² K_p² (u - x_M)² / S)),
@@ -50,7 +51,8 @@ def step_error(actuator: ActuatorParameters, error: np.ndarray, dt: float | np.n
 
 
 class FaultModel:
-    """Streaming Fault Model: one state x_M, advanced sample by sample.
+    """
+    Streaming Fault Model: one state x_M, advanced sample by sample.
 
     ``update(u, t)`` takes the command sample of stamp ``t`` and returns x_M(t),
     the model position at that stamp, driven by the commands before it (each
@@ -87,7 +89,8 @@ class FaultModel:
 
 def simulate_fault_model(actuator: ActuatorParameters, u: np.ndarray, t: np.ndarray,
                          initial_position: np.ndarray | float | None = None) -> np.ndarray:
-    """Batch Fault Model: x_M at each stamp, for commands ``u`` of shape (..., n).
+    """
+    Batch Fault Model: x_M at each stamp, for commands ``u`` of shape (..., n).
 
     Identical, sample for sample, to :class:`FaultModel` on the same inputs.
     """

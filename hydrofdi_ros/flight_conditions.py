@@ -1,4 +1,5 @@
-"""Sets of flight scenarios: the paper-like 324-condition grid and seeded random sets.
+"""
+Sets of flight scenarios: the paper-like 324-condition grid and seeded random sets.
 
 Both span the class of flights the detector must hold up on: sample periods
 0.1 s and 0.01 s; sensor noise σ 20-200 µm with 5 µm quantisation; ±5 %

@@ -1,4 +1,5 @@
-"""Commanded rod-position profiles u(t): rate-limited steps, ramps, rolls, calm flight.
+"""
+Commanded rod-position profiles u(t): rate-limited steps, ramps, rolls, calm flight.
 
 Every profile is seeded, sampled at the flight control computer's sample
 instants t_k, bounded by its amplitude around a trim position, and rate

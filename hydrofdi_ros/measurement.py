@@ -6,7 +6,8 @@ import numpy as np
 
 def measure(position: np.ndarray, noise_std: float | np.ndarray, quantisation: float | np.ndarray,
             rng: np.random.Generator) -> np.ndarray:
-    """Noisy, quantised samples y = q·round((x + n)/q), n ~ N(0, σ²); q = 0 means none.
+    """
+    Noisy, quantised samples y = q·round((x + n)/q), n ~ N(0, σ²); q = 0 means none.
 
     ``noise_std`` and ``quantisation`` (m) broadcast against the leading axis of
     ``position`` (one value per flight condition).

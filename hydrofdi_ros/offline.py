@@ -1,4 +1,5 @@
-"""Offline evaluation and calibration of the detector on recorded bags.
+"""
+Offline evaluation and calibration of the detector on recorded bags.
 
 A bag is replayed through the very objects the nodes run: the Fault Model
 (:class:`FaultModel`, driven by the command samples at their stamps) and the
@@ -213,7 +214,8 @@ def nominal_flight(path: Path | str, params: ToolParameters,
 def calibrate_bags(paths: Sequence[Path | str], params: ToolParameters,
                    namespace: str | None = None,
                    progress: Progress | None = None) -> dict[str, Any]:
-    """Thresholds of every preset from nominal bags, as a flat parameter mapping.
+    """
+    Thresholds of every preset from nominal bags, as a flat parameter mapping.
 
     The result holds the actuator parameters, the detector parameters the
     input set (except thresholds, which it replaces), ``<preset>_threshold``

@@ -1,4 +1,5 @@
-"""The paper's decision statistic, exactly as published (eqs. 26-28, Sec. 4).
+"""
+The paper's decision statistic, exactly as published (eqs. 26-28, Sec. 4).
 
 * x, u and x_M pass the same moving-average FIR prefilter (order 50: Sec. 4
   filters the position and the command; the Fault Model output is filtered

@@ -1,4 +1,5 @@
-"""Actuator parameters of the reduced model, with the INTERFACE.md names.
+"""
+Actuator parameters of the reduced model, with the INTERFACE.md names.
 
 The reduced model (eqs. 14-18) needs seven numbers; they keep these names in
 the plant simulator, the Fault Model, the detector, the parameter files and

@@ -1,4 +1,5 @@
-"""ROS 2 parameter files for the offline tools: read them as a node would, and write them.
+"""
+ROS 2 parameter files for the offline tools: read them as a node would, and write them.
 
 A parameter file maps node names to ``ros__parameters`` (``detector:``,
 ``/left_aileron/detector:``, the ``/**`` wildcard, or nested namespace keys
@@ -39,7 +40,8 @@ class ToolParameters:
     """The detector parameters the file sets (DETECTOR_PARAMETER_SPECS names), checked."""
 
     def make_detector(self, sample_period: float | None = None) -> StreamingDetector:
-        """The streaming detector these parameters describe (as the detector node builds it).
+        """
+        The streaming detector these parameters describe (as the detector node builds it).
 
         ``sample_period``, when given, overrides the file's.
         """

@@ -1,4 +1,5 @@
-"""The full fourth-order actuator (eqs. 1-6), vectorised over flight conditions.
+"""
+The full fourth-order actuator (eqs. 1-6), vectorised over flight conditions.
 
 States, per flight condition: valve spool x_s, pressure difference ΔP, rod
 velocity v and rod position x.
@@ -37,7 +38,8 @@ GAMMA = 1.0 + 1.0 / np.sqrt(2.0)
 
 @dataclass(frozen=True)
 class PlantParameters:
-    """Physical parameters of the full model beyond the reduced model's.
+    """
+    Physical parameters of the full model beyond the reduced model's.
 
     Sources (public figures for A320-class aileron servo-controls):
     servo-valve time constant 1-3 ms; bulk modulus 1.0-1.5 GPa; chamber volumes
@@ -116,7 +118,8 @@ class _Plant:
                 v)
 
     def jacobian(self, z: tuple[np.ndarray, ...], u: np.ndarray) -> dict[str, np.ndarray]:
-        """The non-zero Jacobian entries, omitting the weak dependence of C_H on x.
+        """
+        The non-zero Jacobian entries, omitting the weak dependence of C_H on x.
 
         Order of the state: (x_s, ΔP, v, x); J[3][2] = 1.
         """
@@ -175,7 +178,8 @@ class _LinearSolve:
 def simulate_plant(actuator: ActuatorParameters, plant: PlantParameters, load: AeroLoad,
                    command: np.ndarray, sample_period: float,
                    fault_time: float | np.ndarray = np.inf, max_step: float = 1e-3) -> PlantRun:
-    """Simulate the full plant following ``command`` samples (batch, n), held over each sample.
+    """
+    Simulate the full plant following ``command`` samples (batch, n), held over each sample.
 
     The rod position is sampled at t_k = k·sample_period before u_k is applied.
     ``fault_time`` (s, per condition; inf for none) disconnects the surface at

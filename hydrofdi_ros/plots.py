@@ -1,4 +1,5 @@
-"""Figures of the paper for one flight, and the detectability map of a campaign (PNG, no display).
+"""
+Figures of the paper for one flight, and the detectability map of a campaign (PNG, no display).
 
 :func:`flight_figure` draws, on a shared time axis, the paper's Fig. 2 (the
 prescribed position u, the measured noisy x, the true x when known and the

@@ -1,4 +1,5 @@
-"""Streaming moving-average FIR filter (equal tap weights), O(1) per sample.
+"""
+Streaming moving-average FIR filter (equal tap weights), O(1) per sample.
 
 The paper filters the position and the command with a low-pass FIR of order
 50 with equal coefficients (Sec. 4): y_k = (1/(N+1)) Σ_{j=0..N} x_{k-j}.

@@ -1,4 +1,5 @@
-"""The first-order actuator model of eqs. (15)-(17).
+"""
+The first-order actuator model of eqs. (15)-(17).
 
     i = sat(K_p (u - x)),                                               (15)
     dx/dt = K_ci i sqrt((ΔP_ext - sgn(i) F_aero / S)

@@ -1,4 +1,5 @@
-"""The classical output residual r = |x - x_M| (eq. 19), for comparison.
+"""
+The classical output residual r = |x - x_M| (eq. 19), for comparison.
 
 x and x_M pass the paper's moving-average prefilter; the raw decision is
 r < th (after a disconnection the actuator follows the Fault Model), taken

@@ -1,4 +1,5 @@
-"""A flight scenario: flight condition, manoeuvre, sensor, fault, and its simulation.
+"""
+A flight scenario: flight condition, manoeuvre, sensor, fault, and its simulation.
 
 One :class:`Scenario` is what the plant simulator node runs and what a
 campaign row is; :func:`simulate_batch` runs many of them as one numpy
@@ -40,7 +41,8 @@ SCENARIO_PARAMETER_SPECS: dict[str, ParameterSpec] = {
 
 @dataclass(frozen=True)
 class Scenario:
-    """One simulated flight (SI units). ``fault_time`` < 0 means a nominal flight.
+    """
+    One simulated flight (SI units). ``fault_time`` < 0 means a nominal flight.
 
     The defaults are a roll manoeuvre in cruise (12 kPa) with a detectable
     load signature (SNR over 5 s about 10 at 0.1 s, 35 at 0.01 s).

@@ -1,4 +1,5 @@
-"""Synthetic flights written straight to a rosbag2/MCAP directory (no ROS).
+"""
+Synthetic flights written straight to a rosbag2/MCAP directory (no ROS).
 
 A stand-in for "a bag made by another tool": every sample is logged at its
 sample time, through the ``rosbags`` writer, with the INTERFACE.md topics

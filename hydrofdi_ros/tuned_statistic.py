@@ -1,4 +1,5 @@
-"""The tuned energy-balance statistic: a CUSUM test against a learnt load signature.
+"""
+The tuned energy-balance statistic: a CUSUM test against a learnt load signature.
 
 Observation: the per-sample energy difference (the integrand of eq. 26),
 normalised by the Fault Model's power scale,

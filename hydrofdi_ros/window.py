@@ -1,4 +1,5 @@
-"""Sliding-window sums over a ring buffer, O(1) per sample.
+"""
+Sliding-window sums over a ring buffer, O(1) per sample.
 
 The running sum is recomputed exactly from the buffer each time the ring
 wraps (amortised O(1)), so rounding does not drift over hours of samples.

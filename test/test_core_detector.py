@@ -1,4 +1,5 @@
-"""The streaming detector: batch = scalar, gate, confirmation, the three presets, calibration.
+"""
+The streaming detector: batch = scalar, gate, confirmation, the three presets, calibration.
 
 One batch of simulated flights (0.1 s, 30 s, full plant) serves every test here.
 """
@@ -136,7 +137,8 @@ def test_confirmation_single_sample_alarm_cannot_raise_the_flag():
 
 
 def test_classical_residual_fails_when_the_signature_is_inside_the_noise(flights):
-    """eq. (19) with its Remark 2 threshold on a flight where RMS(x - x_M) < σ.
+    """
+    eq. (19) with its Remark 2 threshold on a flight where RMS(x - x_M) < σ.
 
     Measured: RMS of the noise-free signature ~1 µm against σ = 60 µm; the
     residual baseline flags the nominal flight (false alarm, ~9 s) and the faulty
@@ -164,7 +166,8 @@ def test_classical_residual_fails_when_the_signature_is_inside_the_noise(flights
 
 
 def test_tuned_detects_a_high_snr_disconnection_within_5s(flights):
-    """Roll 8 mm, q = 12 kPa, F_0 = 13 kN, σ = 20 µm: flag within 5 s of t_f, none without fault.
+    """
+    Roll 8 mm, q = 12 kPa, F_0 = 13 kN, σ = 20 µm: flag within 5 s of t_f, none without fault.
 
     Measured: 0.5-1.4 s after t_f.
     """

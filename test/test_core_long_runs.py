@@ -1,4 +1,5 @@
-"""The tuned statistic over long flights: no false alarm, CUSUM far from the threshold.
+"""
+The tuned statistic over long flights: no false alarm, CUSUM far from the threshold.
 
 No full-plant simulation: (a) the 'plant' is the Fault Model itself plus sensor
 noise (no load at all), (b) the reduced model of eq. (17) with a hinge load,
@@ -32,7 +33,8 @@ def _report(label, det, out):
 
 @pytest.mark.parametrize('ts, duration', [(0.1, 7200.0), (0.01, 1200.0)])
 def test_tuned_pure_noise_no_load_never_flags(ts, duration):
-    """x = x_M + n over 2 h at 0.1 s and 20 min at 0.01 s: never a flag, CUSUM < 5 % of h.
+    """
+    x = x_M + n over 2 h at 0.1 s and 20 min at 0.01 s: never a flag, CUSUM < 5 % of h.
 
     Measured: the CUSUM stays at 0 (without a load the reference is never
     significant, so the test is never armed); ~80 % of the samples are monitored.
@@ -94,7 +96,8 @@ def test_reduced_plant_helper_is_eq17_and_unloaded_equals_the_fault_model():
 
 
 def test_tuned_nominal_loaded_reduced_plant_one_hour_no_flag():
-    """1 h at 0.1 s, eq. (17) with a hinge load (q = 12 kPa, F_0 = 6 kN), σ = 50 µm: no flag.
+    """
+    1 h at 0.1 s, eq. (17) with a hinge load (q = 12 kPa, F_0 = 6 kN), σ = 50 µm: no flag.
 
     Measured: signature RMS(x - x_M) ~11 µm; max CUSUM 4.3, against the default h of 10-20
     seen while DEFAULT_THRESHOLDS was being tuned (0.22-0.43 of h).

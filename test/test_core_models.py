@@ -1,4 +1,5 @@
-"""The models against each other and against the physics.
+"""
+The models against each other and against the physics.
 
 * eq. (17) against the full plant (eqs. 1-6) in a constant-rate ramp under a load;
 * the Fault Model (eq. 18) against the unloaded full plant, and its exact step
@@ -38,7 +39,8 @@ def _load(rows):
 # --- eq. (17) against the full plant ---------------------------------------------------------
 
 def test_eq17_matches_full_plant_quasi_steady_ramp_velocity():
-    """In a constant-rate ramp the plant's speed equals eq. (17) at the plant's own input i.
+    """
+    In a constant-rate ramp the plant's speed equals eq. (17) at the plant's own input i.
 
     The command is held over each sample (zero-order hold), so the input the
     rod sees over [t_k, t_k+1) is K_p (u_k - x(t)), on average K_p (u_k - (x_k + x_k+1)/2).
@@ -97,7 +99,8 @@ def plant_runs():
 
 
 def test_fault_model_tracks_unloaded_plant_at_0p1s(plant_runs):
-    """x_M follows the unloaded plant within 10 µm in slow manoeuvres (0.1 s sampling).
+    """
+    x_M follows the unloaded plant within 10 µm in slow manoeuvres (0.1 s sampling).
 
     Measured 5.8-6.5 µm max (ramps, 8 mm/s) and 1.4-2.6 µm (calm), RMS <= 1.1 µm.
     What the Fault Model omits is the servo-valve lag (T_S = 2 ms) and the oil
@@ -147,7 +150,8 @@ def test_disconnection_removes_the_load(plant_runs):
 
 
 def test_plant_step_halving_converges_with_hinge_load_and_disconnection(plant_runs):
-    """Halving max_step (2 ms -> 1 ms) moves the samples by < 2 µm, a tenth of the smallest noise.
+    """
+    Halving max_step (2 ms -> 1 ms) moves the samples by < 2 µm, a tenth of the smallest noise.
 
     Measured: 0.17-0.35 µm unloaded, 0.57 µm (roll, hinge, fault inside the run),
     1.5 µm (steps, hinge, fault inside the run).
@@ -163,7 +167,8 @@ def test_plant_step_halving_converges_with_hinge_load_and_disconnection(plant_ru
 
 
 def test_plant_step_halving_converges_with_eq6_load(plant_runs):
-    """The same with the eq. (6) load: < 2.5 µm (an eighth of the smallest noise).
+    """
+    The same with the eq. (6) load: < 2.5 µm (an eighth of the smallest noise).
 
     Measured 0.57 µm (roll) and 2.3 µm (steps, 15 kPa, F_0 = -13 kN, load
     reversing with the velocity over ±2 mm/s). A sharper velocity sign
@@ -176,7 +181,8 @@ def test_plant_step_halving_converges_with_eq6_load(plant_runs):
 
 
 def test_plant_hydraulic_mode_is_stable_at_rest():
-    """The linearisation of the unloaded plant at rest has no growing mode.
+    """
+    The linearisation of the unloaded plant at rest has no growing mode.
 
     Without any friction the hydraulic mode in the position loop grows
     (+3.96 ± 463j 1/s, found by this test); the rod seals' Coulomb friction
@@ -218,7 +224,8 @@ def _rk4_reference(u: np.ndarray, t: np.ndarray, n_sub: int) -> np.ndarray:
 
 
 def test_exact_step_is_accurate_where_k_dt_is_1p5():
-    """At 0.1 s (K·Δt = 1.5) the exact step matches RK4 at 0.5 ms; explicit Euler does not.
+    """
+    At 0.1 s (K·Δt = 1.5) the exact step matches RK4 at 0.5 ms; explicit Euler does not.
 
     Measured: single steps within 7e-4 of the step size (4 µm on 5.9 mm, just
     below saturation, where K varies most); trajectories within 2.7 µm over
