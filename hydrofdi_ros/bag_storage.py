@@ -50,7 +50,7 @@ class RawBag:
     _loaded: dict[str, RawTopic] = field(default_factory=dict)
 
     def messages(self, topics: Iterable[str]) -> dict[str, RawTopic]:
-        """The raw messages of ``topics`` (names present in the bag)."""
+        """Return the raw messages of ``topics`` (names present in the bag)."""
         topics = list(topics)
         wanted = [t for t in topics if t in self.topics and t not in self._loaded]
         if self._reader is not None and wanted:
@@ -120,7 +120,11 @@ def _natural_key(path: Path) -> list[object]:
 
 
 def _bag_files(path: Path) -> list[Path]:
-    """The MCAP files of ``path``: as listed in metadata.yaml if it is readable, else by name."""
+    """
+    Return the MCAP files of ``path``.
+
+    As listed in metadata.yaml if it is readable, else by name.
+    """
     listed: list[Path] = []
     try:
         info = YAML(typ='safe').load((path / 'metadata.yaml').read_text())

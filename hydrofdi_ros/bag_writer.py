@@ -71,7 +71,7 @@ class _ChunkedMcapFile(McapWriter):
         return sum(self.channel_stats.values())
 
     def info(self) -> dict[str, Any]:
-        """The file's entry of metadata.yaml ``files``."""
+        """Return the file's entry of metadata.yaml ``files``."""
         count = self.message_count
         start = self.message_start_time if count else 0
         return {'path': self.path.name,

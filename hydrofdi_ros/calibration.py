@@ -58,7 +58,11 @@ def arl_floor(sample_period: float) -> float:
 
 def calibrate_threshold(flights: Sequence[Flight], actuator: ActuatorParameters, preset: str,
                         params: Mapping[str, Any] | None = None) -> float:
-    """The threshold of ``preset`` from nominal ``flights`` (arrays of shape (..., n))."""
+    """
+    Calibrate the threshold of ``preset`` from nominal ``flights``.
+
+    The flights are arrays of shape (..., n).
+    """
     params = dict(params or {})
     outs = _residuals(flights, actuator, preset, params)
     if preset == 'tuned':

@@ -52,7 +52,7 @@ class _Layout:
 
 
 def _stack(raws: Sequence[bytes], index: np.ndarray, length: int) -> np.ndarray:
-    """The messages ``raws[index]`` (all ``length`` bytes) as an (n, length) uint8 array."""
+    """Stack the messages ``raws[index]`` (all ``length`` bytes) as an (n, length) uint8 array."""
     return np.frombuffer(b''.join([raws[i] for i in index]), np.uint8).reshape(len(index), length)
 
 
@@ -97,5 +97,5 @@ def decode_joint_states(raws: Sequence[bytes]) -> tuple[np.ndarray, np.ndarray]:
 
 
 def decode_bools(raws: Sequence[bytes]) -> np.ndarray:
-    """``data`` of each ``std_msgs/msg/Bool`` (one byte after the CDR header)."""
+    """Decode ``data`` of each ``std_msgs/msg/Bool`` (one byte after the CDR header)."""
     return np.fromiter((raw[4] != 0 for raw in raws), bool, len(raws))

@@ -100,7 +100,7 @@ LARGE_BAG = 100_000
 
 
 def _large_bag_progress(label: str) -> Callable[[int, int], None]:
-    """A progress callback that draws only for a large bag."""
+    """Return a progress callback that draws only for a large bag."""
     bar = Progress(label, unit='samples')
 
     def report(done: int, total: int) -> None:

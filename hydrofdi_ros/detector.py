@@ -45,8 +45,10 @@ WARMING_UP, IDLE, MONITORING, FAULT = range(4)
 @dataclass(frozen=True)
 class DetectorConfig:
     """
-    Detector parameters (ROS parameter names). A threshold of 0 means unset (see
-    :func:`resolve_threshold`)."""
+    Detector parameters (ROS parameter names).
+
+    A threshold of 0 means unset (see :func:`resolve_threshold`).
+    """
 
     preset: str = 'tuned'
     sample_period: float = 0.0
@@ -124,7 +126,7 @@ DEFAULT_THRESHOLDS: dict[str, dict[float, float]] = {
 
 
 def default_threshold(preset: str, sample_period: float) -> float:
-    """The calibrated threshold of ``preset`` for the nearest tabulated sample period."""
+    """Return the calibrated threshold of ``preset`` for the nearest tabulated sample period."""
     table = DEFAULT_THRESHOLDS[preset]
     nearest = min(table, key=lambda p: abs(math.log(p / sample_period)))
     return table[nearest]
@@ -236,7 +238,11 @@ def run_detector(detector: StreamingDetector, t: np.ndarray, x: np.ndarray, u: n
 
 def make_detector(actuator: ActuatorParameters, preset: str = 'tuned',
                   sample_period: float | None = None, **params: Any) -> StreamingDetector:
-    """A detector with ``preset``'s defaults, overridden by ``params`` (ROS parameter names)."""
+    """
+    Build a detector with ``preset``'s defaults, overridden by ``params``.
+
+    ``params`` has the ROS parameter names.
+    """
     values = {**detector_defaults(preset), **params, 'preset': preset}
     if sample_period is not None:
         values['sample_period'] = sample_period

@@ -62,7 +62,11 @@ def first_alarm(t: np.ndarray, fault: np.ndarray) -> float | None:
 
 
 def summarise(scores: Sequence[RunScore]) -> dict:
-    """The paper's table over ``scores`` (rates as fractions, times in s; None when empty)."""
+    """
+    Return the paper's table over ``scores``.
+
+    Rates are fractions, times in s; None when empty.
+    """
     faulty = [s for s in scores if s.faulty]
     times = [s.detection_time for s in faulty if s.detected]
     n_f = len(faulty)
@@ -99,7 +103,7 @@ def _fmt(value, percent: bool = False) -> str:
 
 
 def markdown_table(rows: Iterable[tuple[str, dict]]) -> str:
-    """A Markdown table of (label, summary) rows."""
+    """Return a Markdown table of (label, summary) rows."""
     lines = ['| | runs | detection | missed | false alarms | within 10 s | mean t_d (s) | max t_d (s) |',
              '|---|---|---|---|---|---|---|---|']
     for label, s in rows:

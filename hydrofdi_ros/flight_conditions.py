@@ -27,7 +27,7 @@ QUANTISATION = 5e-6
 
 
 def _actuator_spread(rng: np.random.Generator) -> dict[str, float | str]:
-    """What differs between one actuator (and its flight) and the nominal model."""
+    """Draw what differs between one actuator (and its flight) and the nominal model."""
     return dict(
         flow_gain_factor=rng.uniform(0.95, 1.05),
         damping_factor=rng.uniform(0.95, 1.05),

@@ -40,7 +40,11 @@ Progress = Callable[[int, int], None]
 
 
 def is_bag(path: Path) -> bool:
-    """A rosbag2 directory: ``metadata.yaml`` or MCAP files (a killed recorder's bag)."""
+    """
+    Tell whether ``path`` is a rosbag2 directory.
+
+    That is, it holds ``metadata.yaml`` or MCAP files (a killed recorder's bag).
+    """
     return path.is_dir() and ((path / 'metadata.yaml').exists() or any(path.glob('*.mcap')))
 
 
@@ -136,7 +140,7 @@ class BagEvaluation:
     warnings: list[str] = field(default_factory=list)
 
     def to_dict(self) -> dict[str, Any]:
-        """The JSON record (INTERFACE of ``hydrofdi evaluate --json``)."""
+        """Return the JSON record (INTERFACE of ``hydrofdi evaluate --json``)."""
         s, f = self.score, self.flight
         flagged = s.first_alarm_time is not None
         known = s.faulty is not None
@@ -184,7 +188,7 @@ def evaluate_bag(path: Path | str, params: ToolParameters, namespace: str | None
 
 
 def summary(evaluations: Sequence[BagEvaluation], failed: int = 0) -> dict[str, Any]:
-    """The paper's table over the bags that have a ground truth, with bag counts."""
+    """Return the paper's table over the bags that have a ground truth, with bag counts."""
     scored = [e.score for e in evaluations if e.score.faulty is not None]
     return {**summarise(scored), 'bags': len(evaluations), 'scored_bags': len(scored),
             'failed_bags': failed}
@@ -194,7 +198,7 @@ def summary(evaluations: Sequence[BagEvaluation], failed: int = 0) -> dict[str, 
 
 
 def sample_period_of(flight: FlightRecord) -> float:
-    """The median stamp spacing, to the nanosecond."""
+    """Return the median stamp spacing, to the nanosecond."""
     if len(flight.t) < 2:
         raise BagError(f'{flight.name}: fewer than two paired samples')
     return round(float(np.median(np.diff(flight.t))), 9)

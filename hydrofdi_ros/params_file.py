@@ -41,7 +41,7 @@ class ToolParameters:
 
     def make_detector(self, sample_period: float | None = None) -> StreamingDetector:
         """
-        The streaming detector these parameters describe (as the detector node builds it).
+        Build the streaming detector these parameters describe (as the detector node builds it).
 
         ``sample_period``, when given, overrides the file's.
         """
@@ -49,7 +49,7 @@ class ToolParameters:
         return make_detector(self.actuator, self.preset, **{**self.detector, **given})
 
     def with_preset(self, preset: str | None) -> 'ToolParameters':
-        """The same parameters with another preset (None: unchanged)."""
+        """Return the same parameters with another preset (None: unchanged)."""
         if preset is None:
             return self
         return ToolParameters.from_flat({**self.to_flat(), 'preset': preset})
@@ -103,7 +103,11 @@ def _flatten(block: Mapping[str, Any], prefix: str = '') -> dict[str, Any]:
 
 
 def read_parameters(path: Path | str) -> dict[str, Any]:
-    """The flat parameters of every node entry of the file at ``path``, merged in file order."""
+    """
+    Read the flat parameters of every node entry of the file at ``path``.
+
+    The entries are merged in file order.
+    """
     path = Path(path)
     try:
         tree = yaml.safe_load(path.read_text())

@@ -119,7 +119,7 @@ class _Plant:
 
     def jacobian(self, z: tuple[np.ndarray, ...], u: np.ndarray) -> dict[str, np.ndarray]:
         """
-        The non-zero Jacobian entries, omitting the weak dependence of C_H on x.
+        Return the non-zero Jacobian entries, omitting the weak dependence of C_H on x.
 
         Order of the state: (x_s, ΔP, v, x); J[3][2] = 1.
         """

@@ -77,7 +77,7 @@ class Scenario:
 
     @property
     def faulty(self) -> bool:
-        """True when the surface disconnects during the flight."""
+        """Return True when the surface disconnects during the flight."""
         return 0.0 <= self.fault_time < self.duration
 
     @property
@@ -85,7 +85,7 @@ class Scenario:
         return int(round(self.duration / self.sample_period))
 
     def with_fault(self, fault_time: float) -> 'Scenario':
-        """The same flight with another fault time (negative: nominal)."""
+        """Return the same flight with another fault time (negative: nominal)."""
         return replace(self, fault_time=fault_time)
 
     def to_mapping(self) -> dict[str, Any]:
@@ -110,7 +110,7 @@ class SampledFlight:
     fault_time: np.ndarray     #: s, NaN where nominal
 
     def __getitem__(self, i: int) -> 'SampledFlight':
-        """The i-th flight of a batch."""
+        """Return the i-th flight of a batch."""
         return SampledFlight(self.t, self.position[i], self.command[i], self.true_position[i],
                              self.disconnected[i], self.fault_time[i])
 

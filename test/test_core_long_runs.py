@@ -34,7 +34,7 @@ def _report(label, det, out):
 @pytest.mark.parametrize('ts, duration', [(0.1, 7200.0), (0.01, 1200.0)])
 def test_tuned_pure_noise_no_load_never_flags(ts, duration):
     """
-    x = x_M + n over 2 h at 0.1 s and 20 min at 0.01 s: never a flag, CUSUM < 5 % of h.
+    Check x = x_M + n over 2 h at 0.1 s and 20 min at 0.01 s: never a flag, CUSUM < 5 % of h.
 
     Measured: the CUSUM stays at 0 (without a load the reference is never
     significant, so the test is never armed); ~80 % of the samples are monitored.

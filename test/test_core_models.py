@@ -29,7 +29,7 @@ SMALLEST_NOISE = 20e-6
 
 
 def _load(rows):
-    """AeroLoad from rows (dynamic pressure Pa, F_0 N, eq6 form?)."""
+    """Build an AeroLoad from rows (dynamic pressure Pa, F_0 N, eq6 form?)."""
     return AeroLoad(stiffness=np.array([q * K_PER_Q for q, _, _ in rows]),
                     offset=np.array([f0 for _, f0, _ in rows], dtype=float),
                     exponent=np.ones(len(rows)),

@@ -1,4 +1,8 @@
-"""Offline tools on real bags (simulated flights bagged with rosbags): evaluate, calibrate, plot"""
+"""
+Offline tools on real bags: evaluate, calibrate, plot.
+
+The bags hold simulated flights, bagged with rosbags.
+"""
 from __future__ import annotations
 
 import json
@@ -53,7 +57,7 @@ def write_scenario_bag(path: Path, scenario: Scenario, truth: bool = True,
 
 @pytest.fixture(scope='module')
 def bags(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A folder with the faulty flight (with online outputs) and its nominal twin."""
+    """Write a folder with the faulty flight (with online outputs) and its nominal twin."""
     folder = tmp_path_factory.mktemp('bags')
     write_scenario_bag(folder / 'faulty', FAULTY, online=True)
     write_scenario_bag(folder / 'nominal', NOMINAL)
