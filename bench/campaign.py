@@ -1,20 +1,17 @@
-"""
-Wall time of the 648-run paper campaign, against a per-run scipy solve_ivp loop.
-
-    .venv/bin/python bench/campaign.py [--ivp-runs 4] [--method Radau] [--skip-campaign]
-
-1. The paper campaign: the 324 conditions of ``paper_grid`` with and without
-   fault (648 runs, 60 s at 0.1 s), all three presets, via ``run_campaign``
-   (batched ROS2 plant, batched Fault Model and detectors). Target <= 30 s.
-2. A per-run ``scipy.integrate.solve_ivp`` loop (Radau or LSODA, analytic
-   Jacobian) on the same right-hand side (``hydrofdi_ros.plant._Plant``) for a
-   few of the same runs (LSODA by default; Radau measured ~25x slower still),
-   the command held over each sample (one solve per
-   sample interval, the fault applied at its sample), extrapolated to 648 runs.
-   The plant only: the detectors would come on top.
-
-Prints the figures, the ratio, and how far the two plants' samples are apart.
-"""
+"""Wall time of the 648-run paper campaign, against a per-run scipy solve_ivp loop."""
+#     .venv/bin/python bench/campaign.py [--ivp-runs 4] [--method Radau] [--skip-campaign]
+#
+# 1. The paper campaign: the 324 conditions of ``paper_grid`` with and without
+#    fault (648 runs, 60 s at 0.1 s), all three presets, via ``run_campaign``
+#    (batched ROS2 plant, batched Fault Model and detectors). Target <= 30 s.
+# 2. A per-run ``scipy.integrate.solve_ivp`` loop (Radau or LSODA, analytic
+#    Jacobian) on the same right-hand side (``hydrofdi_ros.plant._Plant``) for a
+#    few of the same runs (LSODA by default; Radau measured ~25x slower still),
+#    the command held over each sample (one solve per
+#    sample interval, the fault applied at its sample), extrapolated to 648 runs.
+#    The plant only: the detectors would come on top.
+#
+# Prints the figures, the ratio, and how far the two plants' samples are apart.
 from __future__ import annotations
 
 import argparse

@@ -1,17 +1,14 @@
-"""
-Per-sample cost of the streaming detector: tuned vs paper vs residual, scalar vs batch of 324.
-
-    .venv/bin/python bench/detector_cost.py [--samples 600] [--repeats 5] [--batch 324]
-
-* scalar: the node's use, one actuator, ``StreamingDetector.update`` with
-  Python floats, one call per sample;
-* batch: one call per sample on arrays of ``--batch`` actuators (the campaign's use);
-  reported per call and per actuator.
-
-Inputs: a mixed manoeuvre (0.1 s), the Fault Model from the command, the
-'measurement' x = x_M + a small load-like offset + 50 µm noise. Each figure is
-the median over ``--repeats`` fresh detectors of (wall time / samples).
-"""
+"""Per-sample cost of the streaming detector: tuned vs paper vs residual, scalar vs batch of 324."""
+#     .venv/bin/python bench/detector_cost.py [--samples 600] [--repeats 5] [--batch 324]
+#
+# * scalar: the node's use, one actuator, ``StreamingDetector.update`` with
+#   Python floats, one call per sample;
+# * batch: one call per sample on arrays of ``--batch`` actuators (the campaign's use);
+#   reported per call and per actuator.
+#
+# Inputs: a mixed manoeuvre (0.1 s), the Fault Model from the command, the
+# 'measurement' x = x_M + a small load-like offset + 50 µm noise. Each figure is
+# the median over ``--repeats`` fresh detectors of (wall time / samples).
 from __future__ import annotations
 
 import argparse

@@ -1,20 +1,17 @@
-"""
-Throughput of ``hydrofdi evaluate`` on a 1-hour, 100 Hz flight, against a bare mcap read.
-
-    .venv/bin/python bench/evaluate_throughput.py [--duration S] [--runs N] [--keep DIR]
-                                                  [--preset P]
-
-Writes a synthetic bag (position and command JointState, logged at sample
-time; bench/bag_read.py's flight) and reports messages per second, median of
-N runs, for:
-
-* ``evaluate_bag`` (what ``hydrofdi evaluate`` runs per bag: read_flight, the
-  streaming Fault Model and the streaming detector, scoring), and
-* the baseline: ``mcap.reader.make_reader(...).iter_messages()`` with each
-  message deserialised by rosbags' ``deserialize_cdr``;
-
-then, from one more run, the share of each stage of the evaluation.
-"""
+"""Throughput of ``hydrofdi evaluate`` on a 1-hour, 100 Hz flight, against a bare mcap read."""
+#     .venv/bin/python bench/evaluate_throughput.py [--duration S] [--runs N] [--keep DIR]
+#                                                   [--preset P]
+#
+# Writes a synthetic bag (position and command JointState, logged at sample
+# time; bench/bag_read.py's flight) and reports messages per second, median of
+# N runs, for:
+#
+# * ``evaluate_bag`` (what ``hydrofdi evaluate`` runs per bag: read_flight, the
+#   streaming Fault Model and the streaming detector, scoring), and
+# * the baseline: ``mcap.reader.make_reader(...).iter_messages()`` with each
+#   message deserialised by rosbags' ``deserialize_cdr``;
+#
+# then, from one more run, the share of each stage of the evaluation.
 from __future__ import annotations
 
 import argparse

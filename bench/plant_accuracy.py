@@ -1,15 +1,12 @@
-"""
-Accuracy of the full plant's ROS2 integration against step halving and a fine-step reference.
-
-    .venv/bin/python bench/plant_accuracy.py [--duration 8] [--fine 1.25e-4]
-
-Prints, for unloaded slow manoeuvres at 0.1 s sampling:
-
-* the eigenvalues of the linearised plant at rest (no friction, and with
-  100 N Coulomb friction): without friction the hydraulic mode grows;
-* max |x(2 ms) - x(1 ms)| (what a halving test sees) and max |x(2 ms) - x(fine)|
-  (the actual discretisation error), and max |x - x_M| at each step.
-"""
+"""Accuracy of the full plant's ROS2 integration against step halving and a fine-step reference."""
+#     .venv/bin/python bench/plant_accuracy.py [--duration 8] [--fine 1.25e-4]
+#
+# Prints, for unloaded slow manoeuvres at 0.1 s sampling:
+#
+# * the eigenvalues of the linearised plant at rest (no friction, and with
+#   100 N Coulomb friction): without friction the hydraulic mode grows;
+# * max |x(2 ms) - x(1 ms)| (what a halving test sees) and max |x(2 ms) - x(fine)|
+#   (the actual discretisation error), and max |x - x_M| at each step.
 from __future__ import annotations
 
 import argparse

@@ -1,17 +1,14 @@
-"""
-The ``hydrofdi`` command: campaigns, plots, calibration and bag evaluation.
-
-    hydrofdi campaign [--preset paper|tuned] [--grid paper|random --n N --seed S] [--json FILE]
-                      [--png FILE]
-    hydrofdi evaluate BAG [BAG ...] [--params FILE] [--json FILE] [--namespace NS] [--preset P]
-    hydrofdi calibrate NOMINAL_BAG [...] [--params FILE] [--namespace NS] --out FILE
-    hydrofdi plot (BAG | --scenario [--seed S --fault-time T ...]) [--params FILE] [--preset P]
-                  --out FILE.png
-
-Errors in the input (a bag, a parameter) are one line ``hydrofdi: <message>``
-on stderr and exit code 2; ``evaluate`` over several bags reports a bad one,
-evaluates the others and exits with 1. See docs/offline.md.
-"""
+"""The ``hydrofdi`` command: campaigns, plots, calibration and bag evaluation."""
+#     hydrofdi campaign [--preset paper|tuned] [--grid paper|random --n N --seed S] [--json FILE]
+#                       [--png FILE]
+#     hydrofdi evaluate BAG [BAG ...] [--params FILE] [--json FILE] [--namespace NS] [--preset P]
+#     hydrofdi calibrate NOMINAL_BAG [...] [--params FILE] [--namespace NS] --out FILE
+#     hydrofdi plot (BAG | --scenario [--seed S --fault-time T ...]) [--params FILE] [--preset P]
+#                   --out FILE.png
+#
+# Errors in the input (a bag, a parameter) are one line ``hydrofdi: <message>``
+# on stderr and exit code 2; ``evaluate`` over several bags reports a bad one,
+# evaluates the others and exits with 1. See docs/offline.md.
 from __future__ import annotations
 
 import argparse
