@@ -1,4 +1,5 @@
-"""Per-sample cost of the streaming detector: tuned vs paper vs residual, scalar vs batch of 324."""
+"""Per-sample cost of the streaming detector: tuned vs paper vs residual, scalar vs \
+batch of 324."""
 #     .venv/bin/python bench/detector_cost.py [--samples 600] [--repeats 5] [--batch 324]
 #
 # * scalar: the node's use, one actuator, ``StreamingDetector.update`` with

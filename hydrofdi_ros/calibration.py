@@ -45,8 +45,8 @@ def _residuals(flights: Iterable[Flight], actuator: ActuatorParameters, preset: 
                params: Mapping[str, Any]) -> list[dict[str, np.ndarray]]:
     outs = []
     for t, x, u, x_m in flights:
-        det = make_detector(actuator, preset, **{**params, 'threshold': 1e12 if preset == 'tuned'
-                                                  else 0.0})
+        det = make_detector(actuator, preset,
+                            **{**params, 'threshold': 1e12 if preset == 'tuned' else 0.0})
         outs.append(run_detector(det, t, x, u, x_m))
     return outs
 
@@ -71,7 +71,8 @@ def calibrate_threshold(flights: Sequence[Flight], actuator: ActuatorParameters,
         return max(TUNED_MARGIN * peak, arl_floor(period))
     monitored = np.concatenate([o['residual'][o['state'] == MONITORING] for o in outs])
     if monitored.size == 0:
-        raise ValueError('the nominal flights never put the actuator in motion: no Remark 2 residual')
+        raise ValueError('the nominal flights never put the actuator in motion: '
+                         'no Remark 2 residual')
     return REMARK2_MARGIN * float(np.median(monitored))
 
 
@@ -93,7 +94,8 @@ def calibration_scenarios(preset: str, sample_period: float, n: int = 60, seed: 
     return [replace(base, seed=seed + i) for i in range(max(1, n // 10))]
 
 
-def calibrate_simulated(actuator: ActuatorParameters, presets: Sequence[str] = ('tuned', 'paper', 'residual'),
+def calibrate_simulated(actuator: ActuatorParameters,
+                        presets: Sequence[str] = ('tuned', 'paper', 'residual'),
                         sample_periods: Sequence[float] = (0.1, 0.01), n: int = 60,
                         seed: int = 9001) -> dict[str, dict[float, float]]:
     """Thresholds per preset and sample period from simulated nominal flights."""

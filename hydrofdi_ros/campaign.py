@@ -79,7 +79,8 @@ def run_campaign(scenarios: Sequence[Scenario], actuator: ActuatorParameters,
     groups: dict[tuple[float, int], list[int]] = {}
     for i, s in enumerate(scenarios):
         groups.setdefault((s.sample_period, s.n_samples), []).append(i)
-    batches = [idx[k:k + batch_size] for idx in groups.values() for k in range(0, len(idx), batch_size)]
+    batches = [idx[k:k + batch_size] for idx in groups.values()
+               for k in range(0, len(idx), batch_size)]
     done = 0
     for idx in batches:
         batch = [scenarios[i] for i in idx]
@@ -88,7 +89,8 @@ def run_campaign(scenarios: Sequence[Scenario], actuator: ActuatorParameters,
         snr = [signature_to_noise(flights[j], x_m[j], s) for j, s in enumerate(batch)]
         ts = batch[0].sample_period
         for preset in presets:
-            det = make_detector(actuator, preset, sample_period=ts, **detector_params.get(preset, {}))
+            det = make_detector(actuator, preset, sample_period=ts,
+                                **detector_params.get(preset, {}))
             out = run_detector(det, flights.t, flights.position, flights.command, x_m)
             for j, (i, s) in enumerate(zip(idx, batch)):
                 result.scores[preset][i] = RunScore(

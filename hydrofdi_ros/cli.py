@@ -71,7 +71,8 @@ def _campaign(args: argparse.Namespace) -> int:
     else:
         conditions = random_scenarios(args.n, seed=args.seed)
     scenarios = with_twins(conditions)
-    presets = ('paper', 'residual', 'tuned') if args.preset == 'paper' else ('tuned', 'paper', 'residual')
+    presets = (('paper', 'residual', 'tuned') if args.preset == 'paper'
+               else ('tuned', 'paper', 'residual'))
     result = run_campaign(scenarios, ActuatorParameters(), presets=presets,
                           progress=Progress(f'campaign {args.grid}'))
     summary = result.summary()

@@ -104,7 +104,8 @@ DETECTOR_PARAMETER_SPECS: dict[str, ParameterSpec] = {
     'window': ParameterSpec(1e-3, 600.0, 'window T of eqs. (26)-(27), s'),
     'noise_std': ParameterSpec(0.0, 1.0, 'sensor noise std, m (0: estimated online)'),
     'noise_memory': ParameterSpec(0.1, 1e5, 'memory of the online noise estimate, s'),
-    'reference_delay': ParameterSpec(0.0, 600.0, 'age of the data the load reference is made of, s'),
+    'reference_delay': ParameterSpec(0.0, 600.0,
+                                     'age of the data the load reference is made of, s'),
     'reference_memory': ParameterSpec(1.0, 1e5, 'memory of the load reference, s'),
     'load_significance': ParameterSpec(0.0, 1e9, 'chi-square the load reference needs to be used'),
 }
@@ -133,7 +134,11 @@ def default_threshold(preset: str, sample_period: float) -> float:
 
 
 def resolve_threshold(config: DetectorConfig, sample_period: float) -> float:
-    """``threshold`` if set (> 0), else ``<preset>_threshold`` if set, else the built-in default."""
+    """
+    Return the threshold in use.
+
+    ``threshold`` if set (> 0), else ``<preset>_threshold`` if set, else the built-in default.
+    """
     for value in (config.threshold, getattr(config, f'{config.preset}_threshold')):
         if value > 0.0:
             return value
@@ -230,7 +235,11 @@ class StreamingDetector:
 
 def run_detector(detector: StreamingDetector, t: np.ndarray, x: np.ndarray, u: np.ndarray,
                  x_m: np.ndarray) -> dict[str, np.ndarray]:
-    """Batch form: feed arrays (..., n) sample by sample; return the outputs stacked on the last axis."""
+    """
+    Run the detector in batch form: feed arrays (..., n) sample by sample.
+
+    Return the outputs stacked on the last axis.
+    """
     outs = [detector.update(float(t[k]), x[..., k], u[..., k], x_m[..., k]) for k in range(len(t))]
     return {name: np.stack([o[i] for o in outs], axis=-1)
             for i, name in enumerate(DetectorOutput._fields)}

@@ -104,7 +104,8 @@ def _fmt(value, percent: bool = False) -> str:
 
 def markdown_table(rows: Iterable[tuple[str, dict]]) -> str:
     """Return a Markdown table of (label, summary) rows."""
-    lines = ['| | runs | detection | missed | false alarms | within 10 s | mean t_d (s) | max t_d (s) |',
+    lines = ['| | runs | detection | missed | false alarms | within 10 s '
+             '| mean t_d (s) | max t_d (s) |',
              '|---|---|---|---|---|---|---|---|']
     for label, s in rows:
         lines.append(f"| {label} | {s['runs']} | {_fmt(s['detection_rate'], True)} | "

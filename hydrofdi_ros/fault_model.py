@@ -31,7 +31,8 @@ def loop_gain(actuator: ActuatorParameters, error: np.ndarray) -> np.ndarray:
         / a.piston_area))
 
 
-def step_error(actuator: ActuatorParameters, error: np.ndarray, dt: float | np.ndarray) -> np.ndarray:
+def step_error(actuator: ActuatorParameters, error: np.ndarray,
+               dt: float | np.ndarray) -> np.ndarray:
     """Advance the tracking error e = u - x_M over ``dt`` with u held (de/dt = -v(e))."""
     e = np.asarray(error, dtype=float)
     dt = np.asarray(dt, dtype=float)
@@ -59,7 +60,8 @@ class FaultModel:
     held until the next stamp). The first call initialises x_M = u (at rest).
     """
 
-    def __init__(self, actuator: ActuatorParameters, initial_position: float | None = None) -> None:
+    def __init__(self, actuator: ActuatorParameters,
+                 initial_position: float | None = None) -> None:
         self.actuator = actuator
         self._initial = initial_position
         self.reset()

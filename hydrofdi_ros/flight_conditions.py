@@ -41,14 +41,20 @@ def _actuator_spread(rng: np.random.Generator) -> dict[str, float | str]:
 
 def paper_grid(sample_period: float = 0.1, fault_time: float = 22.0, duration: float = 60.0,
                seed: int = 0) -> list[Scenario]:
-    """324 conditions: 4 dynamic pressures × 3 F_0 × 3 manoeuvres × 3 amplitudes × 3 noise levels."""
+    """
+    Return the 324 conditions of the paper-like grid.
+
+    4 dynamic pressures × 3 F_0 × 3 manoeuvres × 3 amplitudes × 3 noise levels.
+    """
     rng = np.random.default_rng(seed)
     out = []
     for i, (q, f0, man, amp, sigma) in enumerate(itertools.product(
-            GRID_DYNAMIC_PRESSURES, GRID_LOAD_OFFSETS, GRID_MANOEUVRES, GRID_AMPLITUDES, GRID_NOISE)):
+            GRID_DYNAMIC_PRESSURES, GRID_LOAD_OFFSETS, GRID_MANOEUVRES, GRID_AMPLITUDES,
+            GRID_NOISE)):
         out.append(Scenario(manoeuvre=man, amplitude=amp, dynamic_pressure=q, load_offset=f0,
-                            noise_std=sigma, quantisation=QUANTISATION, sample_period=sample_period,
-                            fault_time=fault_time, duration=duration, seed=(seed * 100003 + i) % 2 ** 31,
+                            noise_std=sigma, quantisation=QUANTISATION,
+                            sample_period=sample_period, fault_time=fault_time,
+                            duration=duration, seed=(seed * 100003 + i) % 2 ** 31,
                             **_actuator_spread(rng)))
     return out
 

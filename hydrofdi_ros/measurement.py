@@ -14,8 +14,10 @@ def measure(position: np.ndarray, noise_std: float | np.ndarray, quantisation: f
     """
     x = np.asarray(position, dtype=float)
     shape = (-1,) + (1,) * (x.ndim - 1)
-    sigma = np.reshape(np.asarray(noise_std, dtype=float), shape) if np.ndim(noise_std) else noise_std
-    q = np.reshape(np.asarray(quantisation, dtype=float), shape) if np.ndim(quantisation) else quantisation
+    sigma = (np.reshape(np.asarray(noise_std, dtype=float), shape) if np.ndim(noise_std)
+             else noise_std)
+    q = (np.reshape(np.asarray(quantisation, dtype=float), shape) if np.ndim(quantisation)
+         else quantisation)
     y = x + sigma * rng.standard_normal(x.shape)
     q = np.broadcast_to(q, y.shape)
     return np.where(q > 0.0, np.round(y / np.where(q > 0.0, q, 1.0)) * q, y)

@@ -95,7 +95,8 @@ class _Plant:
 
     def flow(self, xs: np.ndarray, dp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Valve flow per unit area (m/s) and the square-root term."""
-        drive = np.maximum(self.a.supply_pressure - np.sign(xs) * dp, 1.0) / self.a.reference_pressure
+        drive = (np.maximum(self.a.supply_pressure - np.sign(xs) * dp, 1.0)
+                 / self.a.reference_pressure)
         root = np.sqrt(drive)
         return self.kci * xs * root, root
 
@@ -137,14 +138,14 @@ class _Plant:
             '00': np.full(xs.shape, -1.0 / p.servo_time_constant),
             '03': np.where(unsat, -a.position_gain / p.servo_time_constant, 0.0),
             '10': s * self.kci * root * c,
-            '11': -(s * self.kci * np.abs(xs) / (2.0 * a.reference_pressure * root) + p.leakage) * c,
+            '11': -(s * self.kci * np.abs(xs) / (2.0 * a.reference_pressure * root)
+                    + p.leakage) * c,
             '12': -s * c,
             '21': s / m,
             '22': -(2.0 * self.kd * np.abs(v) + self.bv
                     + self.fc * (1.0 - th * th) / VELOCITY_SCALE + dfv) / m,
             '23': -dfx / m,
         }
-
 
     def initial_state(self, u0: np.ndarray) -> tuple[np.ndarray, ...]:
         """Rest at the first command, the pressure holding the load, the valve feeding the leak."""
@@ -157,7 +158,11 @@ class _Plant:
 
 
 class _LinearSolve:
-    """Solve (I - c J) k = r for the sparse Jacobian of :meth:`_Plant.jacobian` (per batch element)."""
+    """
+    Solve (I - c J) k = r for the sparse Jacobian of :meth:`_Plant.jacobian`.
+
+    The system is solved per batch element.
+    """
 
     def __init__(self, j: dict[str, np.ndarray], c: float) -> None:
         self.c, self.j = c, j

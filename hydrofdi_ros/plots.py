@@ -42,7 +42,7 @@ def running_mean(t: np.ndarray, values: np.ndarray, span: float = MEAN_SPAN) -> 
     n = max(1, int(round(span / float(np.median(np.diff(t)))))) if len(t) > 1 else 1
     kernel = np.ones(n) / n
     return np.convolve(values, kernel, mode='same') / np.convolve(np.ones(len(values)), kernel,
-                                                                 mode='same')
+                                                                  mode='same')
 
 
 @dataclass(frozen=True)

@@ -68,9 +68,11 @@ class Scenario:
 
     def __post_init__(self) -> None:
         if self.manoeuvre not in MANOEUVRES:
-            raise ParameterError(f'manoeuvre = {self.manoeuvre!r} is not one of {", ".join(MANOEUVRES)}')
+            raise ParameterError(f'manoeuvre = {self.manoeuvre!r} is not one of '
+                                 f'{", ".join(MANOEUVRES)}')
         if self.load_form not in LOAD_FORMS:
-            raise ParameterError(f'load_form = {self.load_form!r} is not one of {", ".join(LOAD_FORMS)}')
+            raise ParameterError(f'load_form = {self.load_form!r} is not one of '
+                                 f'{", ".join(LOAD_FORMS)}')
         for name, spec in SCENARIO_PARAMETER_SPECS.items():
             value = check_range(name, getattr(self, name), spec)
             object.__setattr__(self, name, int(value) if name == 'seed' else value)
@@ -147,7 +149,8 @@ def simulate_batch(scenarios: Sequence[Scenario], actuator: ActuatorParameters,
                   for i, (s, r) in enumerate(zip(scenarios, rngs))])
     return SampledFlight(t=t, position=y, command=u, true_position=run.position,
                          disconnected=run.disconnected,
-                         fault_time=np.where(np.isfinite(fault) & (fault < t[-1] + ts), fault, np.nan))
+                         fault_time=np.where(np.isfinite(fault) & (fault < t[-1] + ts), fault,
+                                             np.nan))
 
 
 def simulate(scenario: Scenario, actuator: ActuatorParameters,

@@ -225,7 +225,8 @@ class TunedStatistic:
         # (|e_M| well above it): in a motion's tail the quadratic term dominates.
         sep = np.where(np.abs(e_m) > LINEAR_MARGIN * np.abs(load), (mu1 - mu0) / sd, 0.0)
         a = np.minimum(np.abs(sep), A_MAX)
-        nu = np.clip(np.sign(sep) * (z - 0.5 * (mu0 + mu1)) / sd, -(0.5 * a + HUBER), 0.5 * a + HUBER)
+        nu = np.clip(np.sign(sep) * (z - 0.5 * (mu0 + mu1)) / sd, -(0.5 * a + HUBER),
+                     0.5 * a + HUBER)
         llr = a * nu
         self._cusum = np.where(self._usable, np.maximum(0.0, self._cusum + llr), 0.0)
         ready = self._n_d2 >= 3
