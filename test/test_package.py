@@ -11,8 +11,8 @@ from ament_flake8.main import main_with_errors
 from ament_pep257.main import main as pep257_main
 
 ROOT = Path(__file__).resolve().parents[1]
-#: The ROS layer and its tests (the numpy core follows its own style).
-LINTED = ['hydrofdi_ros/nodes', 'test', 'bench', 'setup.py']
+#: The whole package: the numpy core, the ROS layer, the tests and the benchmarks.
+LINTED = ['hydrofdi_ros', 'test', 'bench', 'setup.py']
 EXECUTABLES = ('plant_simulator', 'fault_model', 'detector')
 
 
