@@ -1,4 +1,5 @@
-"""Vectorised CDR decoding of the few contract messages the offline tools read.
+"""
+Vectorised CDR decoding of the few contract messages the offline tools read.
 
 Only what the evaluator needs is decoded: the stamp and first position of a
 ``sensor_msgs/msg/JointState``, and the value of a ``std_msgs/msg/Bool``.
@@ -22,7 +23,8 @@ _U32 = struct.Struct('<I')
 
 
 class _Layout:
-    """Offsets of a little-endian JointState, from one message's bytes.
+    """
+    Offsets of a little-endian JointState, from one message's bytes.
 
     ``checks`` are the offsets of every length field that fixes the layout;
     ``position`` is the offset of position[0], or None when it is empty.
@@ -50,7 +52,7 @@ class _Layout:
 
 
 def _stack(raws: Sequence[bytes], index: np.ndarray, length: int) -> np.ndarray:
-    """The messages ``raws[index]`` (all ``length`` bytes) as an (n, length) uint8 array."""
+    """Stack the messages ``raws[index]`` (all ``length`` bytes) as an (n, length) uint8 array."""
     return np.frombuffer(b''.join([raws[i] for i in index]), np.uint8).reshape(len(index), length)
 
 
@@ -95,5 +97,5 @@ def decode_joint_states(raws: Sequence[bytes]) -> tuple[np.ndarray, np.ndarray]:
 
 
 def decode_bools(raws: Sequence[bytes]) -> np.ndarray:
-    """``data`` of each ``std_msgs/msg/Bool`` (one byte after the CDR header)."""
+    """Decode ``data`` of each ``std_msgs/msg/Bool`` (one byte after the CDR header)."""
     return np.fromiter((raw[4] != 0 for raw in raws), bool, len(raws))

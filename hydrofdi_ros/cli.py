@@ -1,16 +1,14 @@
-"""The ``hydrofdi`` command: campaigns, plots, calibration and bag evaluation.
-
-    hydrofdi campaign [--preset paper|tuned] [--grid paper|random --n N --seed S] [--json FILE]
-                      [--png FILE]
-    hydrofdi evaluate BAG [BAG ...] [--params FILE] [--json FILE] [--namespace NS] [--preset P]
-    hydrofdi calibrate NOMINAL_BAG [...] [--params FILE] [--namespace NS] --out FILE
-    hydrofdi plot (BAG | --scenario [--seed S --fault-time T ...]) [--params FILE] [--preset P]
-                  --out FILE.png
-
-Errors in the input (a bag, a parameter) are one line ``hydrofdi: <message>``
-on stderr and exit code 2; ``evaluate`` over several bags reports a bad one,
-evaluates the others and exits with 1. See docs/offline.md.
-"""
+"""The ``hydrofdi`` command: campaigns, plots, calibration and bag evaluation."""
+#     hydrofdi campaign [--preset paper|tuned] [--grid paper|random --n N --seed S] [--json FILE]
+#                       [--png FILE]
+#     hydrofdi evaluate BAG [BAG ...] [--params FILE] [--json FILE] [--namespace NS] [--preset P]
+#     hydrofdi calibrate NOMINAL_BAG [...] [--params FILE] [--namespace NS] --out FILE
+#     hydrofdi plot (BAG | --scenario [--seed S --fault-time T ...]) [--params FILE] [--preset P]
+#                   --out FILE.png
+#
+# Errors in the input (a bag, a parameter) are one line ``hydrofdi: <message>``
+# on stderr and exit code 2; ``evaluate`` over several bags reports a bad one,
+# evaluates the others and exits with 1. See docs/offline.md.
 from __future__ import annotations
 
 import argparse
@@ -73,7 +71,8 @@ def _campaign(args: argparse.Namespace) -> int:
     else:
         conditions = random_scenarios(args.n, seed=args.seed)
     scenarios = with_twins(conditions)
-    presets = ('paper', 'residual', 'tuned') if args.preset == 'paper' else ('tuned', 'paper', 'residual')
+    presets = (('paper', 'residual', 'tuned') if args.preset == 'paper'
+               else ('tuned', 'paper', 'residual'))
     result = run_campaign(scenarios, ActuatorParameters(), presets=presets,
                           progress=Progress(f'campaign {args.grid}'))
     summary = result.summary()
@@ -99,7 +98,7 @@ LARGE_BAG = 100_000
 
 
 def _large_bag_progress(label: str) -> Callable[[int, int], None]:
-    """A progress callback that draws only for a large bag."""
+    """Return a progress callback that draws only for a large bag."""
     bar = Progress(label, unit='samples')
 
     def report(done: int, total: int) -> None:

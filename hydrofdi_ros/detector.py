@@ -1,4 +1,5 @@
-"""The streaming disconnection detector: one object for the nodes and the offline tools.
+"""
+The streaming disconnection detector: one object for the nodes and the offline tools.
 
 :class:`StreamingDetector` takes one paired sample (stamp t, measured
 position x, command u, Fault Model position x_M) at a time, any batch shape,
@@ -43,8 +44,11 @@ WARMING_UP, IDLE, MONITORING, FAULT = range(4)
 
 @dataclass(frozen=True)
 class DetectorConfig:
-    """Detector parameters (ROS parameter names). A threshold of 0 means unset (see
-    :func:`resolve_threshold`)."""
+    """
+    Detector parameters (ROS parameter names).
+
+    A threshold of 0 means unset (see :func:`resolve_threshold`).
+    """
 
     preset: str = 'tuned'
     sample_period: float = 0.0
@@ -100,7 +104,8 @@ DETECTOR_PARAMETER_SPECS: dict[str, ParameterSpec] = {
     'window': ParameterSpec(1e-3, 600.0, 'window T of eqs. (26)-(27), s'),
     'noise_std': ParameterSpec(0.0, 1.0, 'sensor noise std, m (0: estimated online)'),
     'noise_memory': ParameterSpec(0.1, 1e5, 'memory of the online noise estimate, s'),
-    'reference_delay': ParameterSpec(0.0, 600.0, 'age of the data the load reference is made of, s'),
+    'reference_delay': ParameterSpec(0.0, 600.0,
+                                     'age of the data the load reference is made of, s'),
     'reference_memory': ParameterSpec(1.0, 1e5, 'memory of the load reference, s'),
     'load_significance': ParameterSpec(0.0, 1e9, 'chi-square the load reference needs to be used'),
 }
@@ -122,14 +127,18 @@ DEFAULT_THRESHOLDS: dict[str, dict[float, float]] = {
 
 
 def default_threshold(preset: str, sample_period: float) -> float:
-    """The calibrated threshold of ``preset`` for the nearest tabulated sample period."""
+    """Return the calibrated threshold of ``preset`` for the nearest tabulated sample period."""
     table = DEFAULT_THRESHOLDS[preset]
     nearest = min(table, key=lambda p: abs(math.log(p / sample_period)))
     return table[nearest]
 
 
 def resolve_threshold(config: DetectorConfig, sample_period: float) -> float:
-    """``threshold`` if set (> 0), else ``<preset>_threshold`` if set, else the built-in default."""
+    """
+    Return the threshold in use.
+
+    ``threshold`` if set (> 0), else ``<preset>_threshold`` if set, else the built-in default.
+    """
     for value in (config.threshold, getattr(config, f'{config.preset}_threshold')):
         if value > 0.0:
             return value
@@ -226,7 +235,11 @@ class StreamingDetector:
 
 def run_detector(detector: StreamingDetector, t: np.ndarray, x: np.ndarray, u: np.ndarray,
                  x_m: np.ndarray) -> dict[str, np.ndarray]:
-    """Batch form: feed arrays (..., n) sample by sample; return the outputs stacked on the last axis."""
+    """
+    Run the detector in batch form: feed arrays (..., n) sample by sample.
+
+    Return the outputs stacked on the last axis.
+    """
     outs = [detector.update(float(t[k]), x[..., k], u[..., k], x_m[..., k]) for k in range(len(t))]
     return {name: np.stack([o[i] for o in outs], axis=-1)
             for i, name in enumerate(DetectorOutput._fields)}
@@ -234,7 +247,11 @@ def run_detector(detector: StreamingDetector, t: np.ndarray, x: np.ndarray, u: n
 
 def make_detector(actuator: ActuatorParameters, preset: str = 'tuned',
                   sample_period: float | None = None, **params: Any) -> StreamingDetector:
-    """A detector with ``preset``'s defaults, overridden by ``params`` (ROS parameter names)."""
+    """
+    Build a detector with ``preset``'s defaults, overridden by ``params``.
+
+    ``params`` has the ROS parameter names.
+    """
     values = {**detector_defaults(preset), **params, 'preset': preset}
     if sample_period is not None:
         values['sample_period'] = sample_period

@@ -1,4 +1,5 @@
-"""The Fault Model (eq. 18): the actuator with the load neglected.
+"""
+The Fault Model (eq. 18): the actuator with the load neglected.
 
     dx_M/dt = K(u, x_M) (u - x_M),
     K(u, x_M) = K_ci K_p sqrt(ΔP_ext / (ΔP_ref + K_d K_ci² K_p² (u - x_M)² / S)),
@@ -30,7 +31,8 @@ def loop_gain(actuator: ActuatorParameters, error: np.ndarray) -> np.ndarray:
         / a.piston_area))
 
 
-def step_error(actuator: ActuatorParameters, error: np.ndarray, dt: float | np.ndarray) -> np.ndarray:
+def step_error(actuator: ActuatorParameters, error: np.ndarray,
+               dt: float | np.ndarray) -> np.ndarray:
     """Advance the tracking error e = u - x_M over ``dt`` with u held (de/dt = -v(e))."""
     e = np.asarray(error, dtype=float)
     dt = np.asarray(dt, dtype=float)
@@ -50,14 +52,16 @@ def step_error(actuator: ActuatorParameters, error: np.ndarray, dt: float | np.n
 
 
 class FaultModel:
-    """Streaming Fault Model: one state x_M, advanced sample by sample.
+    """
+    Streaming Fault Model: one state x_M, advanced sample by sample.
 
     ``update(u, t)`` takes the command sample of stamp ``t`` and returns x_M(t),
     the model position at that stamp, driven by the commands before it (each
     held until the next stamp). The first call initialises x_M = u (at rest).
     """
 
-    def __init__(self, actuator: ActuatorParameters, initial_position: float | None = None) -> None:
+    def __init__(self, actuator: ActuatorParameters,
+                 initial_position: float | None = None) -> None:
         self.actuator = actuator
         self._initial = initial_position
         self.reset()
@@ -87,7 +91,8 @@ class FaultModel:
 
 def simulate_fault_model(actuator: ActuatorParameters, u: np.ndarray, t: np.ndarray,
                          initial_position: np.ndarray | float | None = None) -> np.ndarray:
-    """Batch Fault Model: x_M at each stamp, for commands ``u`` of shape (..., n).
+    """
+    Batch Fault Model: x_M at each stamp, for commands ``u`` of shape (..., n).
 
     Identical, sample for sample, to :class:`FaultModel` on the same inputs.
     """

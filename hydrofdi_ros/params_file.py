@@ -1,4 +1,5 @@
-"""ROS 2 parameter files for the offline tools: read them as a node would, and write them.
+"""
+ROS 2 parameter files for the offline tools: read them as a node would, and write them.
 
 A parameter file maps node names to ``ros__parameters`` (``detector:``,
 ``/left_aileron/detector:``, the ``/**`` wildcard, or nested namespace keys
@@ -39,7 +40,8 @@ class ToolParameters:
     """The detector parameters the file sets (DETECTOR_PARAMETER_SPECS names), checked."""
 
     def make_detector(self, sample_period: float | None = None) -> StreamingDetector:
-        """The streaming detector these parameters describe (as the detector node builds it).
+        """
+        Build the streaming detector these parameters describe (as the detector node builds it).
 
         ``sample_period``, when given, overrides the file's.
         """
@@ -47,7 +49,7 @@ class ToolParameters:
         return make_detector(self.actuator, self.preset, **{**self.detector, **given})
 
     def with_preset(self, preset: str | None) -> 'ToolParameters':
-        """The same parameters with another preset (None: unchanged)."""
+        """Return the same parameters with another preset (None: unchanged)."""
         if preset is None:
             return self
         return ToolParameters.from_flat({**self.to_flat(), 'preset': preset})
@@ -101,7 +103,11 @@ def _flatten(block: Mapping[str, Any], prefix: str = '') -> dict[str, Any]:
 
 
 def read_parameters(path: Path | str) -> dict[str, Any]:
-    """The flat parameters of every node entry of the file at ``path``, merged in file order."""
+    """
+    Read the flat parameters of every node entry of the file at ``path``.
+
+    The entries are merged in file order.
+    """
     path = Path(path)
     try:
         tree = yaml.safe_load(path.read_text())

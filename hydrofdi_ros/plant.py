@@ -1,4 +1,5 @@
-"""The full fourth-order actuator (eqs. 1-6), vectorised over flight conditions.
+"""
+The full fourth-order actuator (eqs. 1-6), vectorised over flight conditions.
 
 States, per flight condition: valve spool x_s, pressure difference ΔP, rod
 velocity v and rod position x.
@@ -37,7 +38,8 @@ GAMMA = 1.0 + 1.0 / np.sqrt(2.0)
 
 @dataclass(frozen=True)
 class PlantParameters:
-    """Physical parameters of the full model beyond the reduced model's.
+    """
+    Physical parameters of the full model beyond the reduced model's.
 
     Sources (public figures for A320-class aileron servo-controls):
     servo-valve time constant 1-3 ms; bulk modulus 1.0-1.5 GPa; chamber volumes
@@ -93,7 +95,8 @@ class _Plant:
 
     def flow(self, xs: np.ndarray, dp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Valve flow per unit area (m/s) and the square-root term."""
-        drive = np.maximum(self.a.supply_pressure - np.sign(xs) * dp, 1.0) / self.a.reference_pressure
+        drive = (np.maximum(self.a.supply_pressure - np.sign(xs) * dp, 1.0)
+                 / self.a.reference_pressure)
         root = np.sqrt(drive)
         return self.kci * xs * root, root
 
@@ -116,7 +119,8 @@ class _Plant:
                 v)
 
     def jacobian(self, z: tuple[np.ndarray, ...], u: np.ndarray) -> dict[str, np.ndarray]:
-        """The non-zero Jacobian entries, omitting the weak dependence of C_H on x.
+        """
+        Return the non-zero Jacobian entries, omitting the weak dependence of C_H on x.
 
         Order of the state: (x_s, ΔP, v, x); J[3][2] = 1.
         """
@@ -134,14 +138,14 @@ class _Plant:
             '00': np.full(xs.shape, -1.0 / p.servo_time_constant),
             '03': np.where(unsat, -a.position_gain / p.servo_time_constant, 0.0),
             '10': s * self.kci * root * c,
-            '11': -(s * self.kci * np.abs(xs) / (2.0 * a.reference_pressure * root) + p.leakage) * c,
+            '11': -(s * self.kci * np.abs(xs) / (2.0 * a.reference_pressure * root)
+                    + p.leakage) * c,
             '12': -s * c,
             '21': s / m,
             '22': -(2.0 * self.kd * np.abs(v) + self.bv
                     + self.fc * (1.0 - th * th) / VELOCITY_SCALE + dfv) / m,
             '23': -dfx / m,
         }
-
 
     def initial_state(self, u0: np.ndarray) -> tuple[np.ndarray, ...]:
         """Rest at the first command, the pressure holding the load, the valve feeding the leak."""
@@ -154,7 +158,11 @@ class _Plant:
 
 
 class _LinearSolve:
-    """Solve (I - c J) k = r for the sparse Jacobian of :meth:`_Plant.jacobian` (per batch element)."""
+    """
+    Solve (I - c J) k = r for the sparse Jacobian of :meth:`_Plant.jacobian`.
+
+    The system is solved per batch element.
+    """
 
     def __init__(self, j: dict[str, np.ndarray], c: float) -> None:
         self.c, self.j = c, j
@@ -175,7 +183,8 @@ class _LinearSolve:
 def simulate_plant(actuator: ActuatorParameters, plant: PlantParameters, load: AeroLoad,
                    command: np.ndarray, sample_period: float,
                    fault_time: float | np.ndarray = np.inf, max_step: float = 1e-3) -> PlantRun:
-    """Simulate the full plant following ``command`` samples (batch, n), held over each sample.
+    """
+    Simulate the full plant following ``command`` samples (batch, n), held over each sample.
 
     The rod position is sampled at t_k = k·sample_period before u_k is applied.
     ``fault_time`` (s, per condition; inf for none) disconnects the surface at

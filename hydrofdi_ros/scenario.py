@@ -1,4 +1,5 @@
-"""A flight scenario: flight condition, manoeuvre, sensor, fault, and its simulation.
+"""
+A flight scenario: flight condition, manoeuvre, sensor, fault, and its simulation.
 
 One :class:`Scenario` is what the plant simulator node runs and what a
 campaign row is; :func:`simulate_batch` runs many of them as one numpy
@@ -40,7 +41,8 @@ SCENARIO_PARAMETER_SPECS: dict[str, ParameterSpec] = {
 
 @dataclass(frozen=True)
 class Scenario:
-    """One simulated flight (SI units). ``fault_time`` < 0 means a nominal flight.
+    """
+    One simulated flight (SI units). ``fault_time`` < 0 means a nominal flight.
 
     The defaults are a roll manoeuvre in cruise (12 kPa) with a detectable
     load signature (SNR over 5 s about 10 at 0.1 s, 35 at 0.01 s).
@@ -66,16 +68,18 @@ class Scenario:
 
     def __post_init__(self) -> None:
         if self.manoeuvre not in MANOEUVRES:
-            raise ParameterError(f'manoeuvre = {self.manoeuvre!r} is not one of {", ".join(MANOEUVRES)}')
+            raise ParameterError(f'manoeuvre = {self.manoeuvre!r} is not one of '
+                                 f'{", ".join(MANOEUVRES)}')
         if self.load_form not in LOAD_FORMS:
-            raise ParameterError(f'load_form = {self.load_form!r} is not one of {", ".join(LOAD_FORMS)}')
+            raise ParameterError(f'load_form = {self.load_form!r} is not one of '
+                                 f'{", ".join(LOAD_FORMS)}')
         for name, spec in SCENARIO_PARAMETER_SPECS.items():
             value = check_range(name, getattr(self, name), spec)
             object.__setattr__(self, name, int(value) if name == 'seed' else value)
 
     @property
     def faulty(self) -> bool:
-        """True when the surface disconnects during the flight."""
+        """Return True when the surface disconnects during the flight."""
         return 0.0 <= self.fault_time < self.duration
 
     @property
@@ -83,7 +87,7 @@ class Scenario:
         return int(round(self.duration / self.sample_period))
 
     def with_fault(self, fault_time: float) -> 'Scenario':
-        """The same flight with another fault time (negative: nominal)."""
+        """Return the same flight with another fault time (negative: nominal)."""
         return replace(self, fault_time=fault_time)
 
     def to_mapping(self) -> dict[str, Any]:
@@ -108,7 +112,7 @@ class SampledFlight:
     fault_time: np.ndarray     #: s, NaN where nominal
 
     def __getitem__(self, i: int) -> 'SampledFlight':
-        """The i-th flight of a batch."""
+        """Return the i-th flight of a batch."""
         return SampledFlight(self.t, self.position[i], self.command[i], self.true_position[i],
                              self.disconnected[i], self.fault_time[i])
 
@@ -145,7 +149,8 @@ def simulate_batch(scenarios: Sequence[Scenario], actuator: ActuatorParameters,
                   for i, (s, r) in enumerate(zip(scenarios, rngs))])
     return SampledFlight(t=t, position=y, command=u, true_position=run.position,
                          disconnected=run.disconnected,
-                         fault_time=np.where(np.isfinite(fault) & (fault < t[-1] + ts), fault, np.nan))
+                         fault_time=np.where(np.isfinite(fault) & (fault < t[-1] + ts), fault,
+                                             np.nan))
 
 
 def simulate(scenario: Scenario, actuator: ActuatorParameters,
