@@ -46,16 +46,16 @@ def ivp_run(s, actuator, method):
     """One run by solve_ivp: positions at the sample stamps (before each u_k is applied)."""
     sys, _, _, t, u = _plant_of(s, actuator)
     fault = s.fault_time if s.faulty else np.inf
-    z = sys.initial_state(u[:1])[:, 0]
+    z = np.array(sys.initial_state(u[:1]))[:, 0]
     x = np.empty(t.size)
     atol = np.array([1e-9, 10.0, 1e-8, 1e-9])   # x_s (-), ΔP (Pa), v (m/s), x (m)
     for k in range(t.size):
         x[k] = z[3]
         sys.connected = np.array([t[k] < fault])
         uk = u[k:k + 1]
-        sol = solve_ivp(lambda _t, y: sys.rhs(y[:, None], uk)[:, 0],
+        sol = solve_ivp(lambda _t, y: np.array(sys.rhs(tuple(y[:, None]), uk))[:, 0],
                         (t[k], t[k] + s.sample_period), z, method=method, rtol=1e-6, atol=atol,
-                        jac=lambda _t, y: sys.jacobian(y[:, None], uk)[0])
+                        jac=lambda _t, y: sys.jacobian_matrix(tuple(y[:, None]), uk)[0])
         z = sol.y[:, -1]
     return t, x, u
 

@@ -38,7 +38,7 @@ def main() -> None:
         one = AeroLoad(np.zeros(1), np.zeros(1), np.ones(1), np.zeros(1, bool))
         sys = _Plant(a, PlantParameters(coulomb_friction=fc), one, 1)
         z = sys.initial_state(np.zeros(1))
-        eig = np.linalg.eigvals(sys.jacobian(z, np.zeros(1))[0])
+        eig = np.linalg.eigvals(sys.jacobian_matrix(z, np.zeros(1))[0])
         print(f'{label}: eigenvalues at rest {np.round(eig, 2)}')
         runs = {}
         for h in (2e-3, 1e-3, args.fine):

@@ -147,6 +147,15 @@ class _Plant:
             '23': -dfx / m,
         }
 
+    def jacobian_matrix(self, z: tuple[np.ndarray, ...], u: np.ndarray) -> np.ndarray:
+        """Return the Jacobian as (batch, 4, 4) matrices, for external solvers and analysis."""
+        entries = self.jacobian(z, u)
+        jac = np.zeros((z[0].shape[0], 4, 4))
+        for key, value in entries.items():
+            jac[:, int(key[0]), int(key[1])] = value
+        jac[:, 3, 2] = 1.0
+        return jac
+
     def initial_state(self, u0: np.ndarray) -> tuple[np.ndarray, ...]:
         """Rest at the first command, the pressure holding the load, the valve feeding the leak."""
         a = self.a

@@ -191,12 +191,7 @@ def test_plant_hydraulic_mode_is_stable_at_rest():
     load = _load([(0.0, 0.0, False)])
     sys = _Plant(A, PlantParameters(), load, 1)
     z = sys.initial_state(np.array([0.0]))
-    j = sys.jacobian(z, np.array([0.0]))
-    jac = np.zeros((4, 4))
-    for key, value in j.items():
-        jac[int(key[0]), int(key[1])] = value[0]
-    jac[3, 2] = 1.0
-    eig = np.linalg.eigvals(jac)
+    eig = np.linalg.eigvals(sys.jacobian_matrix(z, np.array([0.0]))[0])
     assert np.all(eig.real < 0.0), eig
 
 

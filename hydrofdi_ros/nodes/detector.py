@@ -195,9 +195,10 @@ class DetectorNode(Node):
                                    f' at {stamp / NS_PER_S:.3f} s')
         self._last_fed = stamp
         self._counters.samples += 1
+        # The decision first: it is what a monitor waits for.
+        self._fault_pub.publish(Bool(data=bool(out.fault)))
         self._energy_pub.publish(Float64(data=float(out.energy_difference)))
         self._residual_pub.publish(Float64(data=float(out.residual)))
-        self._fault_pub.publish(Bool(data=bool(out.fault)))
         self._maybe_publish_diagnostics()
 
     def destroy_node(self) -> None:
