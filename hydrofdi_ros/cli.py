@@ -33,6 +33,8 @@ from .scenario import Scenario
 
 #: What a campaign preset means: the flights it runs (the detectors always run side by side).
 GRIDS = ('paper', 'random')
+#: The seed of the project's random set (the one docs/results.md reports).
+RANDOM_SET_SEED = 7
 
 
 class Progress:
@@ -66,6 +68,11 @@ def json_safe(value: Any) -> Any:
 
 
 def _campaign(args: argparse.Namespace) -> int:
+    # Each preset's own flights: the paper's grid at 0.1 s, or the project's
+    # random set over the whole class (0.1 s and 0.01 s).
+    args.grid = args.grid or ('paper' if args.preset == 'paper' else 'random')
+    if args.seed is None:
+        args.seed = 0 if args.grid == 'paper' else RANDOM_SET_SEED
     if args.grid == 'paper':
         conditions = paper_grid(sample_period=args.sample_period, seed=args.seed)
     else:
@@ -228,9 +235,11 @@ def build_parser() -> argparse.ArgumentParser:
     camp = sub.add_parser('campaign', help='simulate flights, run the detectors, print the table')
     camp.add_argument('--preset', choices=('paper', 'tuned'), default='tuned',
                       help='the detector reported first (all run side by side); paper: 0.1 s grid')
-    camp.add_argument('--grid', choices=GRIDS, default='paper')
-    camp.add_argument('--n', type=int, default=200, help='conditions of a random set')
-    camp.add_argument('--seed', type=int, default=0)
+    camp.add_argument('--grid', choices=GRIDS, default=None,
+                      help='the flights (default: paper for --preset paper, random for tuned)')
+    camp.add_argument('--n', type=int, default=300, help='conditions of a random set')
+    camp.add_argument('--seed', type=int, default=None,
+                      help=f'of the flights (default: 0 for the grid, {RANDOM_SET_SEED} random)')
     camp.add_argument('--sample-period', type=float, default=0.1, help='of the paper grid, s')
     camp.add_argument('--json', help='write the results here')
     camp.add_argument('--png', help='write the detectability map (PNG) here')

@@ -10,7 +10,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from hydrofdi_ros.calibration import REMARK2_MARGIN, TUNED_FLOOR, TUNED_MARGIN, calibrate_threshold
+from hydrofdi_ros.calibration import REMARK2_MARGIN, TUNED_MARGIN, arl_floor, calibrate_threshold
 from hydrofdi_ros.detector import (FAULT, IDLE, MONITORING, PRESETS, WARMING_UP, make_detector,
                                    run_detector)
 from hydrofdi_ros.fault_model import simulate_fault_model
@@ -201,9 +201,9 @@ def test_calibrate_tuned_threshold_above_nominal_maximum(flights):
     th = calibrate_threshold([cal], A, 'tuned', {'sample_period': TS})
     peak = float(np.max(run_detector(make_detector(A, 'tuned', sample_period=TS, threshold=1e12),
                                      *cal)['residual']))
-    assert th >= TUNED_FLOOR
+    assert th >= arl_floor(TS)
     assert th > peak
-    assert th == pytest.approx(max(TUNED_MARGIN * peak, TUNED_FLOOR))
+    assert th == pytest.approx(max(TUNED_MARGIN * peak, arl_floor(TS)))
     print(f'tuned calibration: nominal peak {peak:.3g}, threshold {th:.3g}')
 
 
