@@ -32,11 +32,17 @@ if [ -n "$namespace" ]; then common+=(-r "__ns:=$namespace"); fi
 logs=$(mktemp -d)
 pids=()
 recorder_pid=''
+# End processes with SIGTERM (a background job of a script ignores SIGINT),
+# and SIGKILL what is still up after 10 s.
+end() { kill -TERM "$@" 2>/dev/null || true
+        for _ in $(seq 100); do
+          alive=0; for pid in "$@"; do kill -0 "$pid" 2>/dev/null && alive=1; done
+          [ "$alive" = 1 ] || break; sleep 0.1
+        done
+        kill -KILL "$@" 2>/dev/null || true; wait "$@" 2>/dev/null || true; }
 # Stop the nodes, the recorder last so that it keeps their final outputs.
-stop() { for pid in "${pids[@]}"; do kill -INT "$pid" 2>/dev/null || true; done
-         for pid in "${pids[@]}"; do wait "$pid" 2>/dev/null || true; done
-         if [ -n "$recorder_pid" ]; then sleep 0.5; kill -INT "$recorder_pid" 2>/dev/null || true
-           wait "$recorder_pid" 2>/dev/null || true; fi; }
+stop() { if [ ${#pids[@]} -gt 0 ]; then end "${pids[@]}"; fi
+         if [ -n "$recorder_pid" ]; then sleep 0.5; end "$recorder_pid"; fi; }
 trap stop EXIT
 run() { local name=$1; shift; bash "$root/scripts/run_node.sh" "$name" "${common[@]}" "$@" \
           > "$logs/$name.log" 2>&1 & pids+=($!); }
