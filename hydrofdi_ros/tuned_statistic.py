@@ -66,8 +66,6 @@ PRIOR_STD = np.array([2e4, 4e4, 4e4, 0.05, 1e3, 5.0, 1e-4])
 #: by at most A_MAX·(A_MAX/2 + HUBER).
 A_MAX = 2.0
 HUBER = 2.0
-#: The test uses a sample only where |e_M| exceeds the load signature this many times.
-LINEAR_MARGIN = 3.0
 #: The load prediction is used only beyond this many of its own standard
 #: deviations, so a reference never extrapolates to motions it has not seen.
 PREDICTION_SIGMAS = 1.0
@@ -221,9 +219,7 @@ class TunedStatistic:
         s2 = np.where(np.isfinite(self._sigma_eff), self._sigma_eff, 1.0) ** 2
         sd = np.sqrt(4.0 * e_m ** 2 * s2 + 2.0 * s2 ** 2)
         # Gaussian LLR a·ν of θ = 0 against θ = θ̂, bounded (see A_MAX, HUBER).
-        # Only where the energy difference is linear in the signature
-        # (|e_M| well above it): in a motion's tail the quadratic term dominates.
-        sep = np.where(np.abs(e_m) > LINEAR_MARGIN * np.abs(load), (mu1 - mu0) / sd, 0.0)
+        sep = (mu1 - mu0) / sd
         a = np.minimum(np.abs(sep), A_MAX)
         nu = np.clip(np.sign(sep) * (z - 0.5 * (mu0 + mu1)) / sd, -(0.5 * a + HUBER),
                      0.5 * a + HUBER)
