@@ -33,7 +33,7 @@ from typing import Any, Callable, Mapping, NamedTuple
 import numpy as np
 
 from .paper_statistic import PaperStatistic
-from .parameters import ActuatorParameters, ParameterError, ParameterSpec, check_range
+from .parameters import ActuatorParameters, ParameterSpec, check_choice, validate_fields
 from .residual_baseline import ResidualStatistic
 from .statistic import DecisionStatistic
 from .tuned_statistic import TunedStatistic
@@ -68,12 +68,8 @@ class DetectorConfig:
     load_significance: float = 30.0
 
     def __post_init__(self) -> None:
-        if self.preset not in STATISTICS:
-            raise ParameterError(f'preset = {self.preset!r} is not one of {", ".join(PRESETS)}')
-        for name, spec in DETECTOR_PARAMETER_SPECS.items():
-            value = getattr(self, name)
-            value = check_range(name, value, spec)
-            object.__setattr__(self, name, int(value) if name == 'prefilter_order' else value)
+        check_choice('preset', self.preset, PRESETS)
+        validate_fields(self, DETECTOR_PARAMETER_SPECS, integers=('prefilter_order',))
 
     def to_mapping(self) -> dict[str, Any]:
         return asdict(self)
@@ -147,8 +143,7 @@ def resolve_threshold(config: DetectorConfig, sample_period: float) -> float:
 
 def detector_defaults(preset: str = 'tuned') -> dict[str, Any]:
     """Every detector parameter's default for ``preset``."""
-    if preset not in PRESET_DEFAULTS:
-        raise ParameterError(f'preset = {preset!r} is not one of {", ".join(PRESETS)}')
+    check_choice('preset', preset, PRESETS)
     base = {f.name: f.default for f in fields(DetectorConfig)}
     return {**base, **PRESET_DEFAULTS[preset], 'preset': preset}
 

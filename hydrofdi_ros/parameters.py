@@ -24,7 +24,7 @@ Default preset: an A320-class aileron servo-control, from public figures.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 from typing import Any, Mapping
 
 
@@ -65,6 +65,20 @@ def check_range(name: str, value: float, spec: ParameterSpec) -> float:
     return value
 
 
+def check_choice(name: str, value: str, choices: tuple[str, ...]) -> None:
+    """Raise :class:`ParameterError` naming ``name`` unless ``value`` is one of ``choices``."""
+    if value not in choices:
+        raise ParameterError(f'{name} = {value!r} is not one of {", ".join(choices)}')
+
+
+def validate_fields(obj: Any, specs: Mapping[str, ParameterSpec],
+                    integers: tuple[str, ...] = ()) -> None:
+    """Check the fields of a frozen dataclass against ``specs``, storing them as numbers."""
+    for name, spec in specs.items():
+        value = check_range(name, getattr(obj, name), spec)
+        object.__setattr__(obj, name, int(value) if name in integers else value)
+
+
 @dataclass(frozen=True)
 class ActuatorParameters:
     """Nominal parameters of the reduced actuator model (eqs. 14-18)."""
@@ -78,9 +92,7 @@ class ActuatorParameters:
     control_input_limit: float = 1.0
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            object.__setattr__(self, f.name, check_range(
-                f.name, getattr(self, f.name), ACTUATOR_PARAMETER_SPECS[f.name]))
+        validate_fields(self, ACTUATOR_PARAMETER_SPECS)
 
     @property
     def stall_force(self) -> float:

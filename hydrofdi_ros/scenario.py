@@ -15,7 +15,7 @@ import numpy as np
 from .aero_load import STIFFNESS_PER_DYNAMIC_PRESSURE, AeroLoad
 from .manoeuvres import MANOEUVRES, command_profile
 from .measurement import measure
-from .parameters import ActuatorParameters, ParameterError, ParameterSpec, check_range
+from .parameters import ActuatorParameters, ParameterSpec, check_choice, validate_fields
 from .plant import PlantParameters, simulate_plant
 
 LOAD_FORMS = ('hinge', 'eq6')
@@ -67,15 +67,9 @@ class Scenario:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        if self.manoeuvre not in MANOEUVRES:
-            raise ParameterError(f'manoeuvre = {self.manoeuvre!r} is not one of '
-                                 f'{", ".join(MANOEUVRES)}')
-        if self.load_form not in LOAD_FORMS:
-            raise ParameterError(f'load_form = {self.load_form!r} is not one of '
-                                 f'{", ".join(LOAD_FORMS)}')
-        for name, spec in SCENARIO_PARAMETER_SPECS.items():
-            value = check_range(name, getattr(self, name), spec)
-            object.__setattr__(self, name, int(value) if name == 'seed' else value)
+        check_choice('manoeuvre', self.manoeuvre, MANOEUVRES)
+        check_choice('load_form', self.load_form, LOAD_FORMS)
+        validate_fields(self, SCENARIO_PARAMETER_SPECS, integers=('seed',))
 
     @property
     def faulty(self) -> bool:
