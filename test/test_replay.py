@@ -23,11 +23,16 @@ def test_replayed_bag_gives_the_recorded_decisions(start_node, probe):
     ns = ('-r', '__ns:=/replay', '-p', 'use_sim_time:=true')
     detector = start_node('detector', *ns)
     fault_model = start_node('fault_model', *ns)
+    # The whole chain must be matched first: the Fault Model's output too.
     assert spin_until(probe, lambda: probe.count_publishers('/replay/detector/fault') >= 1
-                      and probe.count_subscribers('/replay/actuator/command') >= 2, 30)
+                      and probe.count_subscribers('/replay/actuator/command') >= 2
+                      and probe.count_publishers('/replay/fault_model/position') >= 1
+                      and probe.count_subscribers('/replay/fault_model/position') >= 1, 30)
+    spin_until(probe, lambda: False, 1.0)
     player = start_node('bag_player', '-p', f'bag:={BAG}', '-p', 'namespace:=/replay',
                         '-p', 'topics:=[actuator/position,actuator/command]',
-                        '-p', 'publish_clock:=true', '-p', 'rate:=0.0', params_files=())
+                        '-p', 'publish_clock:=true', '-p', 'rate:=10.0',
+                        '-p', 'wait_timeout:=20.0', params_files=())
     assert player.wait(120) == 0, player.output()
     assert spin_until(probe, lambda: len(flags) >= len(recorded.online_fault), 30), \
         f'{len(flags)} of {len(recorded.online_fault)} decisions; {detector.output()}'
