@@ -19,8 +19,6 @@ from .fault_model import simulate_fault_model
 from .parameters import ActuatorParameters
 from .scenario import Scenario, SampledFlight, simulate_batch
 
-#: Campaign presets: which scenarios and which detector settings.
-CAMPAIGN_PRESETS = ('paper', 'tuned')
 SNR_WINDOW = 5.0
 
 

@@ -18,9 +18,6 @@ class MovingAverage:
     def __init__(self, order: int) -> None:
         self._sum = SlidingSum(int(order) + 1)
 
-    def reset(self) -> None:
-        self._sum.reset()
-
     @property
     def full(self) -> np.ndarray:
         return self._sum.full
