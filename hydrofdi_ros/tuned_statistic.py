@@ -112,6 +112,7 @@ class TunedStatistic:
         self._theta = np.zeros(shape + (N_LOAD,))
         self._cov_load = np.zeros(shape + (N_LOAD, N_LOAD))
         self._sigma_eff = np.full(shape, np.inf)
+        self._s2_eff = np.ones(shape)
         self._usable = np.zeros(shape, dtype=bool)
         self._cusum = zeros
 
@@ -179,6 +180,7 @@ class TunedStatistic:
                          + np.einsum('...i,...ij,...j->...', beta, ref_a, beta), 0.0)
         dof = ref_n - N_REG
         self._sigma_eff = np.where(dof > 0, np.sqrt(rss / np.maximum(dof, 1.0)), np.inf)
+        self._s2_eff = np.where(np.isfinite(self._sigma_eff), self._sigma_eff, 1.0) ** 2
         theta = beta[..., :N_LOAD]
         info = np.linalg.inv(cov[..., :N_LOAD, :N_LOAD])
         chi2 = np.einsum('...i,...ij,...j->...', theta, info, theta) / self._sigma_eff ** 2
@@ -198,7 +200,7 @@ class TunedStatistic:
         fitted = np.einsum('...i,...i->...', phi, self._beta)
         sigma = self._noise(delta_y - fitted)
         stats = (phi[..., :, None] * phi[..., None, :], phi * delta_y[..., None],
-                 delta_y * delta_y, np.ones(self._shape))
+                 delta_y * delta_y, self._one[..., 0])
         self._block = tuple(acc + new for acc, new in zip(self._block, stats))
         self._blk_n += 1
         if self._blk_n == self.block_len:
@@ -216,7 +218,7 @@ class TunedStatistic:
         nuisance = fitted - np.einsum('...i,...i->...', phi_load, self._beta[..., :N_LOAD])
         mu0 = expected_energy(e_m, nuisance + load, sigma)
         mu1 = expected_energy(e_m, nuisance, sigma)
-        s2 = np.where(np.isfinite(self._sigma_eff), self._sigma_eff, 1.0) ** 2
+        s2 = self._s2_eff
         sd = np.sqrt(4.0 * e_m ** 2 * s2 + 2.0 * s2 ** 2)
         # Gaussian LLR a·ν of θ = 0 against θ = θ̂, bounded (see A_MAX, HUBER).
         sep = (mu1 - mu0) / sd
