@@ -32,7 +32,7 @@ def test_replayed_bag_gives_the_recorded_decisions(start_node, probe):
     player = start_node('bag_player', '-p', f'bag:={BAG}', '-p', 'namespace:=/replay',
                         '-p', 'topics:=[actuator/position,actuator/command]',
                         '-p', 'publish_clock:=true', '-p', 'rate:=10.0',
-                        '-p', 'wait_timeout:=20.0', params_files=())
+                        '-p', 'wait_timeout:=20.0', '-p', 'start_delay:=3.0', params_files=())
     assert player.wait(120) == 0, player.output()
     assert spin_until(probe, lambda: len(flags) >= len(recorded.online_fault), 30), \
         f'{len(flags)} of {len(recorded.online_fault)} decisions; {detector.output()}'
