@@ -9,7 +9,7 @@ normalised by the Fault Model's power scale,
 With x = x_M + δ + n (δ the load's signature on the rod, n the sensor noise)
 z_k ≈ -2 e_M (δ + n) + (δ + n)²: its noise part has mean σ² and variance
 4 e_M² σ² + 2σ⁴, both known once σ is (σ is estimated online from second
-differences of x - x_M, robustly).
+differences of the fit residual of x - x_M, robustly, once per 1 s block).
 
 Signature model: linearising eq. (17) in the load, a force F adds
 -|v| F / (2 S ΔP_ext) to the rod speed, and the actuator loop filters the
@@ -76,7 +76,16 @@ MEAN_ABS_D2 = np.sqrt(6.0) * np.sqrt(2.0 / np.pi)
 
 
 class TunedStatistic:
-    """CUSUM of the energy-difference log-likelihood ratio (see module doc)."""
+    """
+    CUSUM of the energy-difference log-likelihood ratio (see module doc).
+
+    One implementation for a single actuator and for a batch: per-element
+    state is a numpy scalar for one actuator (so that the per-sample
+    arithmetic runs on scalars) and an array for a batch. The per-sample path
+    computes the regressors, the energy difference and the test; the
+    regression statistics and the noise estimate are computed once per 1 s
+    block from the block's buffered samples.
+    """
 
     def __init__(self, actuator: ActuatorParameters, config, sample_period: float) -> None:
         a = actuator
@@ -85,10 +94,14 @@ class TunedStatistic:
         self.significance = config.load_significance
         self.fixed_sigma = config.noise_std
         self.noise_alpha = min(1.0, sample_period / config.noise_memory)
+        self.noise_warm_up = 1 + int(1.0 / self.noise_alpha)
         self.block_len = max(1, int(round(BLOCK / sample_period)))
         self.delay_blocks = int(np.ceil(config.reference_delay / BLOCK))
         self.forget = np.exp(-BLOCK / config.reference_memory)
-        self.scale = 1.0 / (2.0 * a.piston_area * a.supply_pressure)
+        scale = 1.0 / (2.0 * a.piston_area * a.supply_pressure)
+        #: Forcing of each regressor per feature [|v|, x|v|, |x|v, v, |v|v, Δv] (module doc).
+        self.forcing_scale = np.array([-scale, -scale / POSITION_REF, -scale / POSITION_REF, 1.0,
+                                       -scale / VELOCITY_REF, LAG_REF / sample_period])
         self.power_scale = force_gain(a) * a.position_gain
         self.e_sat = a.control_input_limit / a.position_gain
         self._energy = SlidingSum(max(1, int(round(config.window / sample_period))))
@@ -96,74 +109,90 @@ class TunedStatistic:
 
     def _init_state(self, shape: tuple[int, ...]) -> None:
         self._shape = shape
-        zeros = np.zeros(shape)
+        zero = np.zeros(shape)[()]
         self._prev: tuple | None = None
-        self._s = np.zeros(shape + (N_REG - 1,))
-        self._one = np.ones(shape + (1,))
-        self._v_prev = zeros
-        self._d = [zeros, zeros]
-        self._n_d2 = np.zeros(shape, dtype=int)
-        self._abs_d2 = zeros
-        self._block = self._empty_stats()
+        self._phi = np.zeros(shape + (N_REG,))
+        self._phi[..., -1] = 1.0
+        self._features = np.zeros(shape + (N_REG - 1,))
+        self._v_prev = zero
+        self._buf = np.zeros((self.block_len,) + shape + (N_REG + 1,))
         self._blk_n = 0
         self._ring: list[tuple[np.ndarray, ...]] = []
-        self._ref = self._empty_stats()
+        self._ref = tuple(np.zeros(shape + s) for s in ((N_REG, N_REG), (N_REG,), (), ()))
+        self._residual_tail = np.zeros((2,) + shape)
+        self._n_residuals = 0
+        self._abs_d2 = zero
+        self._sigma2 = zero
         self._beta = np.zeros(shape + (N_REG,))
+        self._beta_load = self._beta[..., :N_LOAD]
+        self._beta_nuisance = self._beta[..., N_LOAD:]
         self._theta = np.zeros(shape + (N_LOAD,))
         self._cov_load = np.zeros(shape + (N_LOAD, N_LOAD))
-        self._sigma_eff = np.full(shape, np.inf)
-        self._s2_eff = np.ones(shape)
-        self._usable = np.zeros(shape, dtype=bool)
-        self._cusum = zeros
-
-    def _empty_stats(self) -> tuple[np.ndarray, ...]:
-        """(Σ φφᵀ, Σ φ δ, Σ δ², count) of the position-domain regression."""
-        shape = self._shape
-        return (np.zeros(shape + (N_REG, N_REG)), np.zeros(shape + (N_REG,)),
-                np.zeros(shape), np.zeros(shape))
+        self._var_terms = (np.ones(shape)[()], np.ones(shape)[()])
+        self._usable = np.zeros(shape, dtype=bool)[()]
+        self._cusum = zero
 
     def _regressors(self, u: np.ndarray, x_m: np.ndarray) -> np.ndarray:
         """Loop-filtered signature regressors [s_j, 1] at this sample (position domain)."""
         if self._prev is not None:
             u0, xm0 = self._prev
-            v = (x_m - xm0) / self.ts
+            ts = self.ts
+            v = (x_m - xm0) / ts
             xbar = 0.5 * (x_m + xm0)
             err = u0 - xbar
-            k = np.where(np.abs(err) < self.e_sat, loop_gain(self.a, err), 0.0)
-            decay = np.exp(-k * self.ts)
-            gain = np.where(k > 0.0, (1.0 - decay) / np.where(k > 0.0, k, 1.0), self.ts)
-            av = np.abs(v)
-            forcing = np.stack([
-                -self.scale * av,
-                -self.scale * xbar * av / POSITION_REF,
-                -self.scale * np.abs(xbar) * v / POSITION_REF,
-                v,
-                -self.scale * av * v / VELOCITY_REF,
-                (v - self._v_prev) / self.ts * LAG_REF,
-            ], axis=-1)
+            k = loop_gain(self.a, err) * (abs(err) < self.e_sat)
+            decay = np.exp(-k * ts)
+            # (1 - e^{-k ts}) / k, and ts where the valve saturates (k = 0).
+            rest = k == 0.0
+            gain = (1.0 - decay) / (k + rest) + ts * rest
+            av = abs(v)
+            f = self._features
+            f[..., 0] = av
+            f[..., 1] = xbar * av
+            f[..., 2] = abs(xbar) * v
+            f[..., 3] = v
+            f[..., 4] = av * v
+            f[..., 5] = v - self._v_prev
             self._v_prev = v
-            self._s = decay[..., None] * self._s + gain[..., None] * forcing
+            s = self._phi[..., :N_REG - 1]
+            s *= decay[..., None]
+            s += gain[..., None] * self.forcing_scale * f
         self._prev = (u, x_m)
-        return np.concatenate([self._s, self._one], axis=-1)
+        return self._phi
 
-    def _noise(self, residual: np.ndarray) -> np.ndarray:
-        """Sensor σ from the mean |second difference| of the fit residual (robust, online)."""
-        d2 = np.abs(residual - 2.0 * self._d[1] + self._d[0])
-        self._d = [self._d[1], residual]
-        self._n_d2 = self._n_d2 + 1
-        valid = self._n_d2 >= 3
-        warm = self._n_d2 < 3 + int(1.0 / self.noise_alpha)
-        alpha = np.where(warm, 1.0 / np.maximum(self._n_d2 - 2, 1), self.noise_alpha)
-        clipped = np.where(warm, d2, np.minimum(d2, CLIP * self._abs_d2))
-        self._abs_d2 = np.where(valid, self._abs_d2 + alpha * (clipped - self._abs_d2), 0.0)
-        if self.fixed_sigma > 0.0:
-            return np.full(self._shape, self.fixed_sigma)
-        return self._abs_d2 / MEAN_ABS_D2
+    def _update_noise(self, residual: np.ndarray) -> None:
+        """
+        Update the sensor σ from the block's fit residuals.
+
+        Robust and online: the mean |second difference| of the residual
+        (over all of them during the first ``noise_memory``, then an
+        exponential mean with memory ``noise_memory``, each value clipped at
+        CLIP times the estimate).
+        """
+        series = np.concatenate([self._residual_tail, residual])
+        self._residual_tail = series[-2:]
+        d2 = np.abs(series[2:] - 2.0 * series[1:-1] + series[:-2])[max(0, 2 - self._n_residuals):]
+        seen = max(0, self._n_residuals - 2)
+        self._n_residuals += len(residual)
+        if seen < self.noise_warm_up:
+            self._abs_d2 = ((self._abs_d2 * seen + d2.sum(axis=0)) / (seen + len(d2)))[()]
+        else:
+            alpha = self.noise_alpha
+            weights = alpha * (1.0 - alpha) ** np.arange(len(d2) - 1, -1, -1.0)
+            clipped = np.minimum(d2, CLIP * self._abs_d2)
+            self._abs_d2 = ((1.0 - alpha) ** len(d2) * self._abs_d2
+                            + np.tensordot(weights, clipped, axes=1))[()]
+        sigma = self.fixed_sigma if self.fixed_sigma > 0.0 else self._abs_d2 / MEAN_ABS_D2
+        self._sigma2 = (np.zeros(self._shape) + sigma * sigma)[()]
 
     def _push_block(self) -> None:
         """Close a 1 s block; the block older than the delay joins the reference fit."""
-        self._ring.append(self._block)
-        self._block = self._empty_stats()
+        phi, delta_y = self._buf[..., :N_REG], self._buf[..., N_REG]
+        self._update_noise(delta_y - np.vecdot(phi, self._beta))
+        self._ring.append((np.einsum('k...i,k...j->...ij', phi, phi),
+                           np.einsum('k...i,k...->...i', phi, delta_y),
+                           np.einsum('k...,k...->...', delta_y, delta_y),
+                           np.full(self._shape, float(self.block_len))))
         self._blk_n = 0
         if len(self._ring) <= self.delay_blocks:
             return
@@ -172,65 +201,64 @@ class TunedStatistic:
         ref_a, ref_b, ref_yy, ref_n = self._ref
         # Posterior mean under the prior, noise variance at the sensor's σ.
         noise_var = np.maximum(self._abs_d2 / MEAN_ABS_D2, 1e-9) ** 2
-        prior = noise_var[..., None] / PRIOR_STD ** 2
+        prior = np.asarray(noise_var)[..., None] / PRIOR_STD ** 2
         cov = np.linalg.inv(ref_a + np.eye(N_REG) * prior[..., None, :])
         beta = np.einsum('...ij,...j->...i', cov, ref_b)
         # Residual variance: sensor noise plus what the signature model misses.
         rss = np.maximum(ref_yy - 2.0 * np.einsum('...i,...i->...', beta, ref_b)
                          + np.einsum('...i,...ij,...j->...', beta, ref_a, beta), 0.0)
         dof = ref_n - N_REG
-        self._sigma_eff = np.where(dof > 0, np.sqrt(rss / np.maximum(dof, 1.0)), np.inf)
-        self._s2_eff = np.where(np.isfinite(self._sigma_eff), self._sigma_eff, 1.0) ** 2
+        sigma_eff = np.where(dof > 0, np.sqrt(rss / np.maximum(dof, 1.0)), np.inf)
+        s2 = np.where(np.isfinite(sigma_eff), sigma_eff, 1.0) ** 2
+        self._var_terms = ((4.0 * s2)[()], (2.0 * s2 * s2)[()])
         theta = beta[..., :N_LOAD]
         info = np.linalg.inv(cov[..., :N_LOAD, :N_LOAD])
-        chi2 = np.einsum('...i,...ij,...j->...', theta, info, theta) / self._sigma_eff ** 2
-        self._usable = (chi2 > self.significance) & (dof > 0)
+        chi2 = np.einsum('...i,...ij,...j->...', theta, info, theta) / sigma_eff ** 2
+        self._usable = ((chi2 > self.significance) & (dof > 0))[()]
         shrink = np.clip(1.0 - N_LOAD / np.maximum(chi2, 1e-30), 0.0, 1.0)
         self._theta = theta * shrink[..., None]
         self._cov_load = np.nan_to_num(
-            cov[..., :N_LOAD, :N_LOAD] * (self._sigma_eff ** 2)[..., None, None])
+            cov[..., :N_LOAD, :N_LOAD] * (sigma_eff ** 2)[..., None, None])
         self._beta = beta
+        self._beta_load = beta[..., :N_LOAD]
+        self._beta_nuisance = beta[..., N_LOAD:]
 
     def update(self, x: np.ndarray, u: np.ndarray, x_m: np.ndarray,
                restart: np.ndarray) -> StatisticOutput:
+        x, u, x_m = (np.asarray(v, dtype=float)[()] for v in (x, u, x_m))
         if self._shape is None:
             self._init_state(np.shape(x))
         phi = self._regressors(u, x_m)
-        delta_y = x - x_m
-        fitted = np.einsum('...i,...i->...', phi, self._beta)
-        sigma = self._noise(delta_y - fitted)
-        stats = (phi[..., :, None] * phi[..., None, :], phi * delta_y[..., None],
-                 delta_y * delta_y, self._one[..., 0])
-        self._block = tuple(acc + new for acc, new in zip(self._block, stats))
+        row = self._buf[self._blk_n]
+        row[..., :N_REG] = phi
+        row[..., N_REG] = x - x_m
         self._blk_n += 1
         if self._blk_n == self.block_len:
             self._push_block()
         # The energy test: z against its expectation connected (μ0) and disconnected (μ1).
         e_m = u - x_m
-        power = input_power(self.a, u - x) - input_power(self.a, e_m)
+        e_m2 = e_m * e_m
+        scale = self.power_scale * loop_gain(self.a, e_m)
+        power = input_power(self.a, u - x) - scale * e_m2
         de, _ = self._energy.update(power * self.ts)
-        z = power / (self.power_scale * loop_gain(self.a, e_m))
         phi_load = phi[..., :N_LOAD]
-        load = np.einsum('...i,...i->...', phi_load, self._theta)
-        load_sd = np.sqrt(np.maximum(np.einsum(
-            '...i,...ij,...j->...', phi_load, self._cov_load, phi_load), 0.0))
-        load = np.sign(load) * np.maximum(np.abs(load) - PREDICTION_SIGMAS * load_sd, 0.0)
-        nuisance = fitted - np.einsum('...i,...i->...', phi_load, self._beta[..., :N_LOAD])
-        mu0 = expected_energy(e_m, nuisance + load, sigma)
-        mu1 = expected_energy(e_m, nuisance, sigma)
-        s2 = self._s2_eff
-        sd = np.sqrt(4.0 * e_m ** 2 * s2 + 2.0 * s2 ** 2)
+        load = np.vecdot(phi_load, self._theta)
+        load_sd = np.sqrt(np.maximum(
+            np.vecdot(phi_load, np.matvec(self._cov_load, phi_load)), 0.0))
+        load = np.sign(load) * np.maximum(abs(load) - PREDICTION_SIGMAS * load_sd, 0.0)
+        nuisance = np.vecdot(phi[..., N_LOAD:], self._beta_nuisance)
+        # With c = e_M - nuisance (eq. 26's error corrected for the model errors):
+        # μ1 = c² - e_M² + σ², μ0 = (c - load)² - e_M² + σ² (from z ≈ e_y² - e_M²).
+        c = e_m - nuisance
+        separation = load * (2.0 * c - load)
+        centred = power / scale + e_m2 - self._sigma2 - c * c + 0.5 * separation
+        c4s2, c2s4 = self._var_terms
+        sd = np.sqrt(e_m2 * c4s2 + c2s4)
         # Gaussian LLR a·ν of θ = 0 against θ = θ̂, bounded (see A_MAX, HUBER).
-        sep = (mu1 - mu0) / sd
-        a = np.minimum(np.abs(sep), A_MAX)
-        nu = np.clip(np.sign(sep) * (z - 0.5 * (mu0 + mu1)) / sd, -(0.5 * a + HUBER),
-                     0.5 * a + HUBER)
-        llr = a * nu
-        self._cusum = np.where(self._usable, np.maximum(0.0, self._cusum + llr), 0.0)
-        ready = self._n_d2 >= 3
-        return StatisticOutput(de, self._cusum, self._cusum > self.threshold, ready)
-
-
-def expected_energy(e_m: np.ndarray, delta: np.ndarray, sigma: np.ndarray) -> np.ndarray:
-    """E[z] for a signature δ and sensor σ: (e_M - δ)² - e_M² + σ² (from z ≈ e_y² - e_M²)."""
-    return -2.0 * e_m * delta + delta * delta + sigma * sigma
+        sep = separation / sd
+        a = np.minimum(abs(sep), A_MAX)
+        bound = 0.5 * a + HUBER
+        nu = np.minimum(np.maximum(np.sign(sep) * centred / sd, -bound), bound)
+        self._cusum = np.maximum(0.0, self._cusum + a * nu) * self._usable
+        return StatisticOutput(de, self._cusum, self._cusum > self.threshold,
+                               np.bool_(self._n_residuals > 0))
