@@ -66,6 +66,7 @@ class DetectorConfig:
     reference_delay: float = 8.0
     reference_memory: float = 60.0
     load_significance: float = 30.0
+    reference_min: float = 8.0
 
     def __post_init__(self) -> None:
         check_choice('preset', self.preset, PRESETS)
@@ -104,6 +105,7 @@ DETECTOR_PARAMETER_SPECS: dict[str, ParameterSpec] = {
                                      'age of the data the load reference is made of, s'),
     'reference_memory': ParameterSpec(1.0, 1e5, 'memory of the load reference, s'),
     'load_significance': ParameterSpec(0.0, 1e9, 'chi-square the load reference needs to be used'),
+    'reference_min': ParameterSpec(0.0, 1e5, 'data the load reference needs to be used, s'),
 }
 
 #: Preset defaults (the paper's filter and window for ``paper`` and ``residual``).

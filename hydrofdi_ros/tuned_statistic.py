@@ -25,7 +25,9 @@ Reference: weighted least squares over the data older than
 ``reference_delay`` (blocks of 1 s, exponential memory ``reference_memory``)
 gives the load parameters θ̂ and the nuisance η̂. The load reference is used
 only when it is significant, χ² = θ̂ᵀ Cov(θ̂)⁻¹ θ̂ > ``load_significance``
-(a flight without load never drifts towards an alarm), and is shrunk by
+(a flight without load never drifts towards an alarm), and made of at least
+``reference_min`` seconds of data (a fit of one or two manoeuvres can be
+significant yet extrapolate wrongly to the next), and is shrunk by
 (1 - 3/χ²).
 
 Test: with m_k = ψ_L,kᵀ θ̂ the predicted load energy signature and
@@ -92,6 +94,7 @@ class TunedStatistic:
         self.a, self.ts = a, sample_period
         self.threshold = config.threshold
         self.significance = config.load_significance
+        self.reference_min = config.reference_min
         self.fixed_sigma = config.noise_std
         self.noise_alpha = min(1.0, sample_period / config.noise_memory)
         self.noise_warm_up = 1 + int(1.0 / self.noise_alpha)
@@ -214,7 +217,9 @@ class TunedStatistic:
         theta = beta[..., :N_LOAD]
         info = np.linalg.inv(cov[..., :N_LOAD, :N_LOAD])
         chi2 = np.einsum('...i,...ij,...j->...', theta, info, theta) / sigma_eff ** 2
-        self._usable = ((chi2 > self.significance) & (dof > 0))[()]
+        # Used once significant and made of at least ``reference_min`` seconds of data.
+        self._usable = ((chi2 > self.significance) & (dof > 0)
+                        & (ref_n * self.ts >= self.reference_min))[()]
         shrink = np.clip(1.0 - N_LOAD / np.maximum(chi2, 1e-30), 0.0, 1.0)
         self._theta = theta * shrink[..., None]
         self._cov_load = np.nan_to_num(
