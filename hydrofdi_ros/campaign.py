@@ -18,6 +18,7 @@ from .evaluation import RunScore, first_alarm, snr_bins, summarise
 from .fault_model import simulate_fault_model
 from .parameters import ActuatorParameters
 from .scenario import Scenario, SampledFlight, simulate_batch
+from .signature_bound import bound_alarm_times
 
 SNR_WINDOW = 5.0
 
@@ -64,16 +65,18 @@ class CampaignResult:
 def run_campaign(scenarios: Sequence[Scenario], actuator: ActuatorParameters,
                  presets: Sequence[str] = ('paper', 'tuned', 'residual'),
                  detector_params: Mapping[str, Mapping[str, Any]] | None = None,
-                 batch_size: int = 324, progress: Callable[[int, int], None] | None = None
-                 ) -> CampaignResult:
+                 batch_size: int = 324, progress: Callable[[int, int], None] | None = None,
+                 bound: bool = False) -> CampaignResult:
     """
     Simulate ``scenarios`` and score each detector preset on every run.
 
     ``detector_params``: per preset, detector parameters overriding the
-    preset's defaults (e.g. calibrated thresholds).
+    preset's defaults (e.g. calibrated thresholds). ``bound``: also score the
+    known-signature bound (:mod:`.signature_bound`) as method ``bound``.
     """
     detector_params = detector_params or {}
-    result = CampaignResult(list(scenarios), {p: [None] * len(scenarios) for p in presets})
+    methods = tuple(presets) + (('bound',) if bound else ())
+    result = CampaignResult(list(scenarios), {p: [None] * len(scenarios) for p in methods})
     groups: dict[tuple[float, int], list[int]] = {}
     for i, s in enumerate(scenarios):
         groups.setdefault((s.sample_period, s.n_samples), []).append(i)
@@ -94,6 +97,12 @@ def run_campaign(scenarios: Sequence[Scenario], actuator: ActuatorParameters,
                 result.scores[preset][i] = RunScore(
                     faulty=s.faulty, fault_time=s.fault_time if s.faulty else None,
                     first_alarm_time=first_alarm(flights.t, out['fault'][j]), snr=snr[j])
+        if bound:
+            for j, (i, s, alarm) in enumerate(zip(idx, batch, bound_alarm_times(
+                    batch, flights, x_m, actuator))):
+                result.scores['bound'][i] = RunScore(
+                    faulty=s.faulty, fault_time=s.fault_time if s.faulty else None,
+                    first_alarm_time=alarm, snr=snr[j])
         done += len(idx)
         if progress:
             progress(done, len(scenarios))

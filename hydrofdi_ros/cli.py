@@ -81,7 +81,8 @@ def _campaign(args: argparse.Namespace) -> int:
     presets = (('paper', 'residual', 'tuned') if args.preset == 'paper'
                else ('tuned', 'paper', 'residual'))
     result = run_campaign(scenarios, ActuatorParameters(), presets=presets,
-                          progress=Progress(f'campaign {args.grid}'))
+                          progress=Progress(f'campaign {args.grid}'), bound=args.bound)
+    presets = tuple(result.scores)
     summary = result.summary()
     print(f'# Campaign: {args.grid} grid, {len(conditions)} conditions, {len(scenarios)} runs\n')
     print(markdown_table((p, summary[p]) for p in presets))
@@ -243,6 +244,9 @@ def build_parser() -> argparse.ArgumentParser:
     camp.add_argument('--sample-period', type=float, default=0.1, help='of the paper grid, s')
     camp.add_argument('--json', help='write the results here')
     camp.add_argument('--png', help='write the detectability map (PNG) here')
+    camp.add_argument('--bound', action='store_true',
+                      help='also report the known-signature bound (an oracle test at the tuned'
+                      ' threshold; doubles the simulation time)')
     camp.set_defaults(func=_campaign)
 
     ev = sub.add_parser('evaluate', help='run the detector over recorded bags and score it')

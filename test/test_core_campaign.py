@@ -158,6 +158,20 @@ def test_run_campaign_small_batch():
     assert len(runs) == 4 and {'paper', 'tuned', 'residual', 'snr', 'seed'} <= set(runs[0])
 
 
+def test_signature_bound_is_never_slower_than_the_tuned_detector():
+    """The known-signature bound detects what the tuned detector detects, no later."""
+    base = [Scenario(manoeuvre='roll', amplitude=8e-3, dynamic_pressure=12e3, load_offset=13e3,
+                     noise_std=20e-6, fault_time=12.0, duration=24.0, seed=1),
+            Scenario(load_offset=-8e3, sample_period=0.01, fault_time=14.0, duration=24.0,
+                     seed=3)]
+    result = run_campaign(with_twins(base), A, presets=('tuned',), bound=True)
+    bound, tuned = result.scores['bound'], result.scores['tuned']
+    assert [b.first_alarm_time for b in bound[1::2]] == [None, None]   # nominal twins
+    for b, t in zip(bound[::2], tuned[::2]):
+        assert t.detected, t
+        assert b.detected and b.detection_time <= t.detection_time, (b, t)
+
+
 def test_cli_campaign_random_writes_json(tmp_path: Path):
     out = tmp_path / 'out.json'
     exe = Path(sys.executable).with_name('hydrofdi')

@@ -1,0 +1,71 @@
+"""
+The known-signature bound: how fast an ideal energy-balance test could detect.
+
+On a simulated flight the load's true signature on the rod is known: with the
+same command and noise, δ = x_c - x_d, where x_c is the flight never
+disconnected and x_d the flight disconnected from the start; and so is the
+model error the Fault Model makes without any load, x_d - x_M. An oracle that
+knows both, and the sensor's σ, tests each sample of the energy difference z
+(the integrand of eq. 26, normalised as in :mod:`.tuned_statistic`) with the
+exact Gaussian log-likelihood ratio of "disconnected" against "connected":
+
+    l_k = (μ1 - μ0) (z_k - (μ0 + μ1)/2) / s_k²,
+    μ0 = E[z | δ], μ1 = E[z | 0],  s_k² = 4 e_M² σ² + 2σ⁴,
+
+accumulated by a CUSUM from the fault on and compared with the tuned
+detector's threshold h. A detector that must learn the signature from the
+data, at the same false-alarm level, cannot be faster on average: the bound
+separates what physics allows (the signature against the noise, at this
+false-alarm rate) from what the detector loses.
+"""
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from .detector import default_threshold
+from .energy import force_gain, input_power
+from .fault_model import loop_gain
+from .parameters import ActuatorParameters
+from .scenario import Scenario, SampledFlight, simulate_batch
+
+
+def expected_energy(e_m: np.ndarray, delta: np.ndarray, sigma2: np.ndarray) -> np.ndarray:
+    """E[z] for a signature δ and noise variance σ²: (e_M - δ)² - e_M² + σ²."""
+    return -2.0 * e_m * delta + delta * delta + sigma2
+
+
+def bound_alarm_times(scenarios: Sequence[Scenario], flights: SampledFlight, x_m: np.ndarray,
+                      actuator: ActuatorParameters) -> list[float | None]:
+    """
+    First time (s) the oracle CUSUM exceeds h, per run; None where it never does.
+
+    ``flights`` and ``x_m`` are the batch the campaign ran (one sample period);
+    nominal runs have no fault to detect (None).
+    """
+    a = actuator
+    ts = scenarios[0].sample_period
+    h = default_threshold('tuned', ts)
+    connected = simulate_batch([s.with_fault(-1.0) for s in scenarios], a).true_position
+    disconnected = simulate_batch([s.with_fault(0.0) for s in scenarios], a).true_position
+    delta, nuisance = connected - disconnected, disconnected - x_m
+    e_m = flights.command - x_m
+    z = ((input_power(a, flights.command - flights.position) - input_power(a, e_m))
+         / (force_gain(a) * a.position_gain * loop_gain(a, e_m)))
+    sigma2 = np.array([s.noise_std ** 2 + s.quantisation ** 2 / 12.0 for s in scenarios])[:, None]
+    mu0 = expected_energy(e_m, nuisance + delta, sigma2)
+    mu1 = expected_energy(e_m, nuisance, sigma2)
+    llr = (mu1 - mu0) * (z - 0.5 * (mu0 + mu1)) / (4.0 * e_m ** 2 * sigma2 + 2.0 * sigma2 ** 2)
+    out: list[float | None] = []
+    for j, s in enumerate(scenarios):
+        if not s.faulty:
+            out.append(None)
+            continue
+        start = int(np.searchsorted(flights.t, s.fault_time))
+        # CUSUM from the fault on: S_k = C_k - min(0, min_{i<=k} C_i), C the running sum.
+        total = np.cumsum(llr[j, start:])
+        cusum = total - np.minimum.accumulate(np.minimum(total, 0.0))
+        above = np.flatnonzero(cusum > h)
+        out.append(float(flights.t[start + above[0]]) if above.size else None)
+    return out
