@@ -20,35 +20,38 @@ from __future__ import annotations
 import numpy as np
 
 from .parameters import ActuatorParameters
-from .reduced_model import control_input, rod_velocity
 
 
-def loop_gain(actuator: ActuatorParameters, error: np.ndarray) -> np.ndarray:
-    """K(u, x_M) of eq. (18), without saturation."""
+def loop_gain(actuator: ActuatorParameters, error: np.ndarray | float) -> np.ndarray | float:
+    """K(u, x_M) of eq. (18), without saturation (floats or arrays)."""
     a = actuator
-    return a.flow_gain * a.position_gain * np.sqrt(a.supply_pressure / (
-        a.reference_pressure + a.damping_coefficient * (a.flow_gain * a.position_gain * error) ** 2
-        / a.piston_area))
+    gain = a.flow_gain * a.position_gain
+    speed = gain * error  # undamped K_ci K_p e; squared as speed * speed, exact on floats too
+    return gain * np.sqrt(a.supply_pressure / (
+        a.reference_pressure + a.damping_coefficient * (speed * speed) / a.piston_area))
 
 
-def step_error(actuator: ActuatorParameters, error: np.ndarray,
-               dt: float | np.ndarray) -> np.ndarray:
-    """Advance the tracking error e = u - x_M over ``dt`` with u held (de/dt = -v(e))."""
-    e = np.asarray(error, dtype=float)
-    dt = np.asarray(dt, dtype=float)
-    e_sat = actuator.control_input_limit / actuator.position_gain
-    v_sat = rod_velocity(actuator, control_input(actuator, e_sat))
-    mag = np.abs(e)
-    # Constant-speed stretch while the valve is saturated.
-    t_sat = np.clip((mag - e_sat) / v_sat, 0.0, None)
-    in_sat = t_sat >= dt
-    mag_after_sat = np.where(in_sat, mag - v_sat * dt, np.minimum(mag, e_sat))
-    rest = np.where(in_sat, 0.0, dt - t_sat)
+def step_error(actuator: ActuatorParameters, error: np.ndarray | float,
+               dt: np.ndarray | float) -> np.ndarray | float:
+    """
+    Advance the tracking error e = u - x_M over ``dt`` with u held (de/dt = -v(e)).
+
+    Floats (the streaming model) and arrays (the batch one) take the same
+    operations: the two cases are selected by multiplying with booleans, which
+    is exact (one term is 0 for finite values) and on floats much cheaper than ``np.where``.
+    """
+    e_sat, v_sat = actuator.saturation_error, actuator.saturation_speed
+    mag = abs(error)
+    # Constant-speed stretch while the valve is saturated: t_sat = max(0, time to leave it).
+    t_sat = (mag - e_sat) / v_sat
+    t_sat = t_sat * (t_sat > 0.0)
+    in_sat, leaves_sat = t_sat >= dt, t_sat < dt
+    mag_after_sat = in_sat * (mag - v_sat * dt) + leaves_sat * np.minimum(mag, e_sat)
+    rest = leaves_sat * (dt - t_sat)
     # Exponential decay with the gain frozen at the predicted mid-step error.
     k0 = loop_gain(actuator, mag_after_sat)
     k_mid = loop_gain(actuator, mag_after_sat * np.exp(-0.5 * k0 * rest))
-    mag_new = mag_after_sat * np.exp(-k_mid * rest)
-    return np.sign(e) * mag_new
+    return np.sign(error) * (mag_after_sat * np.exp(-k_mid * rest))
 
 
 class FaultModel:

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
+from functools import cached_property
 from typing import Any, Mapping
 
 
@@ -104,6 +105,17 @@ class ActuatorParameters:
         """Small-error loop gain K = K_ci·K_p·sqrt(ΔP_ext/ΔP_ref) of eq. (18), 1/s."""
         return (self.flow_gain * self.position_gain
                 * math.sqrt(self.supply_pressure / self.reference_pressure))
+
+    @cached_property
+    def saturation_error(self) -> float:
+        """Position error at which the control input saturates, i_max / K_p (m); cached."""
+        return self.control_input_limit / self.position_gain
+
+    @cached_property
+    def saturation_speed(self) -> float:
+        """No-load rod speed at the saturation error, eq. (17) (m/s); cached."""
+        from .reduced_model import control_input, rod_velocity
+        return float(rod_velocity(self, control_input(self, self.saturation_error)))
 
     def check_load(self, max_force: float, name: str = 'load') -> None:
         """Raise if a load of ``max_force`` newtons would stall the piston."""
