@@ -27,6 +27,7 @@ with ``update(x, u, x_m, restart) -> StatisticOutput`` built by a factory
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import asdict, dataclass, fields, replace
 from typing import Any, Callable, Mapping, NamedTuple
 
@@ -149,12 +150,27 @@ def detector_defaults(preset: str = 'tuned') -> dict[str, Any]:
 
 
 class DetectorOutput(NamedTuple):
-    """One sample's outputs (arrays of the batch shape)."""
+    """One sample's outputs (arrays of the batch shape, numpy scalars for a single actuator)."""
 
     energy_difference: np.ndarray
     residual: np.ndarray
     fault: np.ndarray
     state: np.ndarray  #: index into STATE_NAMES
+
+
+#: The state code at index 4·latched + 2·ready + active.
+_STATE_CODES = np.array([FAULT if latched else (MONITORING if active else IDLE) if ready
+                        else WARMING_UP
+                        for latched in (0, 1) for ready in (0, 1) for active in (0, 1)])
+#: numpy integers: with numpy bools, index arithmetic stays on numpy's fast scalar path.
+_FOUR, _TWO = np.int64(4), np.int64(2)
+#: Seconds since motion before any: finite, so that multiplying by False gives 0.
+_NEVER = sys.float_info.max
+
+
+def _floats(value: Any) -> np.ndarray:
+    """Return ``value`` as float64: an array, or a numpy scalar for a scalar (fast arithmetic)."""
+    return np.asarray(value, dtype=float)[()]
 
 
 class StreamingDetector:
@@ -182,15 +198,17 @@ class StreamingDetector:
         self._stat = STATISTICS[c.preset](self.actuator, c, ts)
         shape = np.shape(x)
         self._xm_prev: np.ndarray | None = None
-        self._since_motion = np.full(shape, np.inf)
-        self._active = np.zeros(shape, dtype=bool)
-        self._count = np.zeros(shape, dtype=int)
-        self._latched = np.zeros(shape, dtype=bool)
+        self._since_motion = np.full(shape, _NEVER)[()]
+        self._active = np.zeros(shape, dtype=bool)[()]
+        self._count = np.zeros(shape, dtype=int)[()]
+        self._latched = np.zeros(shape, dtype=bool)[()]
         self._n_confirm = max(1, int(round(c.confirmation_time / ts)))
+        self._motion_step = c.motion_threshold * ts
+        self._motion_hold = c.motion_hold
 
     def update(self, t: float, x: Any, u: Any, x_m: Any) -> DetectorOutput:
         """Take the paired sample of stamp ``t`` (s) and return the outputs at ``t``."""
-        x, u, x_m = (np.asarray(v, dtype=float) for v in (x, u, x_m))
+        x, u, x_m = _floats(x), _floats(u), _floats(x_m)
         if self._stat is None:
             if self._period is None:
                 if self._first is None:
@@ -211,21 +229,21 @@ class StreamingDetector:
                               np.full(np.shape(x), WARMING_UP))
 
     def _step(self, x: np.ndarray, u: np.ndarray, x_m: np.ndarray) -> DetectorOutput:
-        c, ts = self.config, self._period
+        # Selections by multiplying with booleans: exact, and cheap on numpy scalars (np.where
+        # and Python-int arithmetic on numpy bools cost ~0.5-1 µs each on them).
         if self._xm_prev is not None:
-            moving = np.abs(x_m - self._xm_prev) > c.motion_threshold * ts
-            self._since_motion = np.where(moving, 0.0, self._since_motion + ts)
+            moving = abs(x_m - self._xm_prev) > self._motion_step
+            self._since_motion = (self._since_motion + self._period) * np.logical_not(moving)
         self._xm_prev = x_m
-        active = self._since_motion <= c.motion_hold
-        restart = active & ~self._active
+        active = self._since_motion <= self._motion_hold
+        restart = active & np.logical_not(self._active)
         self._active = active
         out = self._stat.update(x, u, x_m, restart)
-        deciding = active & out.ready
-        self._count = np.where(deciding & out.alarm, self._count + 1, 0)
+        self._count = (self._count + 1) * (active & out.ready & out.alarm)
+        # A new object each sample (never updated in place), so outputs need no copy.
         self._latched = self._latched | (self._count >= self._n_confirm)
-        state = np.where(self._latched, FAULT,
-                         np.where(~out.ready, WARMING_UP, np.where(active, MONITORING, IDLE)))
-        return DetectorOutput(out.energy_difference, out.residual, self._latched.copy(), state)
+        state = _STATE_CODES[_FOUR * self._latched + _TWO * out.ready + active]
+        return DetectorOutput(out.energy_difference, out.residual, self._latched, state)
 
 
 def run_detector(detector: StreamingDetector, t: np.ndarray, x: np.ndarray, u: np.ndarray,
@@ -235,9 +253,14 @@ def run_detector(detector: StreamingDetector, t: np.ndarray, x: np.ndarray, u: n
 
     Return the outputs stacked on the last axis.
     """
-    outs = [detector.update(float(t[k]), x[..., k], u[..., k], x_m[..., k]) for k in range(len(t))]
-    return {name: np.stack([o[i] for o in outs], axis=-1)
-            for i, name in enumerate(DetectorOutput._fields)}
+    # Iterating over the sample axis gives numpy scalars for 1-D input, views otherwise.
+    columns = (np.moveaxis(np.asarray(v), -1, 0) for v in (x, u, x_m))
+    outs = [detector.update(tk, *sample)
+            for tk, *sample in zip(np.asarray(t, dtype=float).tolist(), *columns)]
+    if not outs:
+        raise ValueError('run_detector needs at least one sample')
+    return {name: np.ascontiguousarray(np.moveaxis(np.array(column), 0, -1))
+            for name, column in zip(DetectorOutput._fields, zip(*outs))}
 
 
 def make_detector(actuator: ActuatorParameters, preset: str = 'tuned',
