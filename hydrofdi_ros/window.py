@@ -26,23 +26,25 @@ class SlidingSum:
             self._i = 0
             self.count: np.ndarray | int = 0
             return
+        if not mask.any():  # the usual case, called every sample: keep the numpy scalars
+            return
         self._buf = np.where(mask, 0.0, self._buf)
         self._sum = np.where(mask, 0.0, self._sum)
         self.count = np.where(mask, 0, self.count)
 
     def update(self, value: np.ndarray) -> tuple[np.ndarray, int]:
         """Add a value; return (sum over the window, number of values in it since reset)."""
-        value = np.asarray(value, dtype=float)
+        value = np.asarray(value, dtype=float)[()]  # a numpy scalar for a scalar: fast arithmetic
         if self._buf is None:
             self._buf = np.zeros((self.length,) + value.shape)
-            self._sum = np.zeros(value.shape)
+            self._sum = np.zeros(value.shape)[()]
         self._sum = self._sum + value - self._buf[self._i]
         self._buf[self._i] = value
         self._i += 1
         if self._i == self.length:
             self._i = 0
             self._sum = self._buf.sum(axis=0)
-        self.count = np.minimum(self.count + 1, self.length)
+        self.count = self.count + (self.count < self.length)  # min(count + 1, length), no ufunc
         return self._sum, self.count
 
     @property
