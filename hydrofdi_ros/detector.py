@@ -67,7 +67,7 @@ class DetectorConfig:
     reference_delay: float = 8.0
     reference_memory: float = 60.0
     load_significance: float = 30.0
-    reference_min: float = 8.0
+    reference_min: float = 5.0
 
     def __post_init__(self) -> None:
         check_choice('preset', self.preset, PRESETS)
