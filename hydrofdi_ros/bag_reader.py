@@ -55,6 +55,11 @@ class FlightRecord:
     has_ground_truth: bool
     online_fault_t: np.ndarray | None
     online_fault: np.ndarray | None
+    commands_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    """Stamps (s) of every command sample, paired or not, ascending: what the Fault Model
+    node integrates."""
+    commands: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    """The command at each of ``commands_t``."""
     unpaired: dict[str, int] = field(default_factory=dict)
     """Samples of each JointState topic whose stamp has no partner."""
     warnings: list[str] = field(default_factory=list)
@@ -105,16 +110,20 @@ def _topic(bag: RawBag, raw: dict[str, RawTopic], ns: str, rel: str) -> RawTopic
 
 def _samples(bag: RawBag, name: str, topic: RawTopic,
              warnings: list[str]) -> tuple[np.ndarray, np.ndarray]:
-    """(stamps ns, first positions) of a JointState topic, samples without position dropped."""
+    """
+    Return (stamps ns, first positions) of a JointState topic.
+
+    Samples without a finite position are dropped, as the detector node rejects them.
+    """
     try:
         stamps, values = decode_joint_states(topic.data)
     except Exception as exc:  # noqa: BLE001  (rosbags raises many kinds on bad CDR)
         raise BagError(f'{bag.path}: topic {name} holds a message that is not a valid'
                        f' JointState ({type(exc).__name__})') from None
-    keep = ~np.isnan(values)
+    keep = np.isfinite(values)
     if not keep.all():
-        warnings.append(f'{bag.path}: {int((~keep).sum())} {name} samples without a position'
-                        ' (dropped)')
+        warnings.append(f'{bag.path}: {int((~keep).sum())} {name} samples without a finite'
+                        ' position (dropped)')
     return stamps[keep], values[keep]
 
 
@@ -178,9 +187,11 @@ def read_flight(bag_path: Path | str, namespace: str | None = None) -> FlightRec
     if topics[FAULT] is not None:
         log, fault = _events(bag, names[FAULT], topics[FAULT])
         fault_t = (log - start) / 1e9
+    every_stamp, every = np.unique(cmd_stamps, return_index=True)
     return FlightRecord(
         name=bag.path.name, namespace=ns, start_ns=start,
         t=(stamps - start) / 1e9, position=pos[ip], command=cmd[ic],
+        commands_t=(every_stamp - start) / 1e9, commands=cmd[every],
         fault_model_position=model, ground_truth_time=truth_time,
         has_ground_truth=topics[DISCONNECTED] is not None,
         online_fault_t=fault_t, online_fault=fault, unpaired=unpaired, warnings=warnings)

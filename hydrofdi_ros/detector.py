@@ -40,6 +40,8 @@ from .statistic import DecisionStatistic
 from .tuned_statistic import TunedStatistic
 
 STATE_NAMES = ('warming_up', 'idle', 'monitoring', 'fault')
+#: Stamp spacing, in sample periods, beyond which a sample counts as missing.
+GAP_FACTOR = 1.5
 WARMING_UP, IDLE, MONITORING, FAULT = range(4)
 
 
@@ -207,6 +209,8 @@ class StreamingDetector:
         self._n_confirm = max(1, int(round(c.confirmation_time / ts)))
         self._motion_step = c.motion_threshold * ts
         self._motion_hold = c.motion_hold
+        self._t_prev: float | None = None
+        self._on_gap = getattr(self._stat, 'gap', None)
 
     def update(self, t: float, x: Any, u: Any, x_m: Any) -> DetectorOutput:
         """Take the paired sample of stamp ``t`` (s) and return the outputs at ``t``."""
@@ -221,16 +225,22 @@ class StreamingDetector:
                     raise ValueError('stamps must increase to derive the sample period')
             self._start(x)
             if self._first is not None:
-                self._step(*self._first[1:])
+                self._step(*self._first)
                 self._first = None
-        return self._step(x, u, x_m)
+        return self._step(t, x, u, x_m)
 
     def _idle_output(self, x: np.ndarray) -> DetectorOutput:
         zero = np.zeros(np.shape(x))
         return DetectorOutput(zero, zero, np.zeros(np.shape(x), dtype=bool),
                               np.full(np.shape(x), WARMING_UP))
 
-    def _step(self, x: np.ndarray, u: np.ndarray, x_m: np.ndarray) -> DetectorOutput:
+    def _step(self, t: float, x: np.ndarray, u: np.ndarray, x_m: np.ndarray) -> DetectorOutput:
+        # A missing sample (a dropout, a rejected message): the statistic is told, so that it
+        # does not differentiate across the gap.
+        if (self._on_gap is not None and self._t_prev is not None
+                and t - self._t_prev > GAP_FACTOR * self._period):
+            self._on_gap()
+        self._t_prev = t
         # Selections by multiplying with booleans: exact, and cheap on numpy scalars (np.where
         # and Python-int arithmetic on numpy bools cost ~0.5-1 µs each on them).
         if self._xm_prev is not None:

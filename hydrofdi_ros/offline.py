@@ -65,10 +65,17 @@ def find_bags(paths: Iterable[Path | str]) -> list[Path]:
 
 
 def fault_model_positions(flight: FlightRecord, params: ToolParameters) -> np.ndarray:
-    """x_M at each paired sample, from the commands at their stamps (as the node computes it)."""
+    """
+    Return x_M at each paired sample.
+
+    As the Fault Model node computes it: driven by every command sample at
+    its stamp, paired with a position or not (a missing position sample must
+    not change the command the model follows).
+    """
     model = FaultModel(params.actuator)
-    return np.array([model.update(u, t) for u, t in
-                     zip(flight.command.tolist(), flight.t.tolist())], dtype=float)
+    every = np.array([model.update(u, t) for u, t in
+                      zip(flight.commands.tolist(), flight.commands_t.tolist())], dtype=float)
+    return every[np.searchsorted(flight.commands_t, flight.t)]
 
 
 @dataclass

@@ -16,7 +16,12 @@ class StatisticOutput(NamedTuple):
 
 
 class DecisionStatistic(Protocol):
-    """A decision rule behind :class:`StreamingDetector`."""
+    """
+    A decision rule behind :class:`StreamingDetector`.
+
+    It may also have a method ``gap()``, called before a sample whose
+    predecessor is missing (stamps more than 1.5 sample periods apart).
+    """
 
     def update(self, x: np.ndarray, u: np.ndarray, x_m: np.ndarray,
                restart: np.ndarray) -> StatisticOutput:

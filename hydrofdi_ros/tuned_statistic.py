@@ -118,6 +118,7 @@ class TunedStatistic:
         self._phi[..., -1] = 1.0
         self._features = np.zeros(shape + (N_REG - 1,))
         self._v_prev = zero
+        self._after_gap = False
         self._buf = np.zeros((self.block_len,) + shape + (N_REG + 1,))
         self._blk_n = 0
         self._ring: list[tuple[np.ndarray, ...]] = []
@@ -156,12 +157,26 @@ class TunedStatistic:
             f[..., 3] = v
             f[..., 4] = av * v
             f[..., 5] = v - self._v_prev
+            if self._after_gap:
+                f[..., 5] = 0.0
+                self._after_gap = False
             self._v_prev = v
             s = self._phi[..., :N_REG - 1]
             s *= decay[..., None]
             s += gain[..., None] * self.forcing_scale * f
         self._prev = (u, x_m)
         return self._phi
+
+    def gap(self) -> None:
+        """
+        Take note that the previous sample is missing.
+
+        The regressors are not differentiated across the gap: the filter
+        state holds over the first sample after it, and the speed change
+        (the lag regressor's forcing) restarts from zero.
+        """
+        self._prev = None
+        self._after_gap = True
 
     def _update_noise(self, residual: np.ndarray) -> None:
         """

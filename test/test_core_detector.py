@@ -234,3 +234,20 @@ def test_manoeuvre_commands_respect_the_rate_limit():
             u = command_profile(m, t, 8e-3, 1e-3, np.random.default_rng(0))
             assert np.max(np.abs(np.diff(u))) <= RATE_LIMIT * ts * (1 + 1e-9), m
             assert np.max(np.abs(u - 1e-3)) <= 8e-3 * (1 + 1e-9), m
+
+
+def test_missing_samples_change_nothing_but_themselves(flights):
+    """Dropped position samples (x_M still from every command): same decisions, no alarm."""
+    f, xm = flights
+    keep = np.ones(f.t.size, bool)
+    keep[[40, 41, 97, 150, 151, 152, 200, 233]] = False
+    for i in (I_HIGH[0], I_HIGH[0] + 1):
+        full = run_detector(make_detector(A, 'tuned'), f.t, f.position[i], f.command[i], xm[i])
+        holes = run_detector(make_detector(A, 'tuned'), f.t[keep], f.position[i][keep],
+                             f.command[i][keep], xm[i][keep])
+        first_full, first_holes = _first_flag(f.t, full['fault']), _first_flag(
+            f.t[keep], holes['fault'])
+        if i == I_HIGH[0]:
+            assert first_holes is not None and abs(first_holes - first_full) <= 0.5
+        else:
+            assert first_full is None and first_holes is None

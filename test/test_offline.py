@@ -129,6 +129,25 @@ def test_position_and_command_only_at_0_1_s(tmp_path: Path) -> None:
     assert record['detection_time'] is None and record['online_agreement'] is None
 
 
+def test_non_finite_positions_are_dropped_as_the_node_rejects_them(tmp_path: Path) -> None:
+    """An inf or NaN position is dropped with a warning; the rest decides as without it."""
+    scenario = Scenario(sample_period=0.1, duration=40.0, fault_time=20.0)
+    x_m, out, f = offline_reference(scenario)
+    stamps = START_NS + np.round(f.t * 1e9).astype(np.int64)
+    bad = f.position.copy()
+    bad[[50, 51, 120]] = [np.inf, -np.inf, np.nan]
+    clean = evaluate_bag(write_bag(tmp_path / 'clean', BagSignals(
+        stamps, f.command, f.position, disconnected=f.disconnected)), ToolParameters())
+    dirty = evaluate_bag(write_bag(tmp_path / 'dirty', BagSignals(
+        stamps, f.command, bad, disconnected=f.disconnected)), ToolParameters())
+    assert any('3 /actuator/position samples without a finite position' in w
+               for w in dirty.warnings), dirty.warnings
+    assert dirty.to_dict()['samples'] == clean.to_dict()['samples'] - 3
+    assert clean.to_dict()['detected'] and dirty.to_dict()['detected']
+    assert dirty.to_dict()['detection_time'] == pytest.approx(
+        clean.to_dict()['detection_time'], abs=0.5)
+
+
 def position_only_bag(path: Path) -> Path:
     with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
         conn = writer.add_connection('/actuator/position', JOINT_STATE, typestore=TYPESTORE)
