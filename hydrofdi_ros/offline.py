@@ -90,9 +90,17 @@ class FlightRun:
 
 def run_flight(flight: FlightRecord, params: ToolParameters,
                progress: Progress | None = None) -> FlightRun:
-    """Run the Fault Model and the streaming detector over ``flight``, sample by sample."""
+    """
+    Run the Fault Model and the streaming detector over ``flight``, sample by sample.
+
+    Unless the parameter file sets ``sample_period``, the detector's is the
+    median stamp spacing (robust to jittered stamps; the node, which cannot
+    see ahead, takes the first two stamps' spacing: the same on a regular bag).
+    """
     x_m = fault_model_positions(flight, params)
-    detector = params.make_detector()
+    detector = params.make_detector(
+        None if params.detector.get('sample_period') or len(flight.t) < 2
+        else sample_period_of(flight))
     n = len(flight.t)
     chunks = []
     for start in range(0, n, CHUNK):
