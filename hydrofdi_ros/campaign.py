@@ -17,6 +17,7 @@ from .detector import make_detector, run_detector
 from .evaluation import RunScore, first_alarm, snr_bins, summarise
 from .fault_model import simulate_fault_model
 from .parameters import ActuatorParameters
+from .plant import PlantParameters
 from .scenario import Scenario, SampledFlight, simulate_batch
 from .signature_bound import bound_alarm_times
 
@@ -66,13 +67,15 @@ def run_campaign(scenarios: Sequence[Scenario], actuator: ActuatorParameters,
                  presets: Sequence[str] = ('paper', 'tuned', 'residual'),
                  detector_params: Mapping[str, Mapping[str, Any]] | None = None,
                  batch_size: int = 324, progress: Callable[[int, int], None] | None = None,
-                 bound: bool = False) -> CampaignResult:
+                 bound: bool = False, plant: PlantParameters | None = None) -> CampaignResult:
     """
     Simulate ``scenarios`` and score each detector preset on every run.
 
     ``detector_params``: per preset, detector parameters overriding the
     preset's defaults (e.g. calibrated thresholds). ``bound``: also score the
     known-signature bound (:mod:`.signature_bound`) as method ``bound``.
+    ``plant``: the full model's parameters beyond the reduced model's (default
+    :class:`PlantParameters`), to test on plants the detector was not tuned to.
     """
     detector_params = detector_params or {}
     methods = tuple(presets) + (('bound',) if bound else ())
@@ -85,7 +88,7 @@ def run_campaign(scenarios: Sequence[Scenario], actuator: ActuatorParameters,
     done = 0
     for idx in batches:
         batch = [scenarios[i] for i in idx]
-        flights = simulate_batch(batch, actuator)
+        flights = simulate_batch(batch, actuator, plant)
         x_m = simulate_fault_model(actuator, flights.command, flights.t)
         snr = [signature_to_noise(flights[j], x_m[j], s) for j, s in enumerate(batch)]
         ts = batch[0].sample_period
@@ -99,7 +102,7 @@ def run_campaign(scenarios: Sequence[Scenario], actuator: ActuatorParameters,
                     first_alarm_time=first_alarm(flights.t, out['fault'][j]), snr=snr[j])
         if bound:
             for j, (i, s, alarm) in enumerate(zip(idx, batch, bound_alarm_times(
-                    batch, flights, x_m, actuator))):
+                    batch, flights, x_m, actuator, plant))):
                 result.scores['bound'][i] = RunScore(
                     faulty=s.faulty, fault_time=s.fault_time if s.faulty else None,
                     first_alarm_time=alarm, snr=snr[j])

@@ -16,7 +16,7 @@ import json
 import math
 import sys
 import time
-from dataclasses import fields
+from dataclasses import fields, replace
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
@@ -28,6 +28,7 @@ from .flight_conditions import paper_grid, random_scenarios
 from .offline import BagEvaluation, calibrate_bags, evaluate_bag, find_bags, summary
 from .params_file import load_tool_parameters, write_parameters
 from .parameters import ActuatorParameters, ParameterError
+from .plant import PlantParameters
 from .plots import detectability_map, plot_bag, plot_scenario
 from .scenario import Scenario
 
@@ -67,6 +68,26 @@ def json_safe(value: Any) -> Any:
     return value
 
 
+def plant_parameters(assignments: list[str]) -> PlantParameters:
+    """Return PlantParameters with ``NAME=VALUE`` overrides (a bad one raises ParameterError)."""
+    # The flight's own spread (flow gain, damping, frictions) comes from each scenario.
+    names = {f.name for f in fields(PlantParameters)} - {
+        'flow_gain_factor', 'damping_factor', 'viscous_friction', 'coulomb_friction'}
+    values = {}
+    for item in assignments:
+        name, _, text = item.partition('=')
+        if name not in names:
+            raise ParameterError(f'--plant {item}: no plant parameter {name!r}'
+                                 f' (one of {", ".join(sorted(names))})')
+        try:
+            values[name] = float(text)
+        except ValueError:
+            raise ParameterError(f'--plant {item}: {text!r} is not a number') from None
+        if not math.isfinite(values[name]) or values[name] < 0.0:
+            raise ParameterError(f'--plant {item}: must be finite and not negative')
+    return replace(PlantParameters(), **values)
+
+
 def _campaign(args: argparse.Namespace) -> int:
     # Each preset's own flights: the paper's grid at 0.1 s, or the project's
     # random set over the whole class (0.1 s and 0.01 s).
@@ -81,7 +102,8 @@ def _campaign(args: argparse.Namespace) -> int:
     presets = (('paper', 'residual', 'tuned') if args.preset == 'paper'
                else ('tuned', 'paper', 'residual'))
     result = run_campaign(scenarios, ActuatorParameters(), presets=presets,
-                          progress=Progress(f'campaign {args.grid}'), bound=args.bound)
+                          progress=Progress(f'campaign {args.grid}'), bound=args.bound,
+                          plant=plant_parameters(args.plant))
     presets = tuple(result.scores)
     summary = result.summary()
     print(f'# Campaign: {args.grid} grid, {len(conditions)} conditions, {len(scenarios)} runs\n')
@@ -244,6 +266,9 @@ def build_parser() -> argparse.ArgumentParser:
     camp.add_argument('--sample-period', type=float, default=0.1, help='of the paper grid, s')
     camp.add_argument('--json', help='write the results here')
     camp.add_argument('--png', help='write the detectability map (PNG) here')
+    camp.add_argument('--plant', action='append', default=[], metavar='NAME=VALUE',
+                      help='a parameter of the full plant model (PlantParameters, SI units), to'
+                      ' test on a plant the detector was not tuned to; repeatable')
     camp.add_argument('--bound', action='store_true',
                       help='also report the known-signature bound (an oracle test at the tuned'
                       ' threshold; doubles the simulation time)')

@@ -28,6 +28,7 @@ from .detector import default_threshold
 from .energy import force_gain, input_power
 from .fault_model import loop_gain
 from .parameters import ActuatorParameters
+from .plant import PlantParameters
 from .scenario import Scenario, SampledFlight, simulate_batch
 
 
@@ -37,18 +38,20 @@ def expected_energy(e_m: np.ndarray, delta: np.ndarray, sigma2: np.ndarray) -> n
 
 
 def bound_alarm_times(scenarios: Sequence[Scenario], flights: SampledFlight, x_m: np.ndarray,
-                      actuator: ActuatorParameters) -> list[float | None]:
+                      actuator: ActuatorParameters, plant: PlantParameters | None = None
+                      ) -> list[float | None]:
     """
     First time (s) the oracle CUSUM exceeds h, per run; None where it never does.
 
     ``flights`` and ``x_m`` are the batch the campaign ran (one sample period);
-    nominal runs have no fault to detect (None).
+    nominal runs have no fault to detect (None); ``plant`` is the plant they were
+    simulated with.
     """
     a = actuator
     ts = scenarios[0].sample_period
     h = default_threshold('tuned', ts)
-    connected = simulate_batch([s.with_fault(-1.0) for s in scenarios], a).true_position
-    disconnected = simulate_batch([s.with_fault(0.0) for s in scenarios], a).true_position
+    connected = simulate_batch([s.with_fault(-1.0) for s in scenarios], a, plant).true_position
+    disconnected = simulate_batch([s.with_fault(0.0) for s in scenarios], a, plant).true_position
     delta, nuisance = connected - disconnected, disconnected - x_m
     e_m = flights.command - x_m
     z = ((input_power(a, flights.command - flights.position) - input_power(a, e_m))

@@ -195,3 +195,19 @@ def test_cli_campaign_random_writes_json(tmp_path: Path):
         for b in bins:
             assert {'detection_rate', 'false_alarm_rate', 'mean_detection_time'} <= set(b)
     assert len(data['runs']) == 8
+
+
+def test_cli_campaign_on_another_plant(tmp_path: Path):
+    """--plant NAME=VALUE runs on that plant; a bad name is a one-line error, exit 2."""
+    exe = Path(sys.executable).with_name('hydrofdi')
+    cmd = [str(exe)] if exe.exists() else [sys.executable, '-m', 'hydrofdi_ros.cli']
+    out = tmp_path / 'heavy.json'
+    ok = subprocess.run(cmd + ['campaign', '--n', '2', '--plant', 'surface_mass=1500',
+                               '--plant', 'servo_time_constant=0.004', '--json', str(out)],
+                        capture_output=True, text=True, timeout=300)
+    assert ok.returncode == 0, ok.stderr
+    assert json.loads(out.read_text())['methods']['tuned']['runs'] == 4
+    bad = subprocess.run(cmd + ['campaign', '--n', '2', '--plant', 'flow_gain_factor=1.1'],
+                         capture_output=True, text=True, timeout=300)
+    assert bad.returncode == 2
+    assert bad.stderr.strip().count('\n') == 0 and "'flow_gain_factor'" in bad.stderr, bad.stderr
