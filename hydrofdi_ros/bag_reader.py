@@ -55,10 +55,10 @@ class FlightRecord:
     has_ground_truth: bool
     online_fault_t: np.ndarray | None
     online_fault: np.ndarray | None
-    commands_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    """Stamps (s) of every command sample, paired or not, ascending: what the Fault Model
-    node integrates."""
-    commands: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    commands_t: np.ndarray
+    """Stamps (s) of the command samples the Fault Model node integrates, paired or not:
+    in arrival order, each after all before it (so ascending)."""
+    commands: np.ndarray
     """The command at each of ``commands_t``."""
     unpaired: dict[str, int] = field(default_factory=dict)
     """Samples of each JointState topic whose stamp has no partner."""
@@ -160,8 +160,15 @@ def read_flight(bag_path: Path | str, namespace: str | None = None) -> FlightRec
             raise BagError(f'{bag.path}: the bag has no topic {names[rel]}')
     pos_stamps, pos = _samples(bag, names[POSITION], topics[POSITION], warnings)
     cmd_stamps, cmd = _samples(bag, names[COMMAND], topics[COMMAND], warnings)
+    # The commands the Fault Model node integrates: in arrival order, each one stamped after
+    # every one before it (it skips a duplicate or an out-of-order stamp).
+    later = np.ones(len(cmd_stamps), bool)
+    later[1:] = cmd_stamps[1:] > np.maximum.accumulate(cmd_stamps)[:-1]
+    every = np.flatnonzero(later)
+    every_stamp = cmd_stamps[every]
     # Common stamps, ascending, with the index of the first sample of each in both topics.
-    stamps, ip, ic = np.intersect1d(pos_stamps, cmd_stamps, return_indices=True)
+    stamps, ip, ic = np.intersect1d(pos_stamps, every_stamp, return_indices=True)
+    ic = every[ic]
     unpaired = {POSITION: len(pos_stamps) - len(stamps), COMMAND: len(cmd_stamps) - len(stamps)}
     model = None
     if topics[FAULT_MODEL] is not None:
@@ -187,7 +194,6 @@ def read_flight(bag_path: Path | str, namespace: str | None = None) -> FlightRec
     if topics[FAULT] is not None:
         log, fault = _events(bag, names[FAULT], topics[FAULT])
         fault_t = (log - start) / 1e9
-    every_stamp, every = np.unique(cmd_stamps, return_index=True)
     return FlightRecord(
         name=bag.path.name, namespace=ns, start_ns=start,
         t=(stamps - start) / 1e9, position=pos[ip], command=cmd[ic],

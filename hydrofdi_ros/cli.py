@@ -68,8 +68,8 @@ def json_safe(value: Any) -> Any:
     return value
 
 
-def plant_parameters(assignments: list[str]) -> PlantParameters:
-    """Return PlantParameters with ``NAME=VALUE`` overrides (a bad one raises ParameterError)."""
+def plant_overrides(assignments: list[str]) -> dict[str, float]:
+    """Parse ``NAME=VALUE`` plant parameters (a bad one raises ParameterError)."""
     # The flight's own spread (flow gain, damping, frictions) comes from each scenario.
     names = {f.name for f in fields(PlantParameters)} - {
         'flow_gain_factor', 'damping_factor', 'viscous_friction', 'coulomb_friction'}
@@ -83,9 +83,12 @@ def plant_parameters(assignments: list[str]) -> PlantParameters:
             values[name] = float(text)
         except ValueError:
             raise ParameterError(f'--plant {item}: {text!r} is not a number') from None
-        if not math.isfinite(values[name]) or values[name] < 0.0:
-            raise ParameterError(f'--plant {item}: must be finite and not negative')
-    return replace(PlantParameters(), **values)
+        positive = name in ('servo_time_constant', 'bulk_modulus', 'chamber_volume', 'rod_mass')
+        if not math.isfinite(values[name]) or values[name] < 0.0 or (
+                positive and values[name] == 0.0):
+            raise ParameterError(f'--plant {item}: must be finite and'
+                                 f' {"positive" if positive else "not negative"}')
+    return values
 
 
 def _campaign(args: argparse.Namespace) -> int:
@@ -101,19 +104,23 @@ def _campaign(args: argparse.Namespace) -> int:
     scenarios = with_twins(conditions)
     presets = (('paper', 'residual', 'tuned') if args.preset == 'paper'
                else ('tuned', 'paper', 'residual'))
+    plant = plant_overrides(args.plant)
     result = run_campaign(scenarios, ActuatorParameters(), presets=presets,
                           progress=Progress(f'campaign {args.grid}'), bound=args.bound,
-                          plant=plant_parameters(args.plant))
+                          plant=replace(PlantParameters(), **plant))
     presets = tuple(result.scores)
     summary = result.summary()
-    print(f'# Campaign: {args.grid} grid, {len(conditions)} conditions, {len(scenarios)} runs\n')
+    on = ', '.join(f'{k} = {v:g}' for k, v in plant.items())
+    print(f'# Campaign: {args.grid} grid, {len(conditions)} conditions, {len(scenarios)} runs'
+          + (f', plant with {on}' if on else '') + '\n')
     print(markdown_table((p, summary[p]) for p in presets))
     for p in presets:
         print(f'\n## Detectability map: {p}\n')
         print(markdown_table((f"SNR {b['snr_bin']}", b) for b in summary[p]['snr_bins']))
     if args.json:
         Path(args.json).write_text(json.dumps(json_safe(
-            {'grid': args.grid, 'preset': args.preset, 'methods': summary, **summary,
+            {'grid': args.grid, 'preset': args.preset, 'plant': plant,
+             'methods': summary, **summary,
              'runs': result.runs()}), indent=1))
         print(f'\nwrote {args.json}')
     if args.png:

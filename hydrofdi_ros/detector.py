@@ -42,6 +42,14 @@ from .tuned_statistic import TunedStatistic
 STATE_NAMES = ('warming_up', 'idle', 'monitoring', 'fault')
 #: Stamp spacing, in sample periods, beyond which a sample counts as missing.
 GAP_FACTOR = 1.5
+#: A missing sample is reported to the statistic only within this many such
+#: spacings in a row: more in a row means the sample period is wrong, not dropouts.
+MAX_GAPS_IN_ROW = 3
+#: Stamp spacings whose median gives the sample period when it is not configured.
+PERIOD_SPACINGS = 10
+#: Decimals (of a second) of a period derived from stamps: absolute float stamps carry
+#: ~1e-7 s of rounding, which must not make the node's period differ from the offline one.
+PERIOD_DECIMALS = 6
 WARMING_UP, IDLE, MONITORING, FAULT = range(4)
 
 
@@ -70,6 +78,7 @@ class DetectorConfig:
     reference_memory: float = 60.0
     load_significance: float = 30.0
     reference_min: float = 5.0
+    tracking_threshold: float = 1e-4
 
     def __post_init__(self) -> None:
         check_choice('preset', self.preset, PRESETS)
@@ -108,7 +117,10 @@ DETECTOR_PARAMETER_SPECS: dict[str, ParameterSpec] = {
                                      'age of the data the load reference is made of, s'),
     'reference_memory': ParameterSpec(1.0, 1e5, 'memory of the load reference, s'),
     'load_significance': ParameterSpec(0.0, 1e9, 'chi-square the load reference needs to be used'),
-    'reference_min': ParameterSpec(0.0, 1e5, 'data the load reference needs to be used, s'),
+    'reference_min': ParameterSpec(0.0, 1e5, 'data the load reference needs to be used'
+                                   ' (seconds, weighted by the reference memory)'),
+    'tracking_threshold': ParameterSpec(0.0, 1.0, 'tracking error |u - x_M| below which a'
+                                        ' sample adds no evidence (tuned), m'),
 }
 
 #: Preset defaults (the paper's filter and window for ``paper`` and ``residual``).
@@ -188,7 +200,7 @@ class StreamingDetector:
     def reset(self) -> None:
         """Forget everything (a new flight, or the clock jumped backwards)."""
         self._stat: DecisionStatistic | None = None
-        self._first: tuple | None = None
+        self._first: list[tuple] = []
         self._period = self.config.sample_period or None
 
     @property
@@ -210,24 +222,33 @@ class StreamingDetector:
         self._motion_step = c.motion_threshold * ts
         self._motion_hold = c.motion_hold
         self._t_prev: float | None = None
+        self._gaps_in_row = 0
         self._on_gap = getattr(self._stat, 'gap', None)
 
     def update(self, t: float, x: Any, u: Any, x_m: Any) -> DetectorOutput:
-        """Take the paired sample of stamp ``t`` (s) and return the outputs at ``t``."""
+        """
+        Take the paired sample of stamp ``t`` (s) and return the outputs at ``t``.
+
+        Without a configured ``sample_period``, the first PERIOD_SPACINGS + 1
+        samples are held (warming up) and the period is the median of their
+        spacings, so that one early or late stamp does not skew it.
+        """
         x, u, x_m = _floats(x), _floats(u), _floats(x_m)
-        if self._stat is None:
-            if self._period is None:
-                if self._first is None:
-                    self._first = (t, x, u, x_m)
-                    return self._idle_output(x)
-                self._period = t - self._first[0]
-                if not self._period > 0.0:
-                    raise ValueError('stamps must increase to derive the sample period')
-            self._start(x)
-            if self._first is not None:
-                self._step(*self._first)
-                self._first = None
-        return self._step(t, x, u, x_m)
+        if self._stat is not None:
+            return self._step(t, x, u, x_m)
+        self._first.append((t, x, u, x_m))
+        if self._period is None:
+            if len(self._first) <= PERIOD_SPACINGS:
+                return self._idle_output(x)
+            spacing = np.diff([sample[0] for sample in self._first])
+            if not np.all(spacing > 0.0):
+                raise ValueError('stamps must increase to derive the sample period')
+            self._period = round(float(np.median(spacing)), PERIOD_DECIMALS)
+        self._start(x)
+        for sample in self._first:
+            out = self._step(*sample)
+        self._first = []
+        return out
 
     def _idle_output(self, x: np.ndarray) -> DetectorOutput:
         zero = np.zeros(np.shape(x))
@@ -237,9 +258,11 @@ class StreamingDetector:
     def _step(self, t: float, x: np.ndarray, u: np.ndarray, x_m: np.ndarray) -> DetectorOutput:
         # A missing sample (a dropout, a rejected message): the statistic is told, so that it
         # does not differentiate across the gap.
-        if (self._on_gap is not None and self._t_prev is not None
-                and t - self._t_prev > GAP_FACTOR * self._period):
-            self._on_gap()
+        if self._t_prev is not None:
+            gap = t - self._t_prev > GAP_FACTOR * self._period
+            self._gaps_in_row = self._gaps_in_row + 1 if gap else 0
+            if gap and self._on_gap is not None and self._gaps_in_row <= MAX_GAPS_IN_ROW:
+                self._on_gap()
         self._t_prev = t
         # Selections by multiplying with booleans: exact, and cheap on numpy scalars (np.where
         # and Python-int arithmetic on numpy bools cost ~0.5-1 µs each on them).
@@ -268,7 +291,7 @@ def run_detector(detector: StreamingDetector, t: np.ndarray, x: np.ndarray, u: n
     # Iterating over the sample axis gives numpy scalars for 1-D input, views otherwise.
     columns = (np.moveaxis(np.asarray(v), -1, 0) for v in (x, u, x_m))
     outs = [detector.update(tk, *sample)
-            for tk, *sample in zip(np.asarray(t, dtype=float).tolist(), *columns)]
+            for tk, *sample in zip(np.asarray(t, dtype=float).tolist(), *columns, strict=True)]
     if not outs:
         raise ValueError('run_detector needs at least one sample')
     return {name: np.ascontiguousarray(np.moveaxis(np.array(column), 0, -1))

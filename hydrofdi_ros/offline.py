@@ -75,6 +75,7 @@ def fault_model_positions(flight: FlightRecord, params: ToolParameters) -> np.nd
     model = FaultModel(params.actuator)
     every = np.array([model.update(u, t) for u, t in
                       zip(flight.commands.tolist(), flight.commands_t.tolist())], dtype=float)
+    # commands_t ascends; each paired stamp is one of them.
     return every[np.searchsorted(flight.commands_t, flight.t)]
 
 
@@ -90,17 +91,9 @@ class FlightRun:
 
 def run_flight(flight: FlightRecord, params: ToolParameters,
                progress: Progress | None = None) -> FlightRun:
-    """
-    Run the Fault Model and the streaming detector over ``flight``, sample by sample.
-
-    Unless the parameter file sets ``sample_period``, the detector's is the
-    median stamp spacing (robust to jittered stamps; the node, which cannot
-    see ahead, takes the first two stamps' spacing: the same on a regular bag).
-    """
+    """Run the Fault Model and the streaming detector over ``flight``, sample by sample."""
     x_m = fault_model_positions(flight, params)
-    detector = params.make_detector(
-        None if params.detector.get('sample_period') or len(flight.t) < 2
-        else sample_period_of(flight))
+    detector = params.make_detector()
     n = len(flight.t)
     chunks = []
     for start in range(0, n, CHUNK):

@@ -73,6 +73,8 @@ HUBER = 2.0
 PREDICTION_SIGMAS = 1.0
 #: Robust noise estimate: mean |second difference| of x - x_M, each clipped at CLIP times it.
 CLIP = 5.0
+#: Floor of the test's noise variance, m² (1 nm).
+MIN_VARIANCE = 1e-18
 #: sqrt(6)·sqrt(2/π): mean |Δ²n| / σ for white Gaussian n.
 MEAN_ABS_D2 = np.sqrt(6.0) * np.sqrt(2.0 / np.pi)
 
@@ -95,6 +97,7 @@ class TunedStatistic:
         self.threshold = config.threshold
         self.significance = config.load_significance
         self.reference_min = config.reference_min
+        self.tracking_threshold = config.tracking_threshold
         self.fixed_sigma = config.noise_std
         self.noise_alpha = min(1.0, sample_period / config.noise_memory)
         self.noise_warm_up = 1 + int(1.0 / self.noise_alpha)
@@ -106,7 +109,6 @@ class TunedStatistic:
         self.forcing_scale = np.array([-scale, -scale / POSITION_REF, -scale / POSITION_REF, 1.0,
                                        -scale / VELOCITY_REF, LAG_REF / sample_period])
         self.power_scale = force_gain(a) * a.position_gain
-        self.e_sat = a.control_input_limit / a.position_gain
         self._energy = SlidingSum(max(1, int(round(config.window / sample_period))))
         self._shape: tuple[int, ...] | None = None
 
@@ -119,6 +121,7 @@ class TunedStatistic:
         self._features = np.zeros(shape + (N_REG - 1,))
         self._v_prev = zero
         self._after_gap = False
+        self._off = zero
         self._buf = np.zeros((self.block_len,) + shape + (N_REG + 1,))
         self._blk_n = 0
         self._ring: list[tuple[np.ndarray, ...]] = []
@@ -128,7 +131,6 @@ class TunedStatistic:
         self._abs_d2 = zero
         self._sigma2 = zero
         self._beta = np.zeros(shape + (N_REG,))
-        self._beta_load = self._beta[..., :N_LOAD]
         self._beta_nuisance = self._beta[..., N_LOAD:]
         self._theta = np.zeros(shape + (N_LOAD,))
         self._cov_load = np.zeros(shape + (N_LOAD, N_LOAD))
@@ -144,7 +146,7 @@ class TunedStatistic:
             v = (x_m - xm0) / ts
             xbar = 0.5 * (x_m + xm0)
             err = u0 - xbar
-            k = loop_gain(self.a, err) * (abs(err) < self.e_sat)
+            k = loop_gain(self.a, err) * (abs(err) < self.a.saturation_error)
             decay = np.exp(-k * ts)
             # (1 - e^{-k ts}) / k, and ts where the valve saturates (k = 0).
             rest = k == 0.0
@@ -192,12 +194,15 @@ class TunedStatistic:
         d2 = np.abs(series[2:] - 2.0 * series[1:-1] + series[:-2])[max(0, 2 - self._n_residuals):]
         seen = max(0, self._n_residuals - 2)
         self._n_residuals += len(residual)
+        if not len(d2):
+            return
         if seen < self.noise_warm_up:
             self._abs_d2 = ((self._abs_d2 * seen + d2.sum(axis=0)) / (seen + len(d2)))[()]
         else:
             alpha = self.noise_alpha
             weights = alpha * (1.0 - alpha) ** np.arange(len(d2) - 1, -1, -1.0)
-            clipped = np.minimum(d2, CLIP * self._abs_d2)
+            # No clip while the estimate is 0 (a quantised sensor at rest), or it would stay 0.
+            clipped = np.minimum(d2, np.where(self._abs_d2 > 0.0, CLIP * self._abs_d2, np.inf))
             self._abs_d2 = ((1.0 - alpha) ** len(d2) * self._abs_d2
                             + np.tensordot(weights, clipped, axes=1))[()]
         sigma = self.fixed_sigma if self.fixed_sigma > 0.0 else self._abs_d2 / MEAN_ABS_D2
@@ -226,21 +231,22 @@ class TunedStatistic:
         rss = np.maximum(ref_yy - 2.0 * np.einsum('...i,...i->...', beta, ref_b)
                          + np.einsum('...i,...ij,...j->...', beta, ref_a, beta), 0.0)
         dof = ref_n - N_REG
-        sigma_eff = np.where(dof > 0, np.sqrt(rss / np.maximum(dof, 1.0)), np.inf)
-        s2 = np.where(np.isfinite(sigma_eff), sigma_eff, 1.0) ** 2
+        # σ_eff², at least (1 nm)²: an exact fit of a rest period gives rss = 0, then 0/0.
+        var_eff = np.where(dof > 0, np.maximum(rss / np.maximum(dof, 1.0), MIN_VARIANCE),
+                           np.inf)
+        s2 = np.where(np.isfinite(var_eff), var_eff, 1.0)
         self._var_terms = ((4.0 * s2)[()], (2.0 * s2 * s2)[()])
         theta = beta[..., :N_LOAD]
         info = np.linalg.inv(cov[..., :N_LOAD, :N_LOAD])
-        chi2 = np.einsum('...i,...ij,...j->...', theta, info, theta) / sigma_eff ** 2
+        chi2 = np.einsum('...i,...ij,...j->...', theta, info, theta) / var_eff
         # Used once significant and made of at least ``reference_min`` seconds of data.
         self._usable = ((chi2 > self.significance) & (dof > 0)
                         & (ref_n * self.ts >= self.reference_min))[()]
         shrink = np.clip(1.0 - N_LOAD / np.maximum(chi2, 1e-30), 0.0, 1.0)
         self._theta = theta * shrink[..., None]
-        self._cov_load = np.nan_to_num(
-            cov[..., :N_LOAD, :N_LOAD] * (sigma_eff ** 2)[..., None, None])
+        with np.errstate(invalid='ignore', over='ignore'):   # no fit yet: infinite variance
+            self._cov_load = np.nan_to_num(cov[..., :N_LOAD, :N_LOAD] * var_eff[..., None, None])
         self._beta = beta
-        self._beta_load = beta[..., :N_LOAD]
         self._beta_nuisance = beta[..., N_LOAD:]
 
     def update(self, x: np.ndarray, u: np.ndarray, x_m: np.ndarray,
@@ -279,6 +285,9 @@ class TunedStatistic:
         a = np.minimum(abs(sep), A_MAX)
         bound = 0.5 * a + HUBER
         nu = np.minimum(np.maximum(np.sign(sep) * centred / sd, -bound), bound)
-        self._cusum = np.maximum(0.0, self._cusum + a * nu) * self._usable
+        # Near rest (|e_M| below ``tracking_threshold``) a sample adds no evidence: there the
+        # rod sits in friction and the valve's null region, which the signature model lacks.
+        llr = a * nu * (abs(e_m) > self.tracking_threshold)
+        self._cusum = np.maximum(0.0, self._cusum + llr) * self._usable
         return StatisticOutput(de, self._cusum, self._cusum > self.threshold,
                                np.bool_(self._n_residuals > 0))

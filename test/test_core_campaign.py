@@ -16,6 +16,7 @@ from hydrofdi_ros.evaluation import (REQUIREMENT, SNR_BINS, RunScore, first_alar
                                      summarise)
 from hydrofdi_ros.flight_conditions import paper_grid, random_scenarios
 from hydrofdi_ros.parameters import ActuatorParameters
+from hydrofdi_ros.plant import PlantParameters
 from hydrofdi_ros.scenario import SampledFlight, Scenario
 
 A = ActuatorParameters()
@@ -206,8 +207,22 @@ def test_cli_campaign_on_another_plant(tmp_path: Path):
                                '--plant', 'servo_time_constant=0.004', '--json', str(out)],
                         capture_output=True, text=True, timeout=300)
     assert ok.returncode == 0, ok.stderr
-    assert json.loads(out.read_text())['methods']['tuned']['runs'] == 4
+    data = json.loads(out.read_text())
+    assert data['methods']['tuned']['runs'] == 4
+    assert data['plant'] == {'surface_mass': 1500.0, 'servo_time_constant': 0.004}
+    assert 'plant with surface_mass = 1500' in ok.stdout
     bad = subprocess.run(cmd + ['campaign', '--n', '2', '--plant', 'flow_gain_factor=1.1'],
                          capture_output=True, text=True, timeout=300)
     assert bad.returncode == 2
     assert bad.stderr.strip().count('\n') == 0 and "'flow_gain_factor'" in bad.stderr, bad.stderr
+
+
+def test_run_campaign_runs_on_the_given_plant():
+    """A heavier, slower plant moves the rod differently: the SNR labels change."""
+    base = with_twins([Scenario(duration=12.0, fault_time=8.0, seed=4)])
+    nominal = run_campaign(base, A, presets=('residual',))
+    heavy = run_campaign(base, A, presets=('residual',),
+                         plant=replace(PlantParameters(), surface_mass=2500.0,
+                                       servo_time_constant=8e-3))
+    assert heavy.scores['residual'][0].snr != pytest.approx(nominal.scores['residual'][0].snr,
+                                                            rel=1e-3)

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from hydrofdi_ros.calibration import REMARK2_MARGIN, TUNED_MARGIN, arl_floor, calibrate_threshold
-from hydrofdi_ros.detector import (FAULT, IDLE, MONITORING, PRESETS, WARMING_UP, make_detector,
-                                   run_detector)
+from hydrofdi_ros.detector import (FAULT, IDLE, MONITORING, PERIOD_SPACINGS, PRESETS, WARMING_UP,
+                                   make_detector, run_detector)
 from hydrofdi_ros.fault_model import simulate_fault_model
 from hydrofdi_ros.flight_conditions import random_scenarios
 from hydrofdi_ros.manoeuvres import command_profile
@@ -82,7 +82,19 @@ def test_sample_period_from_the_stamps_gives_the_same_outputs(flights):
                      f.command[:2], xm[:2])
     b = run_detector(make_detector(A, 'tuned'), f.t, f.position[:2], f.command[:2], xm[:2])
     np.testing.assert_array_equal(a['fault'], b['fault'])
-    np.testing.assert_allclose(a['residual'], b['residual'], rtol=1e-12)
+    # The period comes from the first PERIOD_SPACINGS spacings: those samples warm up.
+    held = PERIOD_SPACINGS
+    assert np.all(b['state'][:, :held] == WARMING_UP) and not b['residual'][:, :held].any()
+    np.testing.assert_allclose(a['residual'][:, held:], b['residual'][:, held:], rtol=1e-12)
+
+
+def test_one_early_stamp_does_not_skew_the_sample_period():
+    det = make_detector(A, 'tuned')
+    stamps = np.arange(30) * TS
+    stamps[1] -= 0.04
+    for k, t in enumerate(stamps):
+        det.update(float(t), 0.0, 0.0, 0.0)
+    assert det.sample_period == pytest.approx(TS, abs=1e-9)
 
 
 @pytest.mark.parametrize('ts', [0.1, 0.01])
@@ -237,7 +249,7 @@ def test_manoeuvre_commands_respect_the_rate_limit():
 
 
 def test_missing_samples_change_nothing_but_themselves(flights):
-    """Dropped position samples (x_M still from every command): same decisions, no alarm."""
+    """Dropped samples during motion (x_M still from every command): same decisions, no alarm."""
     f, xm = flights
     keep = np.ones(f.t.size, bool)
     keep[[40, 41, 97, 150, 151, 152, 200, 233]] = False
@@ -251,3 +263,53 @@ def test_missing_samples_change_nothing_but_themselves(flights):
             assert first_holes is not None and abs(first_holes - first_full) <= 0.5
         else:
             assert first_full is None and first_holes is None
+
+
+def test_the_tuned_regressors_do_not_differentiate_across_a_gap(flights):
+    """After a missing sample the lag regressor restarts; without gap() it would spike."""
+    f, xm = flights
+    i, hole = I_HIGH[0], 101
+    keep = np.ones(f.t.size, bool)
+    keep[hole] = False
+    det = make_detector(A, 'tuned', sample_period=TS)
+    for k in np.flatnonzero(keep)[:hole + 2]:       # up to the second sample after the hole
+        det.update(float(f.t[k]), f.position[i, k], f.command[i, k], xm[i, k])
+    # The filter held over the first sample after the hole; at the second, the speed change
+    # (lag regressor) restarts from 0 instead of jumping across the hole.
+    assert det._stat._features[5] == 0.0
+    assert abs(det._stat._features[3]) > 1e-4       # in motion: the speed itself is there
+
+
+def test_a_rest_period_does_not_blind_the_tuned_detector():
+    """30 s holding still with a constant reading, then the faulty roll: still detected."""
+    rest = 300
+    s = Scenario(fault_time=22.0, duration=45.0, seed=1, manoeuvre='roll', amplitude=8e-3,
+                 dynamic_pressure=12e3, load_offset=13e3, noise_std=20e-6)
+    fl = simulate_batch([s], A)[0]
+    xm = simulate_fault_model(A, fl.command, fl.t)
+    t = np.arange(rest + fl.t.size) * TS
+    x = np.concatenate([np.full(rest, fl.position[0]), fl.position])
+    u = np.concatenate([np.full(rest, fl.command[0]), fl.command])
+    m = np.concatenate([np.full(rest, xm[0]), xm])
+    out = run_detector(make_detector(A, 'tuned', sample_period=TS), t, x, u, m)
+    assert np.all(np.isfinite(out['residual']))
+    flag = _first_flag(t, out['fault'])
+    assert flag is not None and rest * TS + s.fault_time <= flag <= rest * TS + s.fault_time + 10
+
+
+@pytest.mark.parametrize('ts', [0.5, 1.0])
+def test_slow_sampling_gives_finite_statistics(ts):
+    """Blocks of one or two samples: the noise estimate and the CUSUM stay finite."""
+    n = int(round(240.0 / ts))
+    t = np.arange(n) * ts
+    u = 3e-3 * np.sin(2 * np.pi * t / 20.0)
+    xm = simulate_fault_model(A, u, t)
+    x = xm + 30e-6 * np.random.default_rng(2).standard_normal(n)
+    out = run_detector(make_detector(A, 'tuned', sample_period=ts), t, x, u, xm)
+    assert np.all(np.isfinite(out['residual'])) and not out['fault'].any()
+
+
+def test_run_detector_refuses_inputs_of_different_lengths(flights):
+    f, xm = flights
+    with pytest.raises(ValueError):
+        run_detector(make_detector(A, 'tuned'), f.t, f.position[0][:-1], f.command[0], xm[0])
