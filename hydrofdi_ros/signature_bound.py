@@ -12,11 +12,13 @@ exact Gaussian log-likelihood ratio of "disconnected" against "connected":
     l_k = (μ1 - μ0) (z_k - (μ0 + μ1)/2) / s_k²,
     μ0 = E[z | δ], μ1 = E[z | 0],  s_k² = 4 e_M² σ² + 2σ⁴,
 
-accumulated by a CUSUM from the fault on and compared with the tuned
-detector's threshold h. A detector that must learn the signature from the
-data, at the same false-alarm level, cannot be faster on average: the bound
-separates what physics allows (the signature against the noise, at this
-false-alarm rate) from what the detector loses.
+accumulated by a CUSUM from the fault on (S = 0 at the known fault time, no
+confirmation) and compared with the tuned detector's built-in threshold h.
+It is a reference, not a detector (its false-alarm rate is not measured): a
+detector that must learn the signature from the data at the same level
+cannot be expected to be faster on average, so the bound separates what the
+signature against the noise allows at this level from what the detector
+loses.
 """
 from __future__ import annotations
 
@@ -33,7 +35,7 @@ from .scenario import Scenario, SampledFlight, simulate_batch
 
 
 def expected_energy(e_m: np.ndarray, delta: np.ndarray, sigma2: np.ndarray) -> np.ndarray:
-    """E[z] for a signature δ and noise variance σ²: (e_M - δ)² - e_M² + σ²."""
+    """Return E[z] for a signature δ and noise variance σ²: (e_M - δ)² - e_M² + σ²."""
     return -2.0 * e_m * delta + delta * delta + sigma2
 
 
@@ -41,7 +43,7 @@ def bound_alarm_times(scenarios: Sequence[Scenario], flights: SampledFlight, x_m
                       actuator: ActuatorParameters, plant: PlantParameters | None = None
                       ) -> list[float | None]:
     """
-    First time (s) the oracle CUSUM exceeds h, per run; None where it never does.
+    Return the first time (s) the oracle CUSUM exceeds h, per run (None: never).
 
     ``flights`` and ``x_m`` are the batch the campaign ran (one sample period);
     nominal runs have no fault to detect (None); ``plant`` is the plant they were
