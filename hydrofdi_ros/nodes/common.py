@@ -229,6 +229,10 @@ def run_node(node_class: Callable[[], Node], args: list[str] | None = None) -> i
     ``done`` future makes this return that code.
     """
     rclpy.init(args=args)
+    # Build the executor spin uses before the node: a signal while the node is being made
+    # (it is visible, and can be signalled, from its first line) must not catch the
+    # executor half-built, whose destructor then prints a traceback.
+    rclpy.get_global_executor()
     node = None
     code = 0
     try:
