@@ -78,7 +78,7 @@ class DetectorConfig:
     reference_memory: float = 60.0
     load_significance: float = 30.0
     reference_min: float = 5.0
-    tracking_threshold: float = 1e-4
+    tracking_threshold: float = -1.0
 
     def __post_init__(self) -> None:
         check_choice('preset', self.preset, PRESETS)
@@ -119,8 +119,9 @@ DETECTOR_PARAMETER_SPECS: dict[str, ParameterSpec] = {
     'load_significance': ParameterSpec(0.0, 1e9, 'chi-square the load reference needs to be used'),
     'reference_min': ParameterSpec(0.0, 1e5, 'data the load reference needs to be used'
                                    ' (seconds, weighted by the reference memory)'),
-    'tracking_threshold': ParameterSpec(0.0, 1.0, 'tracking error |u - x_M| below which a'
-                                        ' sample adds no evidence (tuned), m'),
+    'tracking_threshold': ParameterSpec(-1.0, 1.0, 'tracking error |u - x_M| below which a'
+                                        ' sample adds no evidence (tuned), m (-1: built-in'
+                                        ' for the sample period)'),
 }
 
 #: Preset defaults (the paper's filter and window for ``paper`` and ``residual``).
@@ -139,11 +140,21 @@ DEFAULT_THRESHOLDS: dict[str, dict[float, float]] = {
 }
 
 
+#: Built-in ``tracking_threshold`` per sample period (s), m. A near-rest stretch where the
+#: signature model misfits gives ten times the spurious evidence per second at 0.01 s as at
+#: 0.1 s: on plants the detector was not tuned to, it false-alarmed at 0.01 s without the
+#: exclusion (5 of 1800 runs) and never at 0.1 s (0 of 1944 grid runs on the same plants).
+DEFAULT_TRACKING_THRESHOLDS: dict[float, float] = {0.1: 0.0, 0.01: 1e-4}
+
+
+def nearest_period(table: Mapping[float, float], sample_period: float) -> float:
+    """Return the entry of ``table`` (keyed by sample period) nearest to ``sample_period``."""
+    return table[min(table, key=lambda p: abs(math.log(p / sample_period)))]
+
+
 def default_threshold(preset: str, sample_period: float) -> float:
     """Return the calibrated threshold of ``preset`` for the nearest tabulated sample period."""
-    table = DEFAULT_THRESHOLDS[preset]
-    nearest = min(table, key=lambda p: abs(math.log(p / sample_period)))
-    return table[nearest]
+    return nearest_period(DEFAULT_THRESHOLDS[preset], sample_period)
 
 
 def resolve_threshold(config: DetectorConfig, sample_period: float) -> float:
@@ -209,7 +220,9 @@ class StreamingDetector:
 
     def _start(self, x: np.ndarray) -> None:
         c, ts = self.config, self._period
-        c = replace(c, threshold=resolve_threshold(c, ts))
+        c = replace(c, threshold=resolve_threshold(c, ts), tracking_threshold=(
+            c.tracking_threshold if c.tracking_threshold >= 0.0
+            else nearest_period(DEFAULT_TRACKING_THRESHOLDS, ts)))
         self.threshold = c.threshold
         self._stat = STATISTICS[c.preset](self.actuator, c, ts)
         shape = np.shape(x)
