@@ -63,6 +63,14 @@ class CampaignResult:
                 for i, s in enumerate(self.scenarios)]
 
 
+def _score(scores: list, idx: Sequence[int], batch: Sequence[Scenario],
+           alarms: Sequence[float | None], snr: Sequence[float]) -> None:
+    """Store each run's RunScore (first alarm ``alarms[j]``) at ``scores[idx[j]]``."""
+    for i, s, alarm, ratio in zip(idx, batch, alarms, snr):
+        scores[i] = RunScore(faulty=s.faulty, fault_time=s.fault_time if s.faulty else None,
+                             first_alarm_time=alarm, snr=ratio)
+
+
 def run_campaign(scenarios: Sequence[Scenario], actuator: ActuatorParameters,
                  presets: Sequence[str] = ('paper', 'tuned', 'residual'),
                  detector_params: Mapping[str, Mapping[str, Any]] | None = None,
@@ -96,16 +104,11 @@ def run_campaign(scenarios: Sequence[Scenario], actuator: ActuatorParameters,
             det = make_detector(actuator, preset, sample_period=ts,
                                 **detector_params.get(preset, {}))
             out = run_detector(det, flights.t, flights.position, flights.command, x_m)
-            for j, (i, s) in enumerate(zip(idx, batch)):
-                result.scores[preset][i] = RunScore(
-                    faulty=s.faulty, fault_time=s.fault_time if s.faulty else None,
-                    first_alarm_time=first_alarm(flights.t, out['fault'][j]), snr=snr[j])
+            alarms = [first_alarm(flights.t, out['fault'][j]) for j in range(len(batch))]
+            _score(result.scores[preset], idx, batch, alarms, snr)
         if bound:
-            for j, (i, s, alarm) in enumerate(zip(idx, batch, bound_alarm_times(
-                    batch, flights, x_m, actuator, plant))):
-                result.scores['bound'][i] = RunScore(
-                    faulty=s.faulty, fault_time=s.fault_time if s.faulty else None,
-                    first_alarm_time=alarm, snr=snr[j])
+            _score(result.scores['bound'], idx, batch,
+                   bound_alarm_times(batch, flights, x_m, actuator, plant), snr)
         done += len(idx)
         if progress:
             progress(done, len(scenarios))

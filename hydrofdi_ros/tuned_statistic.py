@@ -121,7 +121,6 @@ class TunedStatistic:
         self._features = np.zeros(shape + (N_REG - 1,))
         self._v_prev = zero
         self._after_gap = False
-        self._off = zero
         self._buf = np.zeros((self.block_len,) + shape + (N_REG + 1,))
         self._blk_n = 0
         self._ring: list[tuple[np.ndarray, ...]] = []
@@ -251,7 +250,7 @@ class TunedStatistic:
 
     def update(self, x: np.ndarray, u: np.ndarray, x_m: np.ndarray,
                restart: np.ndarray) -> StatisticOutput:
-        x, u, x_m = (np.asarray(v, dtype=float)[()] for v in (x, u, x_m))
+        # x, u, x_m come as numpy scalars or arrays from StreamingDetector (its _floats).
         if self._shape is None:
             self._init_state(np.shape(x))
         phi = self._regressors(u, x_m)

@@ -249,7 +249,7 @@ def test_manoeuvre_commands_respect_the_rate_limit():
 
 
 def test_missing_samples_change_nothing_but_themselves(flights):
-    """Dropped samples during motion (x_M still from every command): same decisions, no alarm."""
+    """Dropped samples during motion (x_M from every command): detection within 0.5 s, no alarm."""
     f, xm = flights
     keep = np.ones(f.t.size, bool)
     keep[[40, 41, 97, 150, 151, 152, 200, 233]] = False
