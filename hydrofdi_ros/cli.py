@@ -28,7 +28,7 @@ from .flight_conditions import paper_grid, random_scenarios
 from .offline import BagEvaluation, calibrate_bags, evaluate_bag, find_bags, summary
 from .params_file import load_tool_parameters, write_parameters
 from .parameters import ActuatorParameters, ParameterError
-from .plant import PlantParameters
+from .plant import PER_FLIGHT_PARAMETER_SPECS, PlantParameters
 from .plots import detectability_map, plot_bag, plot_scenario
 from .scenario import Scenario
 
@@ -69,10 +69,13 @@ def json_safe(value: Any) -> Any:
 
 
 def plant_overrides(assignments: list[str]) -> dict[str, float]:
-    """Parse ``NAME=VALUE`` plant parameters (a bad one raises ParameterError)."""
+    """
+    Parse ``NAME=VALUE`` plant parameters (a bad one raises ParameterError).
+
+    Only the parsing is here: :class:`PlantParameters` checks the values.
+    """
     # The flight's own spread (flow gain, damping, frictions) comes from each scenario.
-    names = {f.name for f in fields(PlantParameters)} - {
-        'flow_gain_factor', 'damping_factor', 'viscous_friction', 'coulomb_friction'}
+    names = {f.name for f in fields(PlantParameters)} - set(PER_FLIGHT_PARAMETER_SPECS)
     values = {}
     for item in assignments:
         name, _, text = item.partition('=')
@@ -80,14 +83,14 @@ def plant_overrides(assignments: list[str]) -> dict[str, float]:
             raise ParameterError(f'--plant {item}: no plant parameter {name!r}'
                                  f' (one of {", ".join(sorted(names))})')
         try:
-            values[name] = float(text)
+            value = float(text)
         except ValueError:
             raise ParameterError(f'--plant {item}: {text!r} is not a number') from None
-        positive = name in ('servo_time_constant', 'bulk_modulus', 'chamber_volume', 'rod_mass')
-        if not math.isfinite(values[name]) or values[name] < 0.0 or (
-                positive and values[name] == 0.0):
-            raise ParameterError(f'--plant {item}: must be finite and'
-                                 f' {"positive" if positive else "not negative"}')
+        try:
+            PlantParameters(**{name: value})
+        except ParameterError as exc:
+            raise ParameterError(f'--plant {item}: {exc}') from None
+        values[name] = value
     return values
 
 

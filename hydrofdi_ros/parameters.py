@@ -28,6 +28,8 @@ from dataclasses import asdict, dataclass
 from functools import cached_property
 from typing import Any, Mapping
 
+import numpy as np
+
 
 class ParameterError(ValueError):
     """A parameter value is out of its allowed range; the message names it."""
@@ -64,6 +66,26 @@ def check_range(name: str, value: float, spec: ParameterSpec) -> float:
             f'{name} = {value!r} is out of range [{spec.minimum:g}, {spec.maximum:g}]'
             f' ({spec.description})')
     return value
+
+
+def check_array_range(name: str, value: Any, spec: ParameterSpec) -> float | np.ndarray:
+    """
+    Check a number, or every element of an array, against ``spec``.
+
+    Return a float for a scalar and a float array otherwise; raise
+    :class:`ParameterError` naming ``name`` (and the index of the first bad element).
+    """
+    if np.ndim(value) == 0:
+        return check_range(name, value, spec)
+    try:
+        array = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(f'{name} must be numbers, got {value!r}') from None
+    bad = ~(np.isfinite(array) & (array >= spec.minimum) & (array <= spec.maximum))
+    if bad.any():
+        index = np.unravel_index(np.flatnonzero(bad)[0], array.shape)
+        check_range(f'{name}[{", ".join(map(str, index))}]', array[index], spec)
+    return array
 
 
 def check_choice(name: str, value: str, choices: tuple[str, ...]) -> None:

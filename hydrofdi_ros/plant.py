@@ -31,9 +31,31 @@ from dataclasses import dataclass
 import numpy as np
 
 from .aero_load import VELOCITY_SCALE, AeroLoad
-from .parameters import ActuatorParameters
+from .parameters import (ActuatorParameters, ParameterSpec, check_array_range,
+                         validate_fields)
 
 GAMMA = 1.0 + 1.0 / np.sqrt(2.0)
+
+#: Ranges of the plant's own parameters (one value for the whole batch). Positive where
+#: the model divides by them (time constant, capacity, mass); wide, but finite.
+PLANT_PARAMETER_SPECS: dict[str, ParameterSpec] = {
+    'servo_time_constant': ParameterSpec(1e-5, 1.0, 'servo-valve time constant T_S, s'),
+    'bulk_modulus': ParameterSpec(1e7, 1e11, 'bulk modulus B of the fluid, Pa'),
+    'chamber_volume': ParameterSpec(1e-7, 0.1, 'chamber volume V_1 = V_2 at the centred rod,'
+                                    ' m^3'),
+    'rod_mass': ParameterSpec(1e-2, 1e4, 'rod + piston mass, kg'),
+    'surface_mass': ParameterSpec(1e-3, 1e5, 'equivalent surface mass at the rod, kg'),
+    'leakage': ParameterSpec(0.0, 1e-9, 'cross-port leakage C_l, m^3/(s Pa)'),
+    'seal_friction': ParameterSpec(0.0, 1e5, 'Coulomb friction of the rod seals, N'),
+}
+#: Ranges of the parameters that vary between flights (a value, or an array over the batch);
+#: a :class:`~hydrofdi_ros.scenario.Scenario` carries them.
+PER_FLIGHT_PARAMETER_SPECS: dict[str, ParameterSpec] = {
+    'flow_gain_factor': ParameterSpec(0.5, 1.5, 'actual / nominal flow gain of the plant'),
+    'damping_factor': ParameterSpec(0.5, 1.5, 'actual / nominal quadratic damping of the plant'),
+    'viscous_friction': ParameterSpec(0.0, 1e5, 'viscous friction not in the Fault Model, N s/m'),
+    'coulomb_friction': ParameterSpec(0.0, 1e4, 'Coulomb friction not in the Fault Model, N'),
+}
 
 
 @dataclass(frozen=True)
@@ -48,7 +70,9 @@ class PlantParameters:
     seals always rub (``seal_friction``, Coulomb, N): without any friction the
     hydraulic mode in the position loop is unstable at rest (+4 ± 463j 1/s),
     and 50 N makes it decay.
-    Fields that vary between flights accept arrays over the batch.
+    Fields that vary between flights accept arrays over the batch. Values out of
+    :data:`PLANT_PARAMETER_SPECS` or :data:`PER_FLIGHT_PARAMETER_SPECS` raise
+    :class:`~hydrofdi_ros.parameters.ParameterError` naming the field.
     """
 
     servo_time_constant: float = 2e-3
@@ -62,6 +86,11 @@ class PlantParameters:
     damping_factor: float | np.ndarray = 1.0
     viscous_friction: float | np.ndarray = 0.0
     coulomb_friction: float | np.ndarray = 0.0
+
+    def __post_init__(self) -> None:
+        validate_fields(self, PLANT_PARAMETER_SPECS)
+        for name, spec in PER_FLIGHT_PARAMETER_SPECS.items():
+            object.__setattr__(self, name, check_array_range(name, getattr(self, name), spec))
 
 
 @dataclass(frozen=True)

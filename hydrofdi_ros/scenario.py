@@ -16,7 +16,7 @@ from .aero_load import STIFFNESS_PER_DYNAMIC_PRESSURE, AeroLoad
 from .manoeuvres import MANOEUVRES, command_profile
 from .measurement import measure
 from .parameters import ActuatorParameters, ParameterSpec, check_choice, validate_fields
-from .plant import PlantParameters, simulate_plant
+from .plant import PER_FLIGHT_PARAMETER_SPECS, PlantParameters, simulate_plant
 
 LOAD_FORMS = ('hinge', 'eq6')
 
@@ -31,10 +31,7 @@ SCENARIO_PARAMETER_SPECS: dict[str, ParameterSpec] = {
     'sample_period': ParameterSpec(1e-3, 1.0, 'sample period, s'),
     'fault_time': ParameterSpec(-1.0, 1e5, 'disconnection time, s (negative: no fault)'),
     'duration': ParameterSpec(1.0, 1e5, 'flight duration, s'),
-    'flow_gain_factor': ParameterSpec(0.5, 1.5, 'actual / nominal flow gain of the plant'),
-    'damping_factor': ParameterSpec(0.5, 1.5, 'actual / nominal quadratic damping of the plant'),
-    'viscous_friction': ParameterSpec(0.0, 1e5, 'viscous friction not in the Fault Model, N s/m'),
-    'coulomb_friction': ParameterSpec(0.0, 1e4, 'Coulomb friction not in the Fault Model, N'),
+    **PER_FLIGHT_PARAMETER_SPECS,
     'seed': ParameterSpec(0, 2 ** 31 - 1, 'random seed of the manoeuvre and the noise'),
 }
 

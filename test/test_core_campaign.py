@@ -12,10 +12,11 @@ import numpy as np
 import pytest
 
 from hydrofdi_ros.campaign import run_campaign, signature_to_noise, with_twins
+from hydrofdi_ros.cli import plant_overrides
 from hydrofdi_ros.evaluation import (REQUIREMENT, SNR_BINS, RunScore, first_alarm, snr_bins,
                                      summarise)
 from hydrofdi_ros.flight_conditions import paper_grid, random_scenarios
-from hydrofdi_ros.parameters import ActuatorParameters
+from hydrofdi_ros.parameters import ActuatorParameters, ParameterError
 from hydrofdi_ros.plant import PlantParameters
 from hydrofdi_ros.scenario import SampledFlight, Scenario
 
@@ -215,6 +216,24 @@ def test_cli_campaign_on_another_plant(tmp_path: Path):
                          capture_output=True, text=True, timeout=300)
     assert bad.returncode == 2
     assert bad.stderr.strip().count('\n') == 0 and "'flow_gain_factor'" in bad.stderr, bad.stderr
+
+
+@pytest.mark.parametrize('item, reason', [
+    ('rod_mass=-1', 'rod_mass = -1.0 is out of range'),
+    ('surface_mass=0', 'surface_mass = 0.0 is out of range'),
+    ('bulk_modulus=nan', 'bulk_modulus = nan is out of range'),
+    ('seal_friction=-5', 'seal_friction = -5.0 is out of range'),
+    ('leakage=much', "'much' is not a number"),
+    ('coulomb_friction=10', "no plant parameter 'coulomb_friction'"),
+    ('mass=10', "no plant parameter 'mass'"),
+])
+def test_plant_overrides_name_the_item_and_the_parameter(item, reason):
+    """The values are checked by PlantParameters; the message starts with the --plant item."""
+    with pytest.raises(ParameterError) as info:
+        plant_overrides(['servo_time_constant=0.004', item])
+    assert str(info.value).startswith(f'--plant {item}: {reason}'), str(info.value)
+    good = plant_overrides(['leakage=0', 'surface_mass=1500'])
+    assert good == {'leakage': 0.0, 'surface_mass': 1500.0}
 
 
 def test_run_campaign_runs_on_the_given_plant():

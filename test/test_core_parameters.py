@@ -1,4 +1,4 @@
-"""Actuator parameters, the aerodynamic load model (eq. 6) and the position sensor."""
+"""Actuator and plant parameters, the aerodynamic load model (eq. 6) and the position sensor."""
 from __future__ import annotations
 
 import math
@@ -9,7 +9,9 @@ import pytest
 from hydrofdi_ros.aero_load import STIFFNESS_PER_DYNAMIC_PRESSURE, AeroLoad
 from hydrofdi_ros.measurement import measure
 from hydrofdi_ros.parameters import ActuatorParameters, ParameterError
+from hydrofdi_ros.plant import PER_FLIGHT_PARAMETER_SPECS, PlantParameters
 from hydrofdi_ros.reduced_model import control_input, rod_velocity
+from hydrofdi_ros.scenario import SCENARIO_PARAMETER_SPECS
 
 
 # --- ActuatorParameters -------------------------------------------------------------------
@@ -61,6 +63,41 @@ def test_check_load_refuses_loads_beyond_the_stall_force():
     for f in (a.stall_force, 1.01 * a.stall_force, -1.2 * a.stall_force):
         with pytest.raises(ParameterError, match='my_load'):
             a.check_load(f, name='my_load')
+
+
+# --- PlantParameters -----------------------------------------------------------------------
+
+@pytest.mark.parametrize('name, value', [
+    ('servo_time_constant', 0.0), ('servo_time_constant', math.nan),
+    ('bulk_modulus', 0.0), ('bulk_modulus', -1.2e9), ('bulk_modulus', math.inf),
+    ('chamber_volume', 0.0), ('rod_mass', 0.0), ('rod_mass', -10.0),
+    ('surface_mass', 0.0), ('surface_mass', math.nan),
+    ('leakage', -1e-14), ('leakage', math.inf), ('seal_friction', -1.0), ('seal_friction', 'x'),
+    ('flow_gain_factor', 0.0), ('damping_factor', math.nan), ('viscous_friction', -1.0),
+    ('coulomb_friction', np.array([0.0, 100.0, math.inf])),
+    ('flow_gain_factor', np.array([1.0, 3.0])), ('damping_factor', ['a', 'b']),
+])
+def test_invalid_plant_parameter_is_named_in_the_error(name, value):
+    with pytest.raises(ParameterError) as info:
+        PlantParameters(**{name: value})
+    assert str(info.value).startswith(name), str(info.value)
+
+
+def test_plant_parameters_accept_the_limits_and_arrays_over_the_batch():
+    """Zero leakage and seal friction are allowed; per-flight fields take arrays, as floats."""
+    p = PlantParameters(leakage=0.0, seal_friction=0, rod_mass=1, coulomb_friction=[0, 500],
+                        flow_gain_factor=np.array([0.95, 1.05]))
+    assert p.leakage == 0.0 and p.seal_friction == 0.0
+    assert isinstance(p.rod_mass, float) and isinstance(p.seal_friction, float)
+    assert p.coulomb_friction.dtype == float and p.coulomb_friction.tolist() == [0.0, 500.0]
+    assert p.flow_gain_factor.tolist() == [0.95, 1.05]
+    with pytest.raises(ParameterError, match=r'^flow_gain_factor\[1\] = 1\.6 '):
+        PlantParameters(flow_gain_factor=np.array([1.0, 1.6]))
+    # A scenario checks its per-flight fields against the same ranges.
+    assert set(PER_FLIGHT_PARAMETER_SPECS) == {
+        'flow_gain_factor', 'damping_factor', 'viscous_friction', 'coulomb_friction'}
+    for name, spec in PER_FLIGHT_PARAMETER_SPECS.items():
+        assert SCENARIO_PARAMETER_SPECS[name] is spec, name
 
 
 # --- Aerodynamic load (eq. 6) ---------------------------------------------------------------
