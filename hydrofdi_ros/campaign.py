@@ -13,7 +13,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-from .detector import make_detector, run_detector
+from .detector import DetectorConfig, make_detector, resolve_threshold, run_detector
 from .evaluation import RunScore, first_alarm, snr_bins, summarise
 from .fault_model import simulate_fault_model
 from .parameters import ActuatorParameters
@@ -81,11 +81,15 @@ def run_campaign(scenarios: Sequence[Scenario], actuator: ActuatorParameters,
 
     ``detector_params``: per preset, detector parameters overriding the
     preset's defaults (e.g. calibrated thresholds). ``bound``: also score the
-    known-signature bound (:mod:`.signature_bound`) as method ``bound``.
+    known-signature bound (:mod:`.signature_bound`) as method ``bound``, at the
+    threshold the tuned preset uses (``detector_params['tuned']``'s
+    ``threshold`` or ``tuned_threshold`` when set, else the built-in one).
     ``plant``: the full model's parameters beyond the reduced model's (default
     :class:`PlantParameters`), to test on plants the detector was not tuned to.
     """
     detector_params = detector_params or {}
+    # The tuned preset's parameters, for the bound's threshold (0: built-in, as in the detector).
+    tuned = DetectorConfig.from_mapping({**detector_params.get('tuned', {}), 'preset': 'tuned'})
     methods = tuple(presets) + (('bound',) if bound else ())
     result = CampaignResult(list(scenarios), {p: [None] * len(scenarios) for p in methods})
     groups: dict[tuple[float, int], list[int]] = {}
@@ -107,8 +111,9 @@ def run_campaign(scenarios: Sequence[Scenario], actuator: ActuatorParameters,
             alarms = [first_alarm(flights.t, out['fault'][j]) for j in range(len(batch))]
             _score(result.scores[preset], idx, batch, alarms, snr)
         if bound:
-            _score(result.scores['bound'], idx, batch,
-                   bound_alarm_times(batch, flights, x_m, actuator, plant), snr)
+            alarms = bound_alarm_times(batch, flights, x_m, actuator, plant,
+                                       threshold=resolve_threshold(tuned, ts))
+            _score(result.scores['bound'], idx, batch, alarms, snr)
         done += len(idx)
         if progress:
             progress(done, len(scenarios))

@@ -13,7 +13,8 @@ exact Gaussian log-likelihood ratio of "disconnected" against "connected":
     μ0 = E[z | δ], μ1 = E[z | 0],  s_k² = 4 e_M² σ² + 2σ⁴,
 
 accumulated by a CUSUM from the fault on (S = 0 at the known fault time, no
-confirmation) and compared with the tuned detector's built-in threshold h.
+confirmation) and compared with the tuned detector's threshold h (its
+built-in one unless a calibrated one is given).
 It is a reference, not a detector (its false-alarm rate is not measured): a
 detector that must learn the signature from the data at the same level
 cannot be expected to be faster on average, so the bound separates what the
@@ -40,18 +41,21 @@ def expected_energy(e_m: np.ndarray, delta: np.ndarray, sigma2: np.ndarray) -> n
 
 
 def bound_alarm_times(scenarios: Sequence[Scenario], flights: SampledFlight, x_m: np.ndarray,
-                      actuator: ActuatorParameters, plant: PlantParameters | None = None
-                      ) -> list[float | None]:
+                      actuator: ActuatorParameters, plant: PlantParameters | None = None,
+                      threshold: float | None = None) -> list[float | None]:
     """
     Return the first time (s) the oracle CUSUM exceeds h, per run (None: never).
 
     ``flights`` and ``x_m`` are the batch the campaign ran (one sample period);
-    nominal runs have no fault to detect (None); ``plant`` is the plant they were
-    simulated with.
+    nominal runs have no fault to detect (None), nor has a run whose connected and
+    disconnected flights coincide (l_k = 0); ``plant`` is the plant they were
+    simulated with. ``threshold``: the level h, e.g. the tuned detector's
+    calibrated ``tuned_threshold``; None: the tuned preset's built-in threshold
+    for the sample period.
     """
     a = actuator
     ts = scenarios[0].sample_period
-    h = default_threshold('tuned', ts)
+    h = default_threshold('tuned', ts) if threshold is None else threshold
     connected = simulate_batch([s.with_fault(-1.0) for s in scenarios], a, plant).true_position
     disconnected = simulate_batch([s.with_fault(0.0) for s in scenarios], a, plant).true_position
     delta, nuisance = connected - disconnected, disconnected - x_m

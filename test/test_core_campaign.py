@@ -13,6 +13,7 @@ import pytest
 
 from hydrofdi_ros.campaign import run_campaign, signature_to_noise, with_twins
 from hydrofdi_ros.cli import plant_overrides
+from hydrofdi_ros.detector import default_threshold
 from hydrofdi_ros.evaluation import (REQUIREMENT, SNR_BINS, RunScore, first_alarm, snr_bins,
                                      summarise)
 from hydrofdi_ros.flight_conditions import paper_grid, random_scenarios
@@ -172,6 +173,30 @@ def test_signature_bound_is_never_slower_than_the_tuned_detector():
     for b, t in zip(bound[::2], tuned[::2]):
         assert t.detected, t
         assert b.detected and b.detection_time <= t.detection_time, (b, t)
+
+
+def test_signature_bound_follows_the_calibrated_threshold_and_needs_a_signature():
+    """
+    A higher tuned_threshold makes the bound later; without a signature it never alarms.
+
+    run_campaign hands detector_params['tuned']['tuned_threshold'] to the
+    bound. With no load and a surface of negligible mass, the connected and
+    disconnected flights coincide: nothing to detect, although the run is
+    faulty and the plant still differs from the Fault Model.
+    """
+    plant = replace(PlantParameters(), surface_mass=1e-3)
+    loaded = Scenario(manoeuvre='roll', amplitude=8e-3, dynamic_pressure=12e3, load_offset=13e3,
+                      noise_std=20e-6, fault_time=4.0, duration=10.0, seed=1)
+    runs = [loaded, replace(loaded, dynamic_pressure=0.0, load_offset=0.0)]
+    h = default_threshold('tuned', loaded.sample_period)
+    built_in, higher = (
+        run_campaign(runs, A, presets=(), bound=True, plant=plant,
+                     detector_params=params).scores['bound']
+        for params in ({}, {'tuned': {'tuned_threshold': 8.0 * h}}))
+    assert loaded.fault_time < built_in[0].first_alarm_time <= loaded.fault_time + 2.0
+    assert built_in[0].first_alarm_time < higher[0].first_alarm_time < loaded.duration
+    assert built_in[1].faulty and built_in[1].snr > 0.0
+    assert built_in[1].first_alarm_time is None and higher[1].first_alarm_time is None
 
 
 def test_cli_campaign_random_writes_json(tmp_path: Path):
