@@ -162,7 +162,12 @@ def test_run_campaign_small_batch():
 
 
 def test_signature_bound_is_never_slower_than_the_tuned_detector():
-    """The known-signature bound detects what the tuned detector detects, no later."""
+    """
+    The known-signature bound detects what the tuned detector detects, no later.
+
+    On these high-SNR runs it needs evidence from after the fault (strictly
+    later than t_f, at 0.1 s and 0.01 s) but not much: within a second.
+    """
     base = [Scenario(manoeuvre='roll', amplitude=8e-3, dynamic_pressure=12e3, load_offset=13e3,
                      noise_std=20e-6, fault_time=12.0, duration=24.0, seed=1),
             Scenario(load_offset=-8e3, sample_period=0.01, fault_time=14.0, duration=24.0,
@@ -170,9 +175,10 @@ def test_signature_bound_is_never_slower_than_the_tuned_detector():
     result = run_campaign(with_twins(base), A, presets=('tuned',), bound=True)
     bound, tuned = result.scores['bound'], result.scores['tuned']
     assert [b.first_alarm_time for b in bound[1::2]] == [None, None]   # nominal twins
-    for b, t in zip(bound[::2], tuned[::2]):
+    for b, t, s in zip(bound[::2], tuned[::2], base):
         assert t.detected, t
         assert b.detected and b.detection_time <= t.detection_time, (b, t)
+        assert s.fault_time < b.first_alarm_time <= s.fault_time + 1.0, b
 
 
 def test_signature_bound_follows_the_calibrated_threshold_and_needs_a_signature():
