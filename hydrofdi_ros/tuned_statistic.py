@@ -71,6 +71,12 @@ HUBER = 2.0
 #: The load prediction is used only beyond this many of its own standard
 #: deviations, so a reference never extrapolates to motions it has not seen.
 PREDICTION_SIGMAS = 1.0
+#: Evidence floor of the threshold: the raw alarm needs S above EVIDENCE_TIME seconds of
+#: the drift the reference predicts once disconnected (a²/2 per sample, an exponential mean
+#: over EVIDENCE_MEMORY). Where that drift is large (a high-load, high-SNR flight), a burst
+#: of model error the size of h would otherwise alarm; there detection stays about a second.
+EVIDENCE_TIME = 1.0
+EVIDENCE_MEMORY = 10.0
 #: Robust noise estimate: mean |second difference| of x - x_M, each clipped at CLIP times it.
 CLIP = 5.0
 #: Floor of the test's noise variance, m² (1 nm).
@@ -101,6 +107,7 @@ class TunedStatistic:
         self.fixed_sigma = config.noise_std
         self.noise_alpha = min(1.0, sample_period / config.noise_memory)
         self.noise_warm_up = 1 + int(1.0 / self.noise_alpha)
+        self.drift_alpha = min(1.0, sample_period / EVIDENCE_MEMORY)
         self.block_len = max(1, int(round(BLOCK / sample_period)))
         self.delay_blocks = int(np.ceil(config.reference_delay / BLOCK))
         self.forget = np.exp(-BLOCK / config.reference_memory)
@@ -132,10 +139,12 @@ class TunedStatistic:
         self._beta = np.zeros(shape + (N_REG,))
         self._beta_nuisance = self._beta[..., N_LOAD:]
         self._theta = np.zeros(shape + (N_LOAD,))
-        self._cov_load = np.zeros(shape + (N_LOAD, N_LOAD))
+        self._cov = np.zeros(shape + (N_REG, N_REG))
+        self._cov_load = self._cov[..., :N_LOAD, :N_LOAD]
         self._var_terms = (np.ones(shape)[()], np.ones(shape)[()])
         self._usable = np.zeros(shape, dtype=bool)[()]
         self._cusum = zero
+        self._drift = zero
 
     def _regressors(self, u: np.ndarray, x_m: np.ndarray) -> np.ndarray:
         """Loop-filtered signature regressors [s_j, 1] at this sample (position domain)."""
@@ -243,8 +252,9 @@ class TunedStatistic:
                         & (ref_n * self.ts >= self.reference_min))[()]
         shrink = np.clip(1.0 - N_LOAD / np.maximum(chi2, 1e-30), 0.0, 1.0)
         self._theta = theta * shrink[..., None]
-        with np.errstate(invalid='ignore', over='ignore'):   # no fit yet: infinite variance
-            self._cov_load = np.nan_to_num(cov[..., :N_LOAD, :N_LOAD] * var_eff[..., None, None])
+        # No fit yet (infinite variance): no covariance either; the reference is not usable.
+        self._cov = cov * np.where(np.isfinite(var_eff), var_eff, 0.0)[..., None, None]
+        self._cov_load = self._cov[..., :N_LOAD, :N_LOAD]
         self._beta = beta
         self._beta_nuisance = beta[..., N_LOAD:]
 
@@ -277,8 +287,11 @@ class TunedStatistic:
         c = e_m - nuisance
         separation = load * (2.0 * c - load)
         centred = power / scale + e_m2 - self._sigma2 - c * c + 0.5 * separation
+        # The test's variance: noise and what the model misses (σ_eff), plus the reference's
+        # own prediction variance φᵀ Cov(β̂) φ, large where it extrapolates to new motions.
         c4s2, c2s4 = self._var_terms
-        sd = np.sqrt(e_m2 * c4s2 + c2s4)
+        prediction_var = np.vecdot(phi, np.matvec(self._cov, phi))
+        sd = np.sqrt(e_m2 * (c4s2 + 4.0 * prediction_var) + c2s4)
         # Gaussian LLR a·ν of θ = 0 against θ = θ̂, bounded (see A_MAX, HUBER).
         sep = separation / sd
         a = np.minimum(abs(sep), A_MAX)
@@ -288,5 +301,9 @@ class TunedStatistic:
         # rod sits in friction and the valve's null region, which the signature model lacks.
         llr = a * nu * (abs(e_m) > self.tracking_threshold)
         self._cusum = np.maximum(0.0, self._cusum + llr) * self._usable
-        return StatisticOutput(de, self._cusum, self._cusum > self.threshold,
+        # The drift a disconnection would give (a²/2 a sample), per second, for the floor.
+        drift = 0.5 * a * a * (abs(e_m) > self.tracking_threshold) * self._usable
+        self._drift = self._drift + self.drift_alpha * (drift / self.ts - self._drift)
+        threshold = np.maximum(self.threshold, EVIDENCE_TIME * self._drift)
+        return StatisticOutput(de, self._cusum, self._cusum > threshold,
                                np.bool_(self._n_residuals > 0))
