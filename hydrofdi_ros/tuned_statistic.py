@@ -73,8 +73,10 @@ HUBER = 2.0
 PREDICTION_SIGMAS = 1.0
 #: Evidence floor of the threshold: the raw alarm needs S above EVIDENCE_TIME seconds of
 #: the drift the reference predicts once disconnected (a²/2 per sample, an exponential mean
-#: over EVIDENCE_MEMORY). Where that drift is large (a high-load, high-SNR flight), a burst
-#: of model error the size of h would otherwise alarm; there detection stays about a second.
+#: over EVIDENCE_MEMORY seconds of the samples the test uses). Where that drift is large (a
+#: high-load, high-SNR flight), a burst of model error the size of h would otherwise alarm;
+#: there detection takes about a second of evidence. Counted over the samples the test uses
+#: (not over rest), the floor holds through a slow phase after large manoeuvres.
 EVIDENCE_TIME = 1.0
 EVIDENCE_MEMORY = 10.0
 #: Robust noise estimate: mean |second difference| of x - x_M, each clipped at CLIP times it.
@@ -299,11 +301,14 @@ class TunedStatistic:
         nu = np.minimum(np.maximum(np.sign(sep) * centred / sd, -bound), bound)
         # Near rest (|e_M| below ``tracking_threshold``) a sample adds no evidence: there the
         # rod sits in friction and the valve's null region, which the signature model lacks.
-        llr = a * nu * (abs(e_m) > self.tracking_threshold)
+        tracking = abs(e_m) > self.tracking_threshold
+        llr = a * nu * tracking
         self._cusum = np.maximum(0.0, self._cusum + llr) * self._usable
-        # The drift a disconnection would give (a²/2 a sample), per second, for the floor.
-        drift = 0.5 * a * a * (abs(e_m) > self.tracking_threshold) * self._usable
-        self._drift = self._drift + self.drift_alpha * (drift / self.ts - self._drift)
+        # The drift a disconnection would give (a²/2 a sample), per second of the samples the
+        # test uses, for the floor.
+        used = tracking & self._usable
+        self._drift = self._drift + (self.drift_alpha * used) * (0.5 * a * a / self.ts
+                                                                 - self._drift)
         threshold = np.maximum(self.threshold, EVIDENCE_TIME * self._drift)
         return StatisticOutput(de, self._cusum, self._cusum > threshold,
                                np.bool_(self._n_residuals > 0))

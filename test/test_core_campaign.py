@@ -276,3 +276,23 @@ def test_run_campaign_runs_on_the_given_plant():
                                        servo_time_constant=8e-3))
     assert heavy.scores['residual'][0].snr != pytest.approx(nominal.scores['residual'][0].snr,
                                                             rel=1e-3)
+
+
+def test_tuned_high_load_grid_flights_at_100_hz_stay_silent_and_still_detect():
+    """
+    Check two paper-grid conditions at 0.01 s that once false-alarmed: now silent, still detected.
+
+    Conditions 6 (8 mm steps into a region the reference had not seen, eq. 6
+    load, F_0 -13 kN) and 312 (8 mm roll whose eq. 6 load crosses zero where
+    the linear signature model predicts 55 µm, q 15 kPa): before the
+    prediction variance and the evidence floor the nominal runs alarmed at
+    25.6 s and 21.4 s. The faulty twins (fault at 22 s) must still be detected
+    within the 10 s requirement.
+    """
+    grid = paper_grid(sample_period=0.01)
+    result = run_campaign(with_twins([grid[6], grid[312]]), ActuatorParameters(),
+                          presets=('tuned',))
+    scores = result.scores['tuned']
+    assert not any(s.false_alarm for s in scores)
+    detected = [s.detection_time for s in scores if s.faulty]
+    assert all(t is not None and 0.0 <= t <= REQUIREMENT for t in detected), detected
