@@ -28,8 +28,7 @@ from typing import Sequence
 import numpy as np
 
 from .detector import default_threshold
-from .energy import force_gain, input_power
-from .fault_model import loop_gain
+from .energy import power_difference
 from .parameters import ActuatorParameters
 from .plant import PlantParameters
 from .scenario import Scenario, SampledFlight, simulate_batch
@@ -60,8 +59,8 @@ def bound_alarm_times(scenarios: Sequence[Scenario], flights: SampledFlight, x_m
     disconnected = simulate_batch([s.with_fault(0.0) for s in scenarios], a, plant).true_position
     delta, nuisance = connected - disconnected, disconnected - x_m
     e_m = flights.command - x_m
-    z = ((input_power(a, flights.command - flights.position) - input_power(a, e_m))
-         / (force_gain(a) * a.position_gain * loop_gain(a, e_m)))
+    power, scale = power_difference(a, flights.command - flights.position, e_m)
+    z = power / scale
     sigma2 = np.array([s.noise_std ** 2 + s.quantisation ** 2 / 12.0 for s in scenarios])[:, None]
     mu0 = expected_energy(e_m, nuisance + delta, sigma2)
     mu1 = expected_energy(e_m, nuisance, sigma2)

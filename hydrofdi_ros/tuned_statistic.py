@@ -43,7 +43,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .energy import force_gain, input_power
+from .energy import power_difference
 from .fault_model import loop_gain
 from .parameters import ActuatorParameters
 from .statistic import StatisticOutput
@@ -117,7 +117,6 @@ class TunedStatistic:
         #: Forcing of each regressor per feature [|v|, x|v|, |x|v, v, |v|v, Δv] (module doc).
         self.forcing_scale = np.array([-scale, -scale / POSITION_REF, -scale / POSITION_REF, 1.0,
                                        -scale / VELOCITY_REF, LAG_REF / sample_period])
-        self.power_scale = force_gain(a) * a.position_gain
         self._energy = SlidingSum(max(1, int(round(config.window / sample_period))))
         self._shape: tuple[int, ...] | None = None
 
@@ -275,8 +274,7 @@ class TunedStatistic:
         # The energy test: z against its expectation connected (μ0) and disconnected (μ1).
         e_m = u - x_m
         e_m2 = e_m * e_m
-        scale = self.power_scale * loop_gain(self.a, e_m)
-        power = input_power(self.a, u - x) - scale * e_m2
+        power, scale = power_difference(self.a, u - x, e_m)
         de, _ = self._energy.update(power * self.ts)
         phi_load = phi[..., :N_LOAD]
         load = np.vecdot(phi_load, self._theta)

@@ -7,7 +7,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from hydrofdi_ros.energy import force_gain, input_power
+from hydrofdi_ros.energy import force_gain, input_power, power_difference
 from hydrofdi_ros.fault_model import loop_gain
 from hydrofdi_ros.paper_statistic import PaperStatistic
 from hydrofdi_ros.parameters import ActuatorParameters, ParameterError
@@ -76,6 +76,20 @@ def test_input_power_is_eq26_integrand():
                                rtol=1e-12)
     assert loop_gain(A, 0.0) == pytest.approx(A.loop_gain)
     assert np.all(input_power(A, e) >= 0.0)
+
+
+def test_power_difference_is_eq26_integrand_and_its_normalisation():
+    """ΔP = P(u - x) - P(u - x_M), scale = K_IN K_p K(e_M): z = ΔP/scale ≈ e² - e_M² near 0."""
+    rng = np.random.default_rng(3)
+    e, e_m = rng.uniform(-8e-3, 8e-3, (2, 50))
+    power, scale = power_difference(A, e, e_m)
+    np.testing.assert_allclose(power, input_power(A, e) - input_power(A, e_m), rtol=1e-9,
+                               atol=1e-9 * np.max(input_power(A, e)))
+    np.testing.assert_allclose(scale * e_m ** 2, input_power(A, e_m), rtol=1e-12)
+    # Small errors: K(e) = K(e_M) to first order, so z is the difference of squares.
+    small, small_m = 1e-5 * e, 1e-5 * e_m
+    z = np.divide(*power_difference(A, small, small_m))
+    np.testing.assert_allclose(z, small ** 2 - small_m ** 2, rtol=1e-6, atol=1e-20)
 
 
 def test_paper_statistic_is_eqs_26_27_on_filtered_signals():
