@@ -27,8 +27,8 @@ gives the load parameters θ̂ and the nuisance η̂. The load reference is used
 only when it is significant, χ² = θ̂ᵀ Cov(θ̂)⁻¹ θ̂ > ``load_significance``
 (a flight without load never drifts towards an alarm), and made of at least
 ``reference_min`` seconds of data (a fit of one or two manoeuvres can be
-significant yet extrapolate wrongly to the next), and is shrunk by
-(1 - 3/χ²).
+significant yet extrapolate wrongly to the next), made of motion both ways
+(see MAX_OFFSET_FLOW_CORRELATION), and is shrunk by (1 - 3/χ²).
 
 Test: with m_k = ψ_L,kᵀ θ̂ the predicted load energy signature and
 ε_k = z_k - (nuisance prediction), the log-likelihood ratio of
@@ -71,6 +71,13 @@ HUBER = 2.0
 #: The load prediction is used only beyond this many of its own standard
 #: deviations, so a reference never extrapolates to motions it has not seen.
 PREDICTION_SIGMAS = 1.0
+#: Largest correlation of the load offset's regressor (F_0: |v|) with the flow gain's (v) in
+#: a usable reference. Moving one way only they coincide, and a fit of one big step splits
+#: its model error between F_0 and the flow gain, mispredicting the first big step back
+#: (paper grid at 0.01 s, 8 mm steps at 15 kPa: 130 µm, a false alarm on all four plants
+#: tried). That flight's reference had small steps back: correlation 0.89; at 0.8, the
+#: direction seen least holds at least about a tenth of the motion energy.
+MAX_OFFSET_FLOW_CORRELATION = 0.8
 #: Evidence floor of the threshold: the raw alarm needs S above EVIDENCE_TIME seconds of
 #: the drift the reference predicts once disconnected (a²/2 per sample, an exponential mean
 #: over EVIDENCE_MEMORY seconds of the samples the test uses). Where that drift is large (a
@@ -248,9 +255,13 @@ class TunedStatistic:
         theta = beta[..., :N_LOAD]
         info = np.linalg.inv(cov[..., :N_LOAD, :N_LOAD])
         chi2 = np.einsum('...i,...ij,...j->...', theta, info, theta) / var_eff
-        # Used once significant and made of at least ``reference_min`` seconds of data.
+        # Used once significant, made of at least ``reference_min`` seconds of data, and of
+        # motion both ways (F_0's regressor |v| and the flow gain's v coincide one way).
+        offset_flow = ref_a[..., 0, 3] ** 2 / np.maximum(ref_a[..., 0, 0] * ref_a[..., 3, 3],
+                                                         1e-300)
         self._usable = ((chi2 > self.significance) & (dof > 0)
-                        & (ref_n * self.ts >= self.reference_min))[()]
+                        & (ref_n * self.ts >= self.reference_min)
+                        & (offset_flow < MAX_OFFSET_FLOW_CORRELATION ** 2))[()]
         shrink = np.clip(1.0 - N_LOAD / np.maximum(chi2, 1e-30), 0.0, 1.0)
         self._theta = theta * shrink[..., None]
         # No fit yet (infinite variance): no covariance either; the reference is not usable.
