@@ -136,10 +136,11 @@ class TunedStatistic:
         self._features = np.zeros(shape + (N_REG - 1,))
         self._v_prev = zero
         self._after_gap = False
-        self._buf = np.zeros((self.block_len,) + shape + (N_REG + 1,))
+        self._buf = np.zeros((self.block_len,) + shape + (N_REG + 2,))
         self._blk_n = 0
         self._ring: list[tuple[np.ndarray, ...]] = []
-        self._ref = tuple(np.zeros(shape + s) for s in ((N_REG, N_REG), (N_REG,), (), ()))
+        # Regression moments (A, b, yy, n) over all samples, then over the samples the test uses.
+        self._ref = tuple(np.zeros(shape + s) for s in ((N_REG, N_REG), (N_REG,), (), ()) * 2)
         self._residual_tail = np.zeros((2,) + shape)
         self._n_residuals = 0
         self._abs_d2 = zero
@@ -227,17 +228,22 @@ class TunedStatistic:
     def _push_block(self) -> None:
         """Close a 1 s block; the block older than the delay joins the reference fit."""
         phi, delta_y = self._buf[..., :N_REG], self._buf[..., N_REG]
+        used = self._buf[..., N_REG + 1]
         self._update_noise(delta_y - np.vecdot(phi, self._beta))
         self._ring.append((np.einsum('k...i,k...j->...ij', phi, phi),
                            np.einsum('k...i,k...->...i', phi, delta_y),
                            np.einsum('k...,k...->...', delta_y, delta_y),
-                           np.full(self._shape, float(self.block_len))))
+                           np.full(self._shape, float(self.block_len)),
+                           np.einsum('k...,k...i,k...j->...ij', used, phi, phi),
+                           np.einsum('k...,k...i,k...->...i', used, phi, delta_y),
+                           np.einsum('k...,k...,k...->...', used, delta_y, delta_y),
+                           used.sum(axis=0)))
         self._blk_n = 0
         if len(self._ring) <= self.delay_blocks:
             return
         old = self._ring.pop(0)
         self._ref = tuple(self.forget * r + o for r, o in zip(self._ref, old))
-        ref_a, ref_b, ref_yy, ref_n = self._ref
+        ref_a, ref_b, ref_yy, ref_n, used_a, used_b, used_yy, used_n = self._ref
         # Posterior mean under the prior, noise variance at the sensor's σ.
         noise_var = np.maximum(self._abs_d2 / MEAN_ABS_D2, 1e-9) ** 2
         prior = np.asarray(noise_var)[..., None] / PRIOR_STD ** 2
@@ -250,6 +256,12 @@ class TunedStatistic:
         # σ_eff², at least (1 nm)²: an exact fit of a rest period gives rss = 0, then 0/0.
         var_eff = np.where(dof > 0, np.maximum(rss / np.maximum(dof, 1.0), MIN_VARIANCE),
                            np.inf)
+        # ... and at least the residual variance over the samples the test uses: at 0.01 s
+        # the samples near rest, fitted by the offset alone, would dilute the model error.
+        rss_used = np.maximum(used_yy - 2.0 * np.einsum('...i,...i->...', beta, used_b)
+                              + np.einsum('...i,...ij,...j->...', beta, used_a, beta), 0.0)
+        var_eff = np.maximum(var_eff, np.where(used_n > N_REG,
+                                               rss_used / np.maximum(used_n - N_REG, 1.0), 0.0))
         s2 = np.where(np.isfinite(var_eff), var_eff, 1.0)
         self._var_terms = ((4.0 * s2)[()], (2.0 * s2 * s2)[()])
         theta = beta[..., :N_LOAD]
@@ -276,14 +288,18 @@ class TunedStatistic:
         if self._shape is None:
             self._init_state(np.shape(x))
         phi = self._regressors(u, x_m)
+        e_m = u - x_m
+        # Near rest (|e_M| below ``tracking_threshold``) a sample adds no evidence: there the
+        # rod sits in friction and the valve's null region, which the signature model lacks.
+        tracking = abs(e_m) > self.tracking_threshold
         row = self._buf[self._blk_n]
         row[..., :N_REG] = phi
         row[..., N_REG] = x - x_m
+        row[..., N_REG + 1] = tracking
         self._blk_n += 1
         if self._blk_n == self.block_len:
             self._push_block()
         # The energy test: z against its expectation connected (μ0) and disconnected (μ1).
-        e_m = u - x_m
         e_m2 = e_m * e_m
         power, scale = power_difference(self.a, u - x, e_m)
         de, _ = self._energy.update(power * self.ts)
@@ -308,9 +324,6 @@ class TunedStatistic:
         a = np.minimum(abs(sep), A_MAX)
         bound = 0.5 * a + HUBER
         nu = np.minimum(np.maximum(np.sign(sep) * centred / sd, -bound), bound)
-        # Near rest (|e_M| below ``tracking_threshold``) a sample adds no evidence: there the
-        # rod sits in friction and the valve's null region, which the signature model lacks.
-        tracking = abs(e_m) > self.tracking_threshold
         llr = a * nu * tracking
         self._cusum = np.maximum(0.0, self._cusum + llr) * self._usable
         # The drift a disconnection would give (a²/2 a sample), per second of the samples the
