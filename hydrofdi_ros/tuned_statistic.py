@@ -94,6 +94,13 @@ MIN_VARIANCE = 1e-18
 MEAN_ABS_D2 = np.sqrt(6.0) * np.sqrt(2.0 / np.pi)
 
 
+def _residual_sum_of_squares(beta: np.ndarray, a: np.ndarray, b: np.ndarray,
+                             yy: np.ndarray) -> np.ndarray:
+    """Return Σ (y - φᵀβ)² from the moments A = Σ φφᵀ, b = Σ φ y, yy = Σ y² (at least 0)."""
+    return np.maximum(yy - 2.0 * np.einsum('...i,...i->...', beta, b)
+                      + np.einsum('...i,...ij,...j->...', beta, a, beta), 0.0)
+
+
 class TunedStatistic:
     """
     CUSUM of the energy-difference log-likelihood ratio (see module doc).
@@ -250,16 +257,14 @@ class TunedStatistic:
         cov = np.linalg.inv(ref_a + np.eye(N_REG) * prior[..., None, :])
         beta = np.einsum('...ij,...j->...i', cov, ref_b)
         # Residual variance: sensor noise plus what the signature model misses.
-        rss = np.maximum(ref_yy - 2.0 * np.einsum('...i,...i->...', beta, ref_b)
-                         + np.einsum('...i,...ij,...j->...', beta, ref_a, beta), 0.0)
+        rss = _residual_sum_of_squares(beta, ref_a, ref_b, ref_yy)
         dof = ref_n - N_REG
         # σ_eff², at least (1 nm)²: an exact fit of a rest period gives rss = 0, then 0/0.
         var_eff = np.where(dof > 0, np.maximum(rss / np.maximum(dof, 1.0), MIN_VARIANCE),
                            np.inf)
         # ... and at least the residual variance over the samples the test uses: at 0.01 s
         # the samples near rest, fitted by the offset alone, would dilute the model error.
-        rss_used = np.maximum(used_yy - 2.0 * np.einsum('...i,...i->...', beta, used_b)
-                              + np.einsum('...i,...ij,...j->...', beta, used_a, beta), 0.0)
+        rss_used = _residual_sum_of_squares(beta, used_a, used_b, used_yy)
         var_eff = np.maximum(var_eff, np.where(used_n > N_REG,
                                                rss_used / np.maximum(used_n - N_REG, 1.0), 0.0))
         s2 = np.where(np.isfinite(var_eff), var_eff, 1.0)
