@@ -76,7 +76,7 @@ class DetectorConfig:
     noise_memory: float = 10.0
     reference_delay: float = 8.0
     reference_memory: float = 60.0
-    load_significance: float = 30.0
+    load_significance: float = 15.0
     reference_min: float = 5.0
     tracking_threshold: float = -1.0
 

@@ -28,7 +28,9 @@ only when it is significant, χ² = θ̂ᵀ Cov(θ̂)⁻¹ θ̂ > ``load_signifi
 (a flight without load never drifts towards an alarm), and made of at least
 ``reference_min`` seconds of data (a fit of one or two manoeuvres can be
 significant yet extrapolate wrongly to the next), made of motion both ways
-(see MAX_OFFSET_FLOW_CORRELATION), and is shrunk by (1 - 3/χ²).
+(see MAX_OFFSET_FLOW_CORRELATION), and is shrunk by (1 - 3/χ²). A moving
+sample is tested only where the reference has seen the rod move the same way
+(see SEEN_SPEED).
 
 Test: with m_k = ψ_L,kᵀ θ̂ the predicted load energy signature and
 ε_k = z_k - (nuisance prediction), the log-likelihood ratio of
@@ -86,6 +88,14 @@ MAX_OFFSET_FLOW_CORRELATION = 0.8
 #: (not over rest), the floor holds through a slow phase after large manoeuvres.
 EVIDENCE_TIME = 1.0
 EVIDENCE_MEMORY = 10.0
+#: Seen-region guard: a sample moving faster than SEEN_SPEED (m/s) is tested only where the
+#: reference has seen the rod move the same way, i.e. its position lies within the positions
+#: of the reference's samples moving that way, widened by SEEN_MARGIN of that range on each
+#: side. Beyond it the linear signature model extrapolates, and its error is not in
+#: Cov(β̂): a first step 3 mm beyond the range seen was mispredicted 3-4 times too large (the
+#: soft and the leaky plants, 0.01 s grid, 13 kN, 8 mm: false alarms).
+SEEN_SPEED = 1e-3
+SEEN_MARGIN = 0.1
 #: Robust noise estimate: mean |second difference| of x - x_M, each clipped at CLIP times it.
 CLIP = 5.0
 #: Floor of the test's noise variance, m² (1 nm).
@@ -138,16 +148,22 @@ class TunedStatistic:
         self._shape = shape
         zero = np.zeros(shape)[()]
         self._prev: tuple | None = None
+        self._motion = (zero, zero)
         self._phi = np.zeros(shape + (N_REG,))
         self._phi[..., -1] = 1.0
         self._features = np.zeros(shape + (N_REG - 1,))
         self._v_prev = zero
         self._after_gap = False
-        self._buf = np.zeros((self.block_len,) + shape + (N_REG + 2,))
+        # Per sample: regressors, x - x_M, used by the test, position and speed of x_M.
+        self._buf = np.zeros((self.block_len,) + shape + (N_REG + 4,))
         self._blk_n = 0
         self._ring: list[tuple[np.ndarray, ...]] = []
         # Regression moments (A, b, yy, n) over all samples, then over the samples the test uses.
         self._ref = tuple(np.zeros(shape + s) for s in ((N_REG, N_REG), (N_REG,), (), ()) * 2)
+        # Positions the reference has seen moving up (lo, hi), then down; widened by the margin.
+        inf = np.full(shape, np.inf)[()]
+        self._seen = (inf, -inf, inf, -inf)
+        self._seen_bounds = self._seen
         self._residual_tail = np.zeros((2,) + shape)
         self._n_residuals = 0
         self._abs_d2 = zero
@@ -187,9 +203,12 @@ class TunedStatistic:
                 f[..., 5] = 0.0
                 self._after_gap = False
             self._v_prev = v
+            self._motion = (xbar, v)
             s = self._phi[..., :N_REG - 1]
             s *= decay[..., None]
             s += gain[..., None] * self.forcing_scale * f
+        else:
+            self._motion = (x_m, 0.0 * x_m)
         self._prev = (u, x_m)
         return self._phi
 
@@ -235,7 +254,7 @@ class TunedStatistic:
     def _push_block(self) -> None:
         """Close a 1 s block; the block older than the delay joins the reference fit."""
         phi, delta_y = self._buf[..., :N_REG], self._buf[..., N_REG]
-        used = self._buf[..., N_REG + 1]
+        used, xbar, v = (self._buf[..., N_REG + j] for j in (1, 2, 3))
         self._update_noise(delta_y - np.vecdot(phi, self._beta))
         self._ring.append((np.einsum('k...i,k...j->...ij', phi, phi),
                            np.einsum('k...i,k...->...i', phi, delta_y),
@@ -244,12 +263,13 @@ class TunedStatistic:
                            np.einsum('k...,k...i,k...j->...ij', used, phi, phi),
                            np.einsum('k...,k...i,k...->...i', used, phi, delta_y),
                            np.einsum('k...,k...,k...->...', used, delta_y, delta_y),
-                           used.sum(axis=0)))
+                           used.sum(axis=0), self._block_range(used > 0, xbar, v)))
         self._blk_n = 0
         if len(self._ring) <= self.delay_blocks:
             return
-        old = self._ring.pop(0)
+        *old, seen = self._ring.pop(0)
         self._ref = tuple(self.forget * r + o for r, o in zip(self._ref, old))
+        self._add_seen(seen)
         ref_a, ref_b, ref_yy, ref_n, used_a, used_b, used_yy, used_n = self._ref
         # Posterior mean under the prior, noise variance at the sensor's σ.
         noise_var = np.maximum(self._abs_d2 / MEAN_ABS_D2, 1e-9) ** 2
@@ -287,6 +307,30 @@ class TunedStatistic:
         self._beta = beta
         self._beta_nuisance = beta[..., N_LOAD:]
 
+    @staticmethod
+    def _block_range(used: np.ndarray, xbar: np.ndarray, v: np.ndarray) -> tuple:
+        """Return (lo, hi) of the positions of a block's used samples moving up, then down."""
+        out = []
+        for moving in (used & (v > SEEN_SPEED), used & (v < -SEEN_SPEED)):
+            out += [np.where(moving, xbar, np.inf).min(axis=0),
+                    np.where(moving, xbar, -np.inf).max(axis=0)]
+        return tuple(out)
+
+    def _add_seen(self, block: tuple) -> None:
+        """Widen the seen region by a block that joins the reference (SEEN_MARGIN)."""
+        lo_up, hi_up, lo_down, hi_down = self._seen = (
+            np.minimum(self._seen[0], block[0]), np.maximum(self._seen[1], block[1]),
+            np.minimum(self._seen[2], block[2]), np.maximum(self._seen[3], block[3]))
+        m_up, m_down = SEEN_MARGIN * (hi_up - lo_up), SEEN_MARGIN * (hi_down - lo_down)
+        self._seen_bounds = (lo_up - m_up, hi_up + m_up, lo_down - m_down, hi_down + m_down)
+
+    def _seen_motion(self) -> np.ndarray:
+        """Return whether the reference has seen this sample's motion (SEEN_SPEED)."""
+        xbar, v = self._motion
+        lo_up, hi_up, lo_down, hi_down = self._seen_bounds
+        return np.where(v > SEEN_SPEED, (xbar >= lo_up) & (xbar <= hi_up),
+                        np.where(v < -SEEN_SPEED, (xbar >= lo_down) & (xbar <= hi_down), True))
+
     def update(self, x: np.ndarray, u: np.ndarray, x_m: np.ndarray,
                restart: np.ndarray) -> StatisticOutput:
         # x, u, x_m come as numpy scalars or arrays from StreamingDetector (its _floats).
@@ -301,6 +345,9 @@ class TunedStatistic:
         row[..., :N_REG] = phi
         row[..., N_REG] = x - x_m
         row[..., N_REG + 1] = tracking
+        row[..., N_REG + 2], row[..., N_REG + 3] = self._motion
+        # ... nor where the reference has not seen the motion (SEEN_SPEED).
+        tracking = tracking & self._seen_motion()
         self._blk_n += 1
         if self._blk_n == self.block_len:
             self._push_block()

@@ -300,3 +300,28 @@ def test_tuned_high_load_grid_flights_at_100_hz_stay_silent_and_still_detect():
     detected = [s.detection_time for s in scores if s.faulty]
     assert all(t is not None and t >= 0.0 for t in detected), detected
     assert all(t <= REQUIREMENT for t in detected[:2]), detected
+
+
+@pytest.mark.parametrize('plant, condition', [
+    ({'bulk_modulus': 0.6e9, 'seal_friction': 300.0}, 169),
+    ({'leakage': 1e-13}, 267),
+])
+def test_tuned_first_step_beyond_the_seen_region_stays_silent(plant, condition):
+    """
+    Check two other-plant grid conditions at 0.01 s that once false-alarmed: silent, detected.
+
+    Condition 169 on the soft plant (8 mm eq. 6 steps, F_0 -13 kN, q 11 kPa) and
+    267 on the leaky plant (8 mm mixed manoeuvre, hinge load, F_0 -13 kN,
+    q 15 kPa) make a first step 3 mm beyond the positions their references had
+    seen moving that way; the signature model predicted it 3-4 times too large
+    and the nominal runs alarmed at 33.8 s and 56.4 s. The seen-region guard
+    leaves such samples out of the test; the faulty twins (fault at 22 s) are
+    still detected, once a step inside the seen region comes (17.3 s and 11.0 s
+    after the fault).
+    """
+    grid = paper_grid(sample_period=0.01)
+    result = run_campaign(with_twins([grid[condition]]), ActuatorParameters(),
+                          presets=('tuned',), plant=replace(PlantParameters(), **plant))
+    faulty, nominal = result.scores['tuned']
+    assert not faulty.false_alarm and not nominal.false_alarm
+    assert faulty.detection_time is not None and faulty.detection_time >= 0.0
