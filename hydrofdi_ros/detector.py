@@ -74,10 +74,10 @@ class DetectorConfig:
     window: float = 2.0
     noise_std: float = 0.0
     noise_memory: float = 10.0
-    reference_delay: float = 8.0
+    reference_delay: float = 4.0
     reference_memory: float = 60.0
     load_significance: float = 15.0
-    reference_min: float = 5.0
+    reference_min: float = 9.0
     tracking_threshold: float = -1.0
 
     def __post_init__(self) -> None:

@@ -316,8 +316,8 @@ def test_tuned_first_step_beyond_the_seen_region_stays_silent(plant, condition):
     seen moving that way; the signature model predicted it 3-4 times too large
     and the nominal runs alarmed at 33.8 s and 56.4 s. The seen-region guard
     leaves such samples out of the test; the faulty twins (fault at 22 s) are
-    still detected, once a step inside the seen region comes (17.3 s and 11.0 s
-    after the fault).
+    still detected, on a step inside the seen region (17.3 s and 4.2 s after the
+    fault).
     """
     grid = paper_grid(sample_period=0.01)
     result = run_campaign(with_twins([grid[condition]]), ActuatorParameters(),
