@@ -183,6 +183,7 @@ class DetectorOutput(NamedTuple):
     residual: np.ndarray
     fault: np.ndarray
     state: np.ndarray  #: index into STATE_NAMES
+    level: np.ndarray  #: the level the residual is compared with (NaN while warming up)
 
 
 #: The state code at index 4·latched + 2·ready + active.
@@ -266,7 +267,7 @@ class StreamingDetector:
     def _idle_output(self, x: np.ndarray) -> DetectorOutput:
         zero = np.zeros(np.shape(x))
         return DetectorOutput(zero, zero, np.zeros(np.shape(x), dtype=bool),
-                              np.full(np.shape(x), WARMING_UP))
+                              np.full(np.shape(x), WARMING_UP), np.full(np.shape(x), np.nan))
 
     def _step(self, t: float, x: np.ndarray, u: np.ndarray, x_m: np.ndarray) -> DetectorOutput:
         # A missing sample (a dropout, a rejected message): the statistic is told, so that it
@@ -291,7 +292,8 @@ class StreamingDetector:
         # A new object each sample (never updated in place), so outputs need no copy.
         self._latched = self._latched | (self._count >= self._n_confirm)
         state = _STATE_CODES[_FOUR * self._latched + _TWO * out.ready + active]
-        return DetectorOutput(out.energy_difference, out.residual, self._latched, state)
+        return DetectorOutput(out.energy_difference, out.residual, self._latched, state,
+                              out.level)
 
 
 def run_detector(detector: StreamingDetector, t: np.ndarray, x: np.ndarray, u: np.ndarray,

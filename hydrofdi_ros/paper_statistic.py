@@ -47,4 +47,4 @@ class PaperStatistic:
         mean = s1 / n
         r = np.maximum(s2 / n - mean * mean, 0.0)
         ready = self._filters[0].full & self._energy.full & self._abs.full
-        return StatisticOutput(de, r, r < self.threshold, ready)
+        return StatisticOutput(de, r, r < self.threshold, ready, r * 0.0 + self.threshold)

@@ -4,8 +4,9 @@ Figures of the paper for one flight, and the detectability map of a campaign (PN
 :func:`flight_figure` draws, on a shared time axis, the paper's Fig. 2 (the
 prescribed position u, the measured noisy x, the true x when known and the
 Fault Model's x_M; then x - x_M against the noise) and Fig. 3 (ΔE_S of eq. 26,
-r of eq. 27 with the threshold line, and the confirmed flag d), with the
-ground truth shaded from the disconnection on. Several :class:`Trace` s (the
+r of eq. 27 with the threshold line and, for the tuned preset, the level in
+effect, and the confirmed flag d), with the ground truth shaded from the
+disconnection on. Several :class:`Trace` s (the
 faulty flight and its nominal twin) are overlaid in the Fig. 3 panels, as in
 the paper. :func:`detectability_map` draws detection rate and detection time
 per SNR bin and method from :meth:`CampaignResult.summary`.
@@ -107,6 +108,10 @@ def _fig3(axes: Sequence[plt.Axes], traces: Sequence[Trace], threshold: float | 
         ax_e.plot(tr.t, tr.outputs['energy_difference'], tr.style, color=tr.colour, lw=1.0,
                   label=tr.label)
         ax_r.plot(tr.t, tr.outputs['residual'], tr.style, color=tr.colour, lw=1.0, label=tr.label)
+        if preset == 'tuned':
+            # The level in effect: h, raised by the evidence floor on high-load flights.
+            ax_r.plot(tr.t, tr.outputs['level'], '-.', color=tr.colour, lw=0.8,
+                      label=f'{tr.label}: level in effect')
         ax_d.step(tr.t, FLAG_STEP * k + tr.outputs['fault'].astype(float), tr.style, where='post',
                   color=tr.colour, lw=1.5, label=tr.label)
         alarm = tr.first_alarm

@@ -25,4 +25,5 @@ class ResidualStatistic:
     def update(self, x: np.ndarray, u: np.ndarray, x_m: np.ndarray,
                restart: np.ndarray) -> StatisticOutput:
         r = np.abs(self._fx.update(x) - self._fm.update(x_m))
-        return StatisticOutput(np.full(np.shape(r), np.nan), r, r < self.threshold, self._fx.full)
+        return StatisticOutput(np.full(np.shape(r), np.nan), r, r < self.threshold, self._fx.full,
+                               r * 0.0 + self.threshold)

@@ -13,6 +13,7 @@ class StatisticOutput(NamedTuple):
     residual: np.ndarray           #: the decision statistic r
     alarm: np.ndarray              #: raw (unconfirmed) decision
     ready: np.ndarray              #: the statistic has enough data to decide
+    level: np.ndarray              #: the level r is compared with at this sample
 
 
 class DecisionStatistic(Protocol):

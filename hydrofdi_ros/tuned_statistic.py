@@ -385,4 +385,4 @@ class TunedStatistic:
                                                                  - self._drift)
         threshold = np.maximum(self.threshold, EVIDENCE_TIME * self._drift)
         return StatisticOutput(de, self._cusum, self._cusum > threshold,
-                               np.bool_(self._n_residuals > 0))
+                               np.bool_(self._n_residuals > 0), threshold)

@@ -194,6 +194,33 @@ def test_tuned_detects_a_high_snr_disconnection_within_5s(flights):
     assert all(tk is None for tk in times[len(I_HIGH):]), times
 
 
+def test_tuned_level_is_h_or_the_evidence_floor_and_the_flag_follows_it(flights):
+    """
+    The level in effect is at least h, and the flag rises after r has stayed above it.
+
+    An 8 mm roll at 15 kPa, F_0 13 kN, sampled at 0.01 s: there the evidence floor
+    (1 s of the drift a disconnection would give) raises the level above h.
+    """
+    fast = Scenario(manoeuvre='roll', amplitude=8e-3, dynamic_pressure=15e3, load_offset=13e3,
+                    noise_std=20e-6, fault_time=T_F, duration=DUR, sample_period=0.01, seed=3)
+    f = simulate_batch([fast], A)
+    xm = simulate_fault_model(A, f.command, f.t)
+    det = make_detector(A, 'tuned', sample_period=0.01)
+    out = {k: v[0] for k, v in run_detector(det, f.t, f.position, f.command, xm).items()}
+    level, h = out['level'], det.threshold
+    known = ~np.isnan(level)                              # NaN before the period is known
+    assert known[out['state'] != WARMING_UP].all() and np.all(level[known] >= h)
+    assert level[known].max() > 2.0 * h                   # the floor raised it
+    k = int(np.flatnonzero(out['fault'])[0])
+    window = slice(k - int(round(0.3 / 0.01)) + 1, k + 1)
+    assert f.t[k] > T_F and np.all(out['residual'][window] > level[window])
+    f, xm = flights
+    det = make_detector(A, 'paper', sample_period=TS)
+    paper = run_detector(det, f.t, f.position, f.command, xm)
+    paper_known = ~np.isnan(paper['level'])
+    np.testing.assert_array_equal(paper['level'][paper_known], det.threshold)
+
+
 def test_paper_preset_runs_with_finite_outputs(flights):
     f, xm = flights
     out = run_detector(make_detector(A, 'paper', sample_period=TS), f.t, f.position, f.command, xm)
