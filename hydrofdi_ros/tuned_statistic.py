@@ -328,8 +328,9 @@ class TunedStatistic:
         """Return whether the reference has seen this sample's motion (SEEN_SPEED)."""
         xbar, v = self._motion
         lo_up, hi_up, lo_down, hi_down = self._seen_bounds
-        return np.where(v > SEEN_SPEED, (xbar >= lo_up) & (xbar <= hi_up),
-                        np.where(v < -SEEN_SPEED, (xbar >= lo_down) & (xbar <= hi_down), True))
+        inside_up = (xbar >= lo_up) & (xbar <= hi_up)
+        inside_down = (xbar >= lo_down) & (xbar <= hi_down)
+        return (inside_up | ~(v > SEEN_SPEED)) & (inside_down | ~(v < -SEEN_SPEED))
 
     def update(self, x: np.ndarray, u: np.ndarray, x_m: np.ndarray,
                restart: np.ndarray) -> StatisticOutput:
