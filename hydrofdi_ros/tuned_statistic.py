@@ -96,6 +96,10 @@ EVIDENCE_MEMORY = 10.0
 #: soft and the leaky plants, 0.01 s grid, 13 kN, 8 mm: false alarms).
 SEEN_SPEED = 1e-3
 SEEN_MARGIN = 0.1
+#: The seen region forgets with the reference: a block counts for SEEN_MEMORIES reference
+#: memories (its weight in the fit is then below e^-3, 5 %), so that hours of flight do not
+#: make the whole stroke "seen" for a reference made of the last minutes.
+SEEN_MEMORIES = 3.0
 #: Robust noise estimate: mean |second difference| of x - x_M, each clipped at CLIP times it.
 CLIP = 5.0
 #: Floor of the test's noise variance, m² (1 nm).
@@ -137,6 +141,7 @@ class TunedStatistic:
         self.block_len = max(1, int(round(BLOCK / sample_period)))
         self.delay_blocks = int(np.ceil(config.reference_delay / BLOCK))
         self.forget = np.exp(-BLOCK / config.reference_memory)
+        self.seen_blocks = int(np.ceil(SEEN_MEMORIES * config.reference_memory / BLOCK))
         scale = 1.0 / (2.0 * a.piston_area * a.supply_pressure)
         #: Forcing of each regressor per feature [|v|, x|v|, |x|v, v, |v|v, Δv] (module doc).
         self.forcing_scale = np.array([-scale, -scale / POSITION_REF, -scale / POSITION_REF, 1.0,
@@ -160,10 +165,10 @@ class TunedStatistic:
         self._ring: list[tuple[np.ndarray, ...]] = []
         # Regression moments (A, b, yy, n) over all samples, then over the samples the test uses.
         self._ref = tuple(np.zeros(shape + s) for s in ((N_REG, N_REG), (N_REG,), (), ()) * 2)
-        # Positions the reference has seen moving up (lo, hi), then down; widened by the margin.
-        inf = np.full(shape, np.inf)[()]
-        self._seen = (inf, -inf, inf, -inf)
-        self._seen_bounds = self._seen
+        # Per block of the reference, newest last: positions seen moving up (lo, hi), then down.
+        empty = np.array([np.inf, -np.inf, np.inf, -np.inf]).reshape((4,) + (1,) * len(shape))
+        self._seen = np.repeat(empty[None], self.seen_blocks, axis=0) + np.zeros(shape)
+        self._seen_bounds = tuple(self._seen[0])
         self._residual_tail = np.zeros((2,) + shape)
         self._n_residuals = 0
         self._abs_d2 = zero
@@ -317,12 +322,13 @@ class TunedStatistic:
         return tuple(out)
 
     def _add_seen(self, block: tuple) -> None:
-        """Widen the seen region by a block that joins the reference (SEEN_MARGIN)."""
-        lo_up, hi_up, lo_down, hi_down = self._seen = (
-            np.minimum(self._seen[0], block[0]), np.maximum(self._seen[1], block[1]),
-            np.minimum(self._seen[2], block[2]), np.maximum(self._seen[3], block[3]))
-        m_up, m_down = SEEN_MARGIN * (hi_up - lo_up), SEEN_MARGIN * (hi_down - lo_down)
-        self._seen_bounds = (lo_up - m_up, hi_up + m_up, lo_down - m_down, hi_down + m_down)
+        """Add a block that joins the reference to the seen region (SEEN_MEMORIES)."""
+        self._seen[:-1] = self._seen[1:]
+        self._seen[-1] = block
+        lows, highs = self._seen[:, 0::2].min(axis=0), self._seen[:, 1::2].max(axis=0)
+        margin = SEEN_MARGIN * (highs - lows)
+        (lo_up, lo_down), (hi_up, hi_down) = lows - margin, highs + margin
+        self._seen_bounds = (lo_up[()], hi_up[()], lo_down[()], hi_down[()])
 
     def _seen_motion(self) -> np.ndarray:
         """Return whether the reference has seen this sample's motion (SEEN_SPEED)."""

@@ -324,6 +324,28 @@ def test_a_rest_period_does_not_blind_the_tuned_detector():
     assert flag is not None and rest * TS + s.fault_time <= flag <= rest * TS + s.fault_time + 10
 
 
+def test_the_seen_region_forgets_with_the_reference():
+    """
+    An 8 mm roll, then 2 mm rolls: the seen region shrinks once the big one is forgotten.
+
+    With a 10 s reference memory a block counts for 30 s (3 memories) after it
+    has joined the reference (4 s delay): 60 s after the big roll ended, the
+    positions seen moving up are those of the small rolls, widened by 10 %.
+    """
+    t = np.arange(0.0, 120.0, TS)
+    u = np.where(t < 20.0, 8e-3, 2e-3) * np.sin(2 * np.pi * 0.3 * t)
+    xm = simulate_fault_model(A, u, t)
+    det = make_detector(A, 'tuned', sample_period=TS, reference_memory=10.0)
+    bounds = []
+    for k in range(t.size):
+        det.update(float(t[k]), float(xm[k]), float(u[k]), float(xm[k]))
+        if k in (int(30.0 / TS), t.size - 1):
+            bounds.append(det._stat._seen_bounds[:2])       # moving up: (lo, hi)
+    (lo_big, hi_big), (lo_small, hi_small) = bounds
+    assert hi_big > 7e-3 and lo_big < -7e-3
+    assert 1.5e-3 < hi_small < 2.5e-3 and -2.5e-3 < lo_small < -1.5e-3
+
+
 @pytest.mark.parametrize('ts', [0.5, 1.0])
 def test_slow_sampling_gives_finite_statistics(ts):
     """Blocks of one or two samples: the noise estimate and the CUSUM stay finite."""
