@@ -30,7 +30,7 @@ only when it is significant, χ² = θ̂ᵀ Cov(θ̂)⁻¹ θ̂ > ``load_signifi
 significant yet extrapolate wrongly to the next), made of motion both ways
 (see MAX_OFFSET_FLOW_CORRELATION), and is shrunk by (1 - 3/χ²). A moving
 sample is tested only where the reference has seen the rod move the same way
-(see SEEN_SPEED).
+(:mod:`.seen_region`).
 
 Test: with m_k = ψ_L,kᵀ θ̂ the predicted load energy signature and
 ε_k = z_k - (nuisance prediction), the log-likelihood ratio of
@@ -48,6 +48,7 @@ import numpy as np
 from .energy import power_difference
 from .fault_model import loop_gain
 from .parameters import ActuatorParameters
+from .seen_region import SeenRegion, block_range
 from .statistic import StatisticOutput
 from .window import SlidingSum
 
@@ -88,17 +89,9 @@ MAX_OFFSET_FLOW_CORRELATION = 0.8
 #: (not over rest), the floor holds through a slow phase after large manoeuvres.
 EVIDENCE_TIME = 1.0
 EVIDENCE_MEMORY = 10.0
-#: Seen-region guard: a sample moving faster than SEEN_SPEED (m/s) is tested only where the
-#: reference has seen the rod move the same way, i.e. its position lies within the positions
-#: of the reference's samples moving that way, widened by SEEN_MARGIN of that range on each
-#: side. Beyond it the linear signature model extrapolates, and its error is not in
-#: Cov(β̂): a first step 3 mm beyond the range seen was mispredicted 3-4 times too large (the
-#: soft and the leaky plants, 0.01 s grid, 13 kN, 8 mm: false alarms).
-SEEN_SPEED = 1e-3
-SEEN_MARGIN = 0.1
-#: The seen region forgets with the reference: a block counts for SEEN_MEMORIES reference
-#: memories (its weight in the fit is then below e^-3, 5 %), so that hours of flight do not
-#: make the whole stroke "seen" for a reference made of the last minutes.
+#: The seen region (:mod:`.seen_region`) forgets with the reference: a block counts for
+#: SEEN_MEMORIES reference memories (its weight in the fit is then below e^-3, 5 %), so that
+#: hours of flight do not make the whole stroke "seen" for a reference of the last minutes.
 SEEN_MEMORIES = 3.0
 #: Robust noise estimate: mean |second difference| of x - x_M, each clipped at CLIP times it.
 CLIP = 5.0
@@ -165,10 +158,7 @@ class TunedStatistic:
         self._ring: list[tuple[np.ndarray, ...]] = []
         # Regression moments (A, b, yy, n) over all samples, then over the samples the test uses.
         self._ref = tuple(np.zeros(shape + s) for s in ((N_REG, N_REG), (N_REG,), (), ()) * 2)
-        # Per block of the reference, newest last: positions seen moving up (lo, hi), then down.
-        empty = np.array([np.inf, -np.inf, np.inf, -np.inf]).reshape((4,) + (1,) * len(shape))
-        self._seen = np.repeat(empty[None], self.seen_blocks, axis=0) + np.zeros(shape)
-        self._seen_bounds = tuple(self._seen[0])
+        self._seen = SeenRegion(shape, self.seen_blocks)
         self._residual_tail = np.zeros((2,) + shape)
         self._n_residuals = 0
         self._abs_d2 = zero
@@ -268,13 +258,13 @@ class TunedStatistic:
                            np.einsum('k...,k...i,k...j->...ij', used, phi, phi),
                            np.einsum('k...,k...i,k...->...i', used, phi, delta_y),
                            np.einsum('k...,k...,k...->...', used, delta_y, delta_y),
-                           used.sum(axis=0), self._block_range(used > 0, xbar, v)))
+                           used.sum(axis=0), block_range(used > 0, xbar, v)))
         self._blk_n = 0
         if len(self._ring) <= self.delay_blocks:
             return
         *old, seen = self._ring.pop(0)
         self._ref = tuple(self.forget * r + o for r, o in zip(self._ref, old))
-        self._add_seen(seen)
+        self._seen.add(seen)
         ref_a, ref_b, ref_yy, ref_n, used_a, used_b, used_yy, used_n = self._ref
         # Posterior mean under the prior, noise variance at the sensor's σ.
         noise_var = np.maximum(self._abs_d2 / MEAN_ABS_D2, 1e-9) ** 2
@@ -312,32 +302,6 @@ class TunedStatistic:
         self._beta = beta
         self._beta_nuisance = beta[..., N_LOAD:]
 
-    @staticmethod
-    def _block_range(used: np.ndarray, xbar: np.ndarray, v: np.ndarray) -> tuple:
-        """Return (lo, hi) of the positions of a block's used samples moving up, then down."""
-        out = []
-        for moving in (used & (v > SEEN_SPEED), used & (v < -SEEN_SPEED)):
-            out += [np.where(moving, xbar, np.inf).min(axis=0),
-                    np.where(moving, xbar, -np.inf).max(axis=0)]
-        return tuple(out)
-
-    def _add_seen(self, block: tuple) -> None:
-        """Add a block that joins the reference to the seen region (SEEN_MEMORIES)."""
-        self._seen[:-1] = self._seen[1:]
-        self._seen[-1] = block
-        lows, highs = self._seen[:, 0::2].min(axis=0), self._seen[:, 1::2].max(axis=0)
-        margin = SEEN_MARGIN * (highs - lows)
-        (lo_up, lo_down), (hi_up, hi_down) = lows - margin, highs + margin
-        self._seen_bounds = (lo_up[()], hi_up[()], lo_down[()], hi_down[()])
-
-    def _seen_motion(self) -> np.ndarray:
-        """Return whether the reference has seen this sample's motion (SEEN_SPEED)."""
-        xbar, v = self._motion
-        lo_up, hi_up, lo_down, hi_down = self._seen_bounds
-        inside_up = (xbar >= lo_up) & (xbar <= hi_up)
-        inside_down = (xbar >= lo_down) & (xbar <= hi_down)
-        return (inside_up | ~(v > SEEN_SPEED)) & (inside_down | ~(v < -SEEN_SPEED))
-
     def update(self, x: np.ndarray, u: np.ndarray, x_m: np.ndarray,
                restart: np.ndarray) -> StatisticOutput:
         # x, u, x_m come as numpy scalars or arrays from StreamingDetector (its _floats).
@@ -353,8 +317,8 @@ class TunedStatistic:
         row[..., N_REG] = x - x_m
         row[..., N_REG + 1] = tracking
         row[..., N_REG + 2], row[..., N_REG + 3] = self._motion
-        # ... nor where the reference has not seen the motion (SEEN_SPEED).
-        tracking = tracking & self._seen_motion()
+        # ... nor where the reference has not seen the motion (see .seen_region).
+        tracking = tracking & self._seen.contains(*self._motion)
         self._blk_n += 1
         if self._blk_n == self.block_len:
             self._push_block()

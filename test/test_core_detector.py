@@ -18,6 +18,7 @@ from hydrofdi_ros.flight_conditions import random_scenarios
 from hydrofdi_ros.manoeuvres import command_profile
 from hydrofdi_ros.parameters import ActuatorParameters
 from hydrofdi_ros.scenario import Scenario, simulate_batch
+from hydrofdi_ros.seen_region import SeenRegion, block_range
 
 A = ActuatorParameters()
 TS, DUR, T_F = 0.1, 30.0, 15.0
@@ -324,6 +325,21 @@ def test_a_rest_period_does_not_blind_the_tuned_detector():
     assert flag is not None and rest * TS + s.fault_time <= flag <= rest * TS + s.fault_time + 10
 
 
+def test_seen_region_is_per_direction_widened_and_ignores_slow_samples():
+    """Positions seen moving up do not count for moving down; 10 % margin; slow: always in."""
+    region = SeenRegion((), blocks=2)
+    xbar = np.array([1e-3, 2e-3, 3e-3, 2e-3])
+    v = np.array([5e-3, 5e-3, 5e-3, 1e-4])                 # up, up, up, slow
+    region.add(block_range(np.ones(4, dtype=bool), xbar, v))
+    assert region.contains(3.1e-3, 5e-3) and not region.contains(3.3e-3, 5e-3)
+    assert not region.contains(2e-3, -5e-3)                # never seen moving down
+    assert region.contains(9e-3, 1e-4) and region.contains(9e-3, -1e-4)   # slow
+    region.add(block_range(np.ones(1, dtype=bool), np.array([-1e-3]), np.array([-5e-3])))
+    assert region.contains(-1e-3, -5e-3) and region.contains(2e-3, 5e-3)
+    region.add(block_range(np.zeros(1, dtype=bool), np.zeros(1), np.zeros(1)))
+    assert not region.contains(2e-3, 5e-3)                 # the up block has dropped out
+
+
 def test_the_seen_region_forgets_with_the_reference():
     """
     An 8 mm roll, then 2 mm rolls: the seen region shrinks once the big one is forgotten.
@@ -340,7 +356,7 @@ def test_the_seen_region_forgets_with_the_reference():
     for k in range(t.size):
         det.update(float(t[k]), float(xm[k]), float(u[k]), float(xm[k]))
         if k in (int(30.0 / TS), t.size - 1):
-            bounds.append(det._stat._seen_bounds[:2])       # moving up: (lo, hi)
+            bounds.append(det._stat._seen.bounds[:2])       # moving up: (lo, hi)
     (lo_big, hi_big), (lo_small, hi_small) = bounds
     assert hi_big > 7e-3 and lo_big < -7e-3
     assert 1.5e-3 < hi_small < 2.5e-3 and -2.5e-3 < lo_small < -1.5e-3
