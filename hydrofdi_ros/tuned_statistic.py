@@ -146,13 +146,13 @@ class TunedStatistic:
         self._shape = shape
         zero = np.zeros(shape)[()]
         self._prev: tuple | None = None
-        self._motion = (zero, zero)
         self._phi = np.zeros(shape + (N_REG,))
         self._phi[..., -1] = 1.0
         self._features = np.zeros(shape + (N_REG - 1,))
         self._v_prev = zero
         self._after_gap = False
-        # Per sample: regressors, x - x_M, used by the test, position and speed of x_M.
+        # Per sample: regressors, x - x_M, away from rest (|e_M| > tracking_threshold: the
+        # samples the σ_eff floor is taken over), position and speed of x_M.
         self._buf = np.zeros((self.block_len,) + shape + (N_REG + 4,))
         self._blk_n = 0
         self._ring: list[tuple[np.ndarray, ...]] = []
