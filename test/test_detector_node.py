@@ -50,6 +50,7 @@ class Feeder:
         self.energy: list[float] = []
         self.residual: list[float] = []
         self.fault: list[bool] = []
+        self.decisions: list[bool] = []
         self.status: list[DiagnosticStatus] = []
         probe.create_subscription(Float64, 'detector/energy_difference',
                                   lambda m: self.energy.append(m.data), SIGNAL_QOS)
@@ -57,16 +58,24 @@ class Feeder:
                                   lambda m: self.residual.append(m.data), SIGNAL_QOS)
         probe.create_subscription(Bool, 'detector/fault',
                                   lambda m: self.fault.append(m.data), SIGNAL_QOS)
+        probe.create_subscription(Bool, 'detector/decisions',
+                                  lambda m: self.decisions.append(m.data), SIGNAL_QOS)
         probe.create_subscription(DiagnosticArray, '/diagnostics',
                                   lambda m: self.status.extend(m.status), 100)
         assert spin_until(probe, lambda: all(p.get_subscription_count() for p in self.pubs)
-                          and probe.count_publishers('detector/residual'), 20)
+                          and probe.count_publishers('detector/residual')
+                          and probe.count_publishers('detector/decisions'), 20)
 
     def send(self, index: int, msg: JointState) -> None:
         self.pubs[index].publish(msg)
 
     def send_samples(self, flight: dict, samples: range) -> None:
-        """Publish samples of ``flight`` (all three inputs) and wait for their outputs."""
+        """
+        Publish samples of ``flight`` (all three inputs) and wait for their outputs.
+
+        Waits for one ``detector/decisions`` per sample, not ``detector/fault``: the
+        latched depth-1 state may replace a decision by the next before it is taken.
+        """
         expected = len(self.energy) + len(samples)
         for k in samples:
             for index, key in enumerate(('x', 'u', 'x_m')):
@@ -74,7 +83,7 @@ class Feeder:
             if k % 20 == 0:
                 rclpy.spin_once(self.probe, timeout_sec=0.0)
         assert spin_until(self.probe, lambda: min(len(self.energy), len(self.residual),
-                                                  len(self.fault)) >= expected, 20), (
+                                                  len(self.decisions)) >= expected, 20), (
             len(self.energy), expected)
 
     def latest_status(self) -> DiagnosticStatus:
@@ -94,7 +103,12 @@ def test_outputs_equal_run_detector_sample_for_sample(start_node, probe, flight)
                             flight['t'], flight['x'], flight['u'], flight['x_m'])
     np.testing.assert_array_equal(feeder.energy, expected['energy_difference'])
     np.testing.assert_array_equal(feeder.residual, expected['residual'])
-    np.testing.assert_array_equal(feeder.fault, expected['fault'])
+    # Every decision, one message per fed sample, in order.
+    np.testing.assert_array_equal(feeder.decisions, expected['fault'])
+    # The latched state ends on the last decision (it may skip some on the way).
+    last = bool(expected['fault'][-1])
+    assert spin_until(probe, lambda: feeder.fault and feeder.fault[-1] == last, 10)
+    assert len(feeder.fault) <= n
 
     # A late subscriber to detector/fault gets the current state at once.
     late: list[bool] = []
@@ -167,7 +181,7 @@ def test_bad_input_is_counted_reported_and_harmless(start_node, probe, nominal_f
     assert status.level == DiagnosticStatus.WARN
     wait_status(probe, feeder, lambda s: s.level == DiagnosticStatus.STALE)
 
-    assert not any(feeder.fault), 'no fault flag from bad input'
+    assert not any(feeder.fault) and not any(feeder.decisions), 'no fault flag from bad input'
     assert detector.proc.poll() is None
     assert detector.stop() == 0
     assert 'Traceback' not in detector.output()

@@ -4,9 +4,18 @@ Detector node: pairs x, u and x_M by stamp and runs the energy-balance detector.
 Inputs (stamped JointState): ``actuator/position`` (x), ``actuator/command``
 (u), ``fault_model/position`` (x_M). Samples are paired by exact stamp and fed
 to :class:`hydrofdi_ros.detector.StreamingDetector` in stamp order; each fed
-sample gives ``detector/energy_difference``, ``detector/residual`` and
-``detector/fault``. ``/diagnostics`` carries one status for this actuator at
-about 1 Hz and whenever its level or message changes.
+sample gives ``detector/energy_difference``, ``detector/residual``,
+``detector/fault`` and ``detector/decisions``. ``/diagnostics`` carries one
+status for this actuator at about 1 Hz and whenever its level or message
+changes.
+
+The decision d goes out twice. ``detector/fault`` (INTERFACE.md) is the
+latched state (transient local, depth 1): a late subscriber gets the current
+decision, but a subscriber that lags may see a decision replaced by the next
+one before it takes it. ``detector/decisions`` (an extension of INTERFACE.md
+v1) is keep-all and volatile like the sampled signals: every decision reaches
+every matched subscriber (a slow one holds the detector back), for recorders
+and offline comparison; a late subscriber gets only the decisions after it.
 
 Bad input never reaches the detector: non-finite or malformed samples, another
 actuator's joint, duplicate or out-of-order stamps are counted and reported. A
@@ -93,6 +102,7 @@ class DetectorNode(Node):
                                                  SIGNAL_QOS)
         self._residual_pub = self.create_publisher(Float64, 'detector/residual', SIGNAL_QOS)
         self._fault_pub = self.create_publisher(Bool, 'detector/fault', LATCHED_QOS)
+        self._decisions_pub = self.create_publisher(Bool, 'detector/decisions', SIGNAL_QOS)
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         for index, topic in enumerate(INPUTS):
             self.create_subscription(JointState, topic,
@@ -195,8 +205,10 @@ class DetectorNode(Node):
                                    f' at {stamp / NS_PER_S:.3f} s')
         self._last_fed = stamp
         self._counters.samples += 1
-        # The decision first: it is what a monitor waits for.
-        self._fault_pub.publish(Bool(data=bool(out.fault)))
+        # The decision first: it is what a monitor waits for; the state, then its record.
+        decision = Bool(data=bool(out.fault))
+        self._fault_pub.publish(decision)
+        self._decisions_pub.publish(decision)
         self._energy_pub.publish(Float64(data=float(out.energy_difference)))
         self._residual_pub.publish(Float64(data=float(out.residual)))
         self._maybe_publish_diagnostics()
