@@ -4,7 +4,12 @@ One monitored actuator's flight, read from a rosbag2/MCAP bag (no ROS needed).
 :func:`read_flight` finds the INTERFACE.md topics by their relative names under
 the bag's namespace, pairs position and command samples by their exact
 ``header.stamp``, and returns a :class:`FlightRecord` of numpy arrays. Times
-are seconds on the bag clock from the bag's first log time. Recovery of
+are seconds on the bag clock from the bag's first log time. The online
+detector's decisions come from ``detector/decisions`` (this project's
+extension of INTERFACE.md v1: one message per fed sample, none dropped) when
+the bag holds any, else from ``detector/fault`` (older bags, bags of other
+tools; its latched depth-1 publisher may have replaced some decisions before
+the recorder took them). Recovery of
 incomplete bags (killed recorder) is done by :mod:`hydrofdi_ros.bag_storage`
 and reported in ``FlightRecord.warnings``.
 """
@@ -27,6 +32,7 @@ COMMAND = 'actuator/command'
 FAULT_MODEL = 'fault_model/position'
 DISCONNECTED = 'plant/disconnected'
 FAULT = 'detector/fault'
+DECISIONS = 'detector/decisions'
 
 CONTRACT_TOPICS: dict[str, str] = {
     POSITION: JOINT_STATE,
@@ -35,9 +41,11 @@ CONTRACT_TOPICS: dict[str, str] = {
     'detector/energy_difference': 'std_msgs/msg/Float64',
     'detector/residual': 'std_msgs/msg/Float64',
     FAULT: BOOL,
+    DECISIONS: BOOL,
     DISCONNECTED: BOOL,
 }
-"""The namespaced topics of INTERFACE.md (relative name -> type)."""
+"""The namespaced topics of INTERFACE.md, and its extension ``detector/decisions``
+(relative name -> type)."""
 
 
 @dataclass
@@ -63,6 +71,9 @@ class FlightRecord:
     unpaired: dict[str, int] = field(default_factory=dict)
     """Samples of each JointState topic whose stamp has no partner."""
     warnings: list[str] = field(default_factory=list)
+    online_topic: str | None = None
+    """Relative name of the topic ``online_fault`` was read from (``detector/decisions``
+    or ``detector/fault``), None without either."""
 
 
 def split_topic(topic: str) -> tuple[str, str] | None:
@@ -150,7 +161,7 @@ def read_flight(bag_path: Path | str, namespace: str | None = None) -> FlightRec
     """Read the flight of the actuator in ``namespace`` (or the bag's only one)."""
     with open_bag(bag_path) as bag:
         ns = _choose_namespace(bag, namespace)
-        read = (POSITION, COMMAND, FAULT_MODEL, DISCONNECTED, FAULT)
+        read = (POSITION, COMMAND, FAULT_MODEL, DISCONNECTED, FAULT, DECISIONS)
         names = {rel: f'{ns}/{rel}' for rel in read}
         raw = bag.messages(names.values())
         topics = {rel: _topic(bag, raw, ns, rel) for rel in names}
@@ -191,8 +202,15 @@ def read_flight(bag_path: Path | str, namespace: str | None = None) -> FlightRec
         if value.any():
             truth_time = (int(log[np.argmax(value)]) - start) / 1e9
     fault_t = fault = None
-    if topics[FAULT] is not None:
-        log, fault = _events(bag, names[FAULT], topics[FAULT])
+    # Every decision if the bag has them. A recorder subscribed to detector/decisions while
+    # the detector did not publish it (an older one, another tool's) leaves it empty.
+    online = None
+    if topics[DECISIONS] is not None and topics[DECISIONS].data:
+        online = DECISIONS
+    elif topics[FAULT] is not None:
+        online = FAULT
+    if online is not None:
+        log, fault = _events(bag, names[online], topics[online])
         fault_t = (log - start) / 1e9
     return FlightRecord(
         name=bag.path.name, namespace=ns, start_ns=start,
@@ -200,4 +218,5 @@ def read_flight(bag_path: Path | str, namespace: str | None = None) -> FlightRec
         commands_t=(every_stamp - start) / 1e9, commands=cmd[every],
         fault_model_position=model, ground_truth_time=truth_time,
         has_ground_truth=topics[DISCONNECTED] is not None,
-        online_fault_t=fault_t, online_fault=fault, unpaired=unpaired, warnings=warnings)
+        online_fault_t=fault_t, online_fault=fault, unpaired=unpaired, warnings=warnings,
+        online_topic=online)

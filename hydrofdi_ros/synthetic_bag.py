@@ -77,6 +77,9 @@ class BagSignals:
     it changes (None: no such topic)."""
     online_fault: np.ndarray | None = None
     """The online detector's flag per sample on ``detector/fault`` (None: no such topic)."""
+    decisions: np.ndarray | None = None
+    """The online detector's flag per sample on ``detector/decisions``, this project's
+    extension of INTERFACE.md v1 (None: no such topic, as in a bag of another tool)."""
 
 
 def write_bag(path: Path | str, signals: BagSignals, actuator: str = 'left_aileron',
@@ -96,6 +99,7 @@ def write_bag(path: Path | str, signals: BagSignals, actuator: str = 'left_ailer
             model = conn('fault_model/position', JOINT_STATE, s.fault_model)
             truth = conn('plant/disconnected', BOOL, s.disconnected)
             fault = conn('detector/fault', BOOL, s.online_fault)
+            decisions = conn('detector/decisions', BOOL, s.decisions)
             for k, stamp in enumerate(stamps):
                 writer.write(command, stamp, joint_state(stamp, actuator, s.command[k]))
                 writer.write(position, stamp, joint_state(stamp, actuator, s.position[k]))
@@ -106,6 +110,8 @@ def write_bag(path: Path | str, signals: BagSignals, actuator: str = 'left_ailer
                     writer.write(truth, stamp, boolean(bool(s.disconnected[k])))
                 if fault is not None:
                     writer.write(fault, stamp, boolean(bool(s.online_fault[k])))
+                if decisions is not None:
+                    writer.write(decisions, stamp, boolean(bool(s.decisions[k])))
     return path
 
 

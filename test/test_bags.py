@@ -23,8 +23,8 @@ from hydrofdi_ros.bag_storage import open_bag  # noqa: E402
 from hydrofdi_ros.bag_writer import SplitWriter  # noqa: E402
 from hydrofdi_ros.cdr import BOOL, JOINT_STATE, TYPESTORE, decode_bools  # noqa: E402
 from hydrofdi_ros.cdr import decode_joint_states  # noqa: E402
-from hydrofdi_ros.synthetic_bag import SyntheticFlight, joint_state  # noqa: E402
-from hydrofdi_ros.synthetic_bag import write_synthetic_flight  # noqa: E402
+from hydrofdi_ros.synthetic_bag import BagSignals, SyntheticFlight, joint_state  # noqa: E402
+from hydrofdi_ros.synthetic_bag import write_bag, write_synthetic_flight  # noqa: E402
 
 HERE = Path(__file__).parent
 PYTHON = sys.executable
@@ -78,7 +78,8 @@ def test_recorder_closes_the_bag_on_signal(tmp_path: Path, sig: int) -> None:
     assert code == 0, log
     assert (bag / 'metadata.yaml').is_file()
     assert 'messages recorded: /left_aileron/actuator/position: 300' in log
-    assert 'never matched: /clock, /diagnostics, /left_aileron/detector/energy_difference' in log
+    assert ('never matched: /clock, /diagnostics, /left_aileron/detector/decisions,'
+            ' /left_aileron/detector/energy_difference') in log
 
     files = sorted(bag.glob('*.mcap'))
     total = 0
@@ -88,6 +89,7 @@ def test_recorder_closes_the_bag_on_signal(tmp_path: Path, sig: int) -> None:
         assert summary is not None and summary.statistics is not None
         topics = {c.topic for c in summary.channels.values()}
         assert '/left_aileron/actuator/position' in topics
+        assert '/left_aileron/detector/decisions' in topics      # recorded, but empty
         assert {s.name for s in summary.schemas.values()} >= {JOINT_STATE, BOOL}
         total += summary.statistics.message_count
     with Reader(bag) as reader:
@@ -103,6 +105,8 @@ def test_recorder_closes_the_bag_on_signal(tmp_path: Path, sig: int) -> None:
     assert flight.unpaired == {'actuator/position': 0, 'actuator/command': 0,
                                'fault_model/position': 0}
     assert flight.has_ground_truth and flight.ground_truth_time is not None
+    # No message on detector/decisions (traffic.py is a v1 detector): read detector/fault.
+    assert flight.online_topic == 'detector/fault'
     assert flight.online_fault.sum() == 15 and not flight.online_fault[:15].any()
     assert flight.warnings == []
     assert_decoding_matches_rosbags(bag)
@@ -233,9 +237,41 @@ def test_bag_of_another_tool(tmp_path: Path) -> None:
     assert np.allclose(record.t, np.arange(300) * 0.01, rtol=0, atol=1e-12)
     assert np.array_equal(record.command, u) and np.array_equal(record.position, x)
     assert record.fault_model_position is None and record.online_fault is None
+    assert record.online_topic is None
     assert not record.has_ground_truth and record.ground_truth_time is None
     assert record.warnings == []
     assert_decoding_matches_rosbags(bag)
+
+
+def test_online_decisions_preferred_to_the_latched_state(tmp_path: Path) -> None:
+    flight = SyntheticFlight(duration=2.0)
+    stamps = flight.stamps_ns()
+    u, x = flight.signals()
+    decisions = np.arange(len(stamps)) >= 120
+    state = decisions.copy()
+    state[50] = True                    # not what detector/decisions says
+    older = write_bag(tmp_path / 'older', BagSignals(stamps, u, x, online_fault=state))
+    record = read_flight(older)
+    assert record.online_topic == 'detector/fault'
+    assert record.online_fault.tolist() == state.tolist()
+    both = write_bag(tmp_path / 'both', BagSignals(stamps, u, x, online_fault=state,
+                                                   decisions=decisions),
+                     namespaces=('/left_aileron',))
+    record = read_flight(both)
+    assert record.online_topic == 'detector/decisions'
+    assert record.online_fault.tolist() == decisions.tolist()
+    assert np.array_equal(record.online_fault_t, record.t)   # logged at their stamps
+    assert_decoding_matches_rosbags(both)
+
+
+def test_decisions_have_the_signal_qos() -> None:
+    from rclpy.qos import DurabilityPolicy
+
+    from hydrofdi_ros.nodes.bag_topics import topic_profile
+    from hydrofdi_ros.nodes.common import SIGNAL_QOS
+
+    assert topic_profile('detector/decisions') == SIGNAL_QOS       # keep-all, volatile
+    assert topic_profile('detector/fault').durability == DurabilityPolicy.TRANSIENT_LOCAL
 
 
 @pytest.fixture

@@ -12,7 +12,8 @@ GLOBAL_TOPICS = {'/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
                  '/clock': 'rosgraph_msgs/msg/Clock'}
 """The contract's topics outside the actuator namespace."""
 LATCHED = {'detector/fault', 'plant/disconnected'}
-"""Relative names published transient local (LATCHED_QOS)."""
+"""Relative names published transient local (LATCHED_QOS). Not ``detector/decisions``:
+it is keep-all and volatile (SIGNAL_QOS), so that every decision is recorded and played."""
 
 
 def message_class(msgtype: str) -> Any:
