@@ -171,7 +171,7 @@ def bag_table(records: Sequence[dict[str, Any]]) -> str:
                  else 'nominal')
         online = r['online_agreement']
         agree = '-' if online is None else (
-            f"{100 * online['fraction']:.2f} % of {online['compared']}"
+            f"{100 * online['fraction']:.2f} % of {online['compared']} ({online['topic']})"
             + (f" (first differs at {online['first_disagreement_time']:.2f} s)"
                if online['first_disagreement_time'] is not None else ''))
         period = '-' if r['sample_period'] is None else f"{r['sample_period']:g}"

@@ -10,10 +10,15 @@ fault time is the first true message; a flag before it, or in a bag whose
 truth never turns true, is a false alarm. Times are seconds on the bag clock
 from its first message.
 
-When the bag holds the online detector's ``detector/fault``, its messages are
-matched to the samples the node fed (position, command and Fault Model all
-present), one message per sample in log-time order, and compared with the
-offline decision.
+When the bag holds the online detector's decisions, its messages are matched
+to the samples the node fed (position, command and Fault Model all present),
+one message per sample in log-time order, and compared with the offline
+decision. They are read from ``detector/decisions`` (an extension of
+INTERFACE.md v1: keep-all, so a recorder gets every decision) when the bag
+has it, else from ``detector/fault`` (the latched depth-1 state of v1: a
+recorder that lagged may have missed decisions, which shows as fewer
+messages than fed samples, and shifts the match of those after the miss);
+:attr:`OnlineAgreement.topic` says which.
 """
 from __future__ import annotations
 
@@ -115,13 +120,21 @@ class OnlineAgreement:
     first_disagreement_time: float | None
     messages: int
     fed_samples: int
+    topic: str
+    """Relative name of the topic the online flags came from: ``detector/decisions``,
+    or ``detector/fault`` in a bag without it."""
 
     def to_dict(self) -> dict[str, Any]:
         return dict(vars(self))
 
 
 def online_agreement(flight: FlightRecord, fault: np.ndarray) -> OnlineAgreement | None:
-    """Compare ``detector/fault`` (one message per fed sample, log order) with ``fault``."""
+    """
+    Compare the recorded online decisions with ``fault``.
+
+    Those of ``flight.online_topic`` (``detector/decisions``, else ``detector/fault``):
+    one message per fed sample, in log order.
+    """
     if flight.online_fault is None:
         return None
     fed = (np.arange(len(flight.t)) if flight.fault_model_position is None
@@ -132,7 +145,7 @@ def online_agreement(flight: FlightRecord, fault: np.ndarray) -> OnlineAgreement
     return OnlineAgreement(
         compared=n, fraction=float(same.mean()) if n else math.nan,
         first_disagreement_time=float(flight.t[fed[differ[0]]]) if differ.size else None,
-        messages=len(flight.online_fault), fed_samples=len(fed))
+        messages=len(flight.online_fault), fed_samples=len(fed), topic=flight.online_topic)
 
 
 @dataclass

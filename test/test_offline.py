@@ -42,8 +42,15 @@ def offline_reference(scenario: Scenario) -> tuple[np.ndarray, dict[str, np.ndar
 
 
 def write_scenario_bag(path: Path, scenario: Scenario, truth: bool = True,
-                       online: bool = False, flip_online_at: int | None = None) -> Path:
-    """Bag a simulated flight; ``online`` adds x_M and the online flags as the nodes publish."""
+                       online: bool = False, flip_online_at: int | None = None,
+                       decisions: bool = False) -> Path:
+    """
+    Bag a simulated flight; ``online`` adds x_M and the online flags as the nodes publish.
+
+    The flags go on ``detector/fault`` (``flip_online_at`` flips one there), as
+    INTERFACE.md v1 has them; ``decisions`` adds them, unflipped, on
+    ``detector/decisions`` too.
+    """
     x_m, out, f = offline_reference(scenario)
     stamps = START_NS + np.round(f.t * 1e9).astype(np.int64)
     flags = out['fault'].copy()
@@ -52,7 +59,8 @@ def write_scenario_bag(path: Path, scenario: Scenario, truth: bool = True,
     return write_bag(path, BagSignals(stamps, f.command, f.position,
                                       fault_model=x_m if online else None,
                                       disconnected=f.disconnected if truth else None,
-                                      online_fault=flags if online else None))
+                                      online_fault=flags if online else None,
+                                      decisions=out['fault'] if decisions else None))
 
 
 @pytest.fixture(scope='module')
@@ -112,12 +120,25 @@ def test_offline_decisions_equal_run_detector(bags: Path) -> None:
 
 def test_online_agreement(bags: Path, tmp_path: Path) -> None:
     agree = evaluate_bag(bags / 'faulty', ToolParameters()).online
+    assert agree.topic == 'detector/fault'      # a v1 bag: no detector/decisions
     assert agree.fraction == 1.0 and agree.compared == 6000
     assert agree.first_disagreement_time is None
     flipped = write_scenario_bag(tmp_path / 'flipped', FAULTY, online=True, flip_online_at=1234)
     agree = evaluate_bag(flipped, ToolParameters()).online
     assert agree.compared == 6000 and agree.fraction == pytest.approx(1 - 1 / 6000)
     assert agree.first_disagreement_time == pytest.approx(12.34)
+
+
+def test_online_agreement_prefers_the_decisions_topic(tmp_path: Path,
+                                                      capsys: pytest.CaptureFixture) -> None:
+    bag = write_scenario_bag(tmp_path / 'both', FAULTY, online=True, flip_online_at=1234,
+                             decisions=True)
+    out = tmp_path / 'eval.json'
+    assert run_cli('evaluate', bag, '--json', out) == 0
+    agree = json.loads(out.read_text())['bags'][0]['online_agreement']
+    assert agree == {'compared': 6000, 'fraction': 1.0, 'first_disagreement_time': None,
+                     'messages': 6000, 'fed_samples': 6000, 'topic': 'detector/decisions'}
+    assert '100.00 % of 6000 (detector/decisions)' in capsys.readouterr().out
 
 
 def test_position_and_command_only_at_0_1_s(tmp_path: Path) -> None:
