@@ -1,4 +1,10 @@
-"""A live run recorded by the recorder, then evaluated offline: the same decisions."""
+"""
+A live run recorded by the recorder, then evaluated offline: the same decisions.
+
+The recorded decisions are those of ``detector/decisions`` (keep-all): every one of
+the n fed samples. The latched depth-1 ``detector/fault`` is recorded too, but a
+recorder lagging under load may have some of its decisions replaced by the next.
+"""
 from __future__ import annotations
 
 from hydrofdi_ros.offline import evaluate_bag
@@ -17,6 +23,8 @@ def test_recorded_live_run_evaluates_to_the_live_decisions(start_node, probe, tm
     detector = start_node('detector', *sim)
     fault_model = start_node('fault_model', *sim)
     assert spin_until(probe, lambda: probe.count_subscribers('detector/fault') >= 1
+                      and probe.count_subscribers('detector/decisions') >= 1
+                      and probe.count_publishers('detector/decisions') >= 1
                       and probe.count_subscribers('actuator/position') >= 2
                       and probe.count_subscribers('actuator/command') >= 3, 30)
     plant = start_node('plant_simulator', *sim, '-p', 'time_scale:=20.0',
@@ -31,7 +39,8 @@ def test_recorded_live_run_evaluates_to_the_live_decisions(start_node, probe, tm
     result = evaluate_bag(bag, ToolParameters())
     n = int(round(DURATION / 0.1))
     assert len(result.flight.t) == n
-    assert result.online is not None and result.online.compared == n, result.online
+    assert result.online is not None and result.online.topic == 'detector/decisions'
+    assert result.online.messages == n and result.online.compared == n, result.online
     assert result.online.fraction == 1.0, result.online
     assert result.score.detected, result.score
     assert 0.0 < result.score.detection_time <= 10.0

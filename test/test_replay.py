@@ -1,4 +1,10 @@
-"""A recorded flight replayed by bag_player into the live Fault Model and detector."""
+"""
+A recorded flight replayed by bag_player into the live Fault Model and detector.
+
+The live decisions are taken from ``detector/decisions`` (every one, keep-all); the
+recorded ones from the bag's ``detector/decisions``, or its ``detector/fault`` in a
+bag recorded before that topic (as the example bags in bags/ are).
+"""
 from __future__ import annotations
 
 from pathlib import Path
@@ -18,13 +24,13 @@ def test_replayed_bag_gives_the_recorded_decisions(start_node, probe):
     recorded = read_flight(BAG)
     assert recorded.online_fault is not None and recorded.online_fault.any()
     flags: list[bool] = []
-    probe.create_subscription(Bool, '/replay/detector/fault',
+    probe.create_subscription(Bool, '/replay/detector/decisions',
                               lambda m: flags.append(m.data), SIGNAL_QOS)
     ns = ('-r', '__ns:=/replay', '-p', 'use_sim_time:=true')
     detector = start_node('detector', *ns)
     fault_model = start_node('fault_model', *ns)
     # The whole chain must be matched first: the Fault Model's output too.
-    assert spin_until(probe, lambda: probe.count_publishers('/replay/detector/fault') >= 1
+    assert spin_until(probe, lambda: probe.count_publishers('/replay/detector/decisions') >= 1
                       and probe.count_subscribers('/replay/actuator/command') >= 2
                       and probe.count_publishers('/replay/fault_model/position') >= 1
                       and probe.count_subscribers('/replay/fault_model/position') >= 1, 30)
