@@ -4,7 +4,8 @@ Recorder: the contract topics, as received (raw CDR), to a rosbag2/MCAP director
     ros2 run hydrofdi_ros recorder --ros-args -r __ns:=/left_aileron -p output:=runs/flight1
 
 Parameters: ``topics`` (default: every INTERFACE.md topic of the node's
-namespace, plus ``/diagnostics`` and ``/clock``), ``output`` (bag directory,
+namespace and the extension ``detector/decisions``, plus ``/diagnostics`` and
+``/clock``), ``output`` (bag directory,
 must not exist; default ``rosbag2_<date>-<time>``), ``split_duration`` (s of log
 time per MCAP file), ``flush_period`` (s, steady clock), ``wait_timeout`` (s).
 
