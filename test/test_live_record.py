@@ -1,11 +1,15 @@
 """
 A live run recorded by the recorder, then evaluated offline: the same decisions.
 
-The recorded decisions are those of ``detector/decisions`` (keep-all): every one of
-the n fed samples. The latched depth-1 ``detector/fault`` is recorded too, but a
-recorder lagging under load may have some of its decisions replaced by the next.
+The recorded decisions are those of ``detector/decisions`` (keep-all): every decision
+the detector made, one per fed sample. The latched depth-1 ``detector/fault`` is
+recorded too, but a recorder lagging under load may have some of its decisions
+replaced by the next. The detector's exit counters tell a decision missing from the
+bag apart from a sample the detector never had (its inputs matched the plant late).
 """
 from __future__ import annotations
+
+import re
 
 from hydrofdi_ros.offline import evaluate_bag
 from hydrofdi_ros.params_file import ToolParameters
@@ -40,7 +44,15 @@ def test_recorded_live_run_evaluates_to_the_live_decisions(start_node, probe, tm
     n = int(round(DURATION / 0.1))
     assert len(result.flight.t) == n
     assert result.online is not None and result.online.topic == 'detector/decisions'
-    assert result.online.messages == n and result.online.compared == n, result.online
+    # Every decision the detector made is in the bag ...
+    counters = re.search(r'samples (\d+); .*unpaired (\d+)', detector.output())
+    assert counters, detector.output()
+    fed, unpaired = map(int, counters.groups())
+    assert result.online.messages == fed, (result.online, counters[0])
+    # ... and it made one per sample: it had every input sample (a start-up race in which
+    # its inputs matched the plant late shows here as unpaired samples).
+    assert fed == n and unpaired == 0, counters[0]
+    assert result.online.compared == n, result.online
     assert result.online.fraction == 1.0, result.online
     assert result.score.detected, result.score
     assert 0.0 < result.score.detection_time <= 10.0
