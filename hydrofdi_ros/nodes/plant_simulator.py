@@ -48,8 +48,12 @@ NODE_DEFAULTS = {'actuator_id': DEFAULT_ACTUATOR_ID, 'time_scale': 1.0, 'publish
 
 #: Samples published per timer tick when running as fast as possible.
 BATCH = 50
-#: Settling time once the pipeline is seen, for the links between its nodes to match.
-SETTLE_S = 0.5
+#: Settling time once the pipeline is seen, for the links between its nodes to match. The
+#: plant's publishers seeing their subscribers does not mean the subscribers have matched
+#: the plant's publishers yet (DDS matches each side on its own discovery data, and a
+#: volatile subscriber loses what was sent before); with 0.5 s, under load on two cores,
+#: the detector missed up to the first 98 samples in 3 of 38 live-record runs.
+SETTLE_S = 2.0
 ACK_TIMEOUT = Duration(seconds=10)
 
 
