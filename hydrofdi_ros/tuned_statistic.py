@@ -15,10 +15,14 @@ Signature model: linearising eq. (17) in the load, a force F adds
 -|v| F / (2 S ΔP_ext) to the rod speed, and the actuator loop filters the
 speed error with its gain K: dδ/dt = -K δ + g. Load regressors (what a
 disconnection removes) are the loop-filtered responses s_j to g_j for
-F = F_0 (|v|), the hinge stiffness (x|v|) and the eq. (6) form (|x| v);
-nuisance regressors (present whether connected or not) cover what the Fault
+F = F_0 (|v|), the hinge stiffness (x|v|) and the eq. (6) form (|x| v), and a
+constant (a sensor or valve null bias, or the leakage droop under F_0): over a
+flight without rest it is one with F_0's one-signed signature, so it goes with
+the load, whose prediction a disconnection takes away; as a nuisance, the split
+mispredicted the slow motion after large manoeuvres (docs/detector.md).
+Nuisance regressors (present whether connected or not) cover what the Fault
 Model gets wrong: flow gain and Coulomb friction (v), viscous friction (v|v|),
-servo-valve lag and compressibility (dv/dt), and the noise mean (a constant).
+servo-valve lag and compressibility (dv/dt).
 In the energy domain each becomes ψ_j = -2 e_M s_j.
 
 Reference: weighted least squares over the data older than
@@ -52,20 +56,24 @@ from .seen_region import SeenRegion, block_range
 from .statistic import StatisticOutput
 from .window import SlidingSum
 
-N_LOAD = 3
-#: Regressors: three load terms, three nuisance terms and a constant offset.
+#: Regressors: three load terms and a constant (columns 0-3), three nuisance terms (4-6).
+N_LOAD = 4
 N_REG = 7
+BIAS = 3
+FLOW = 4
+#: The loop-filtered regressors (all but the constant) and their features (see _regressors).
+FILTERED = ((slice(0, BIAS), slice(0, BIAS)), (slice(BIAS + 1, N_REG), slice(BIAS, N_REG - 1)))
 #: Regressor scales: forces in N, stiffness terms at 10 mm, viscous term at 50 mm/s.
 POSITION_REF = 0.01
 VELOCITY_REF = 0.05
 LAG_REF = 1e-3
 BLOCK = 1.0
-#: Prior standard deviations of the regression coefficients: loads of the
-#: envelope (F_0 20 kN, stiffness terms 40 kN at 10 mm) and the actuator's
-#: tolerances (flow gain 5 %, viscous friction 1 kN at 50 mm/s, lag 5 ms,
-#: offset 100 µm). They keep a reference made of few manoeuvres from
-#: extrapolating to implausible loads, and separate load from model error.
-PRIOR_STD = np.array([2e4, 4e4, 4e4, 0.05, 1e3, 5.0, 1e-4])
+#: Prior standard deviations of the regression coefficients: loads of the envelope (F_0
+#: 20 kN, stiffness terms 40 kN at 10 mm), a bias of 100 µm and the actuator's tolerances
+#: (flow gain 5 %, viscous friction 1 kN at 50 mm/s, lag 5 ms). They keep a reference made
+#: of few manoeuvres from extrapolating to implausible loads, and separate load from model
+#: error.
+PRIOR_STD = np.array([2e4, 4e4, 4e4, 1e-4, 0.05, 1e3, 5.0])
 #: Largest per-sample separation of the hypotheses, in noise standard deviations,
 #: and the Huber bound of the innovation beyond it: one sample moves the CUSUM
 #: by at most A_MAX·(A_MAX/2 + HUBER).
@@ -136,7 +144,7 @@ class TunedStatistic:
         self.forget = np.exp(-BLOCK / config.reference_memory)
         self.seen_blocks = int(np.ceil(SEEN_MEMORIES * config.reference_memory / BLOCK))
         scale = 1.0 / (2.0 * a.piston_area * a.supply_pressure)
-        #: Forcing of each regressor per feature [|v|, x|v|, |x|v, v, |v|v, Δv] (module doc).
+        #: Forcing of the filtered regressors per feature [|v|, x|v|, |x|v, v, |v|v, Δv].
         self.forcing_scale = np.array([-scale, -scale / POSITION_REF, -scale / POSITION_REF, 1.0,
                                        -scale / VELOCITY_REF, LAG_REF / sample_period])
         self._energy = SlidingSum(max(1, int(round(config.window / sample_period))))
@@ -147,7 +155,7 @@ class TunedStatistic:
         zero = np.zeros(shape)[()]
         self._prev: tuple | None = None
         self._phi = np.zeros(shape + (N_REG,))
-        self._phi[..., -1] = 1.0
+        self._phi[..., BIAS] = 1.0
         self._features = np.zeros(shape + (N_REG - 1,))
         self._v_prev = zero
         self._after_gap = False
@@ -174,7 +182,7 @@ class TunedStatistic:
         self._drift = zero
 
     def _regressors(self, u: np.ndarray, x_m: np.ndarray) -> np.ndarray:
-        """Loop-filtered signature regressors [s_j, 1] at this sample (position domain)."""
+        """Signature regressors at this sample (position domain): filtered s_j, the constant."""
         if self._prev is not None:
             u0, xm0 = self._prev
             ts = self.ts
@@ -199,9 +207,10 @@ class TunedStatistic:
                 self._after_gap = False
             self._v_prev = v
             self._motion = (xbar, v)
-            s = self._phi[..., :N_REG - 1]
-            s *= decay[..., None]
-            s += gain[..., None] * self.forcing_scale * f
+            for columns, features in FILTERED:
+                s = self._phi[..., columns]
+                s *= decay[..., None]
+                s += gain[..., None] * self.forcing_scale[features] * f[..., features]
         else:
             self._motion = (x_m, 0.0 * x_m)
         self._prev = (u, x_m)
@@ -278,7 +287,7 @@ class TunedStatistic:
         var_eff = np.where(dof > 0, np.maximum(rss / np.maximum(dof, 1.0), MIN_VARIANCE),
                            np.inf)
         # ... and at least the residual variance over the samples the test uses: at 0.01 s
-        # the samples near rest, fitted by the offset alone, would dilute the model error.
+        # the samples near rest, fitted by the constant alone, would dilute the model error.
         rss_used = _residual_sum_of_squares(beta, used_a, used_b, used_yy)
         var_eff = np.maximum(var_eff, np.where(used_n > N_REG,
                                                rss_used / np.maximum(used_n - N_REG, 1.0), 0.0))
@@ -289,8 +298,8 @@ class TunedStatistic:
         chi2 = np.einsum('...i,...ij,...j->...', theta, info, theta) / var_eff
         # Used once significant, made of at least ``reference_min`` seconds of data, and of
         # motion both ways (F_0's regressor |v| and the flow gain's v coincide one way).
-        offset_flow = ref_a[..., 0, 3] ** 2 / np.maximum(ref_a[..., 0, 0] * ref_a[..., 3, 3],
-                                                         1e-300)
+        offset_flow = ref_a[..., 0, FLOW] ** 2 / np.maximum(
+            ref_a[..., 0, 0] * ref_a[..., FLOW, FLOW], 1e-300)
         self._usable = ((chi2 > self.significance) & (dof > 0)
                         & (ref_n * self.ts >= self.reference_min)
                         & (offset_flow < MAX_OFFSET_FLOW_CORRELATION ** 2))[()]
