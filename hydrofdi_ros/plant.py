@@ -47,6 +47,8 @@ PLANT_PARAMETER_SPECS: dict[str, ParameterSpec] = {
     'surface_mass': ParameterSpec(1e-3, 1e5, 'equivalent surface mass at the rod, kg'),
     'leakage': ParameterSpec(0.0, 1e-9, 'cross-port leakage C_l, m^3/(s Pa)'),
     'seal_friction': ParameterSpec(0.0, 1e5, 'Coulomb friction of the rod seals, N'),
+    'sensor_bias': ParameterSpec(-1e-3, 1e-3, 'constant bias of the monitored position sensor'
+                                 ' (the loop does not see it), m'),
 }
 #: Ranges of the parameters that vary between flights (a value, or an array over the batch);
 #: a :class:`~hydrofdi_ros.scenario.Scenario` carries them.
@@ -69,7 +71,8 @@ class PlantParameters:
     The rod + piston mass, leakage and frictions are not public: chosen. The rod
     seals always rub (``seal_friction``, Coulomb, N): without any friction the
     hydraulic mode in the position loop is unstable at rest (+4 ± 463j 1/s),
-    and 50 N makes it decay.
+    and 50 N makes it decay. ``sensor_bias`` is added to the measured position
+    only (a monitoring sensor apart from the loop's, or its calibration error).
     Fields that vary between flights accept arrays over the batch. Values out of
     :data:`PLANT_PARAMETER_SPECS` or :data:`PER_FLIGHT_PARAMETER_SPECS` raise
     :class:`~hydrofdi_ros.parameters.ParameterError` naming the field.
@@ -82,6 +85,7 @@ class PlantParameters:
     surface_mass: float = 800.0
     leakage: float = 1e-14
     seal_friction: float = 50.0
+    sensor_bias: float = 0.0
     flow_gain_factor: float | np.ndarray = 1.0
     damping_factor: float | np.ndarray = 1.0
     viscous_friction: float | np.ndarray = 0.0

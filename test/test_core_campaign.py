@@ -325,3 +325,20 @@ def test_tuned_first_step_beyond_the_seen_region_stays_silent(plant, condition):
     faulty, nominal = result.scores['tuned']
     assert not faulty.false_alarm and not nominal.false_alarm
     assert faulty.detection_time is not None and faulty.detection_time >= 0.0
+
+
+@pytest.mark.parametrize('bias', [30e-6, -30e-6])
+def test_tuned_sensor_bias_stays_silent(bias):
+    """
+    Check that a 30 µm bias of the monitored sensor raises no false alarm.
+
+    Random set seed 7, conditions 6, 55 and 286 (mixed manoeuvres at 0.01 s, no
+    rest): over motion the bias is one with F_0's signature. Without the constant
+    regressor the three false-alarmed with either sign of the bias; it counts as
+    load, so a bias can only make a flight look connected.
+    """
+    flights = random_scenarios(300, seed=7)
+    nominal = [flights[i].with_fault(-1.0) for i in (6, 55, 286)]
+    result = run_campaign(nominal, ActuatorParameters(), presets=('tuned',),
+                          plant=replace(PlantParameters(), sensor_bias=bias))
+    assert not any(s.false_alarm for s in result.scores['tuned'])
