@@ -81,7 +81,7 @@ A_MAX = 2.0
 HUBER = 2.0
 #: The load prediction is used only beyond this many of its own standard
 #: deviations, so a reference never extrapolates to motions it has not seen.
-PREDICTION_SIGMAS = 1.0
+PREDICTION_SIGMAS = 0.5
 #: Largest correlation of the load offset's regressor (F_0: |v|) with the flow gain's (v) in
 #: a usable reference. Moving one way only they coincide, and a fit of one big step splits
 #: its model error between F_0 and the flow gain, mispredicting the first big step back
