@@ -144,7 +144,8 @@ DEFAULT_THRESHOLDS: dict[str, dict[float, float]] = {
 #: signature model misfits gives ten times the spurious evidence per second at 0.01 s as at
 #: 0.1 s: on plants the detector was not tuned to, it false-alarmed at 0.01 s without the
 #: exclusion (5 of 1800 runs) and never at 0.1 s (0 of 1944 grid runs on the same plants).
-DEFAULT_TRACKING_THRESHOLDS: dict[float, float] = {0.1: 0.0, 0.01: 1e-4}
+#: 0.1 mm until the constant regressor counted as load; 0.05 mm since (docs/detector.md).
+DEFAULT_TRACKING_THRESHOLDS: dict[float, float] = {0.1: 0.0, 0.01: 5e-5}
 
 
 def nearest_period(table: Mapping[float, float], sample_period: float) -> float:

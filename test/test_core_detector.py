@@ -380,7 +380,7 @@ def test_run_detector_refuses_inputs_of_different_lengths(flights):
         run_detector(make_detector(A, 'tuned'), f.t, f.position[0][:-1], f.command[0], xm[0])
 
 
-@pytest.mark.parametrize('ts, built_in', [(0.1, 0.0), (0.01, 1e-4), (0.02, 1e-4)])
+@pytest.mark.parametrize('ts, built_in', [(0.1, 0.0), (0.01, 5e-5), (0.02, 5e-5)])
 def test_tracking_threshold_built_in_per_sample_period(ts, built_in):
     for given, expected in ((-1.0, built_in), (3e-4, 3e-4), (0.0, 0.0)):
         det = make_detector(A, 'tuned', sample_period=ts, tracking_threshold=given)
