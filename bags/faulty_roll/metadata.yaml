@@ -7,11 +7,11 @@ rosbag2_bagfile_information:
   files:
   - duration:
       nanoseconds: 59800000000
-    message_count: 4215
+    message_count: 4816
     path: faulty_roll_0.mcap
     starting_time:
       nanoseconds_since_epoch: 100000000
-  message_count: 4215
+  message_count: 4816
   relative_file_paths:
   - faulty_roll_0.mcap
   ros_distro: rosbags
@@ -157,6 +157,29 @@ rosbag2_bagfile_information:
       type: std_msgs/msg/Bool
       type_description_hash: 
         RIHS01_feb91e995ff9ebd09c0cb3d2aed18b11077585839fb5db80193b62d74528f6c9
+  - message_count: 600
+    topic_metadata:
+      name: /detector/decisions
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 0
+          sec: 0
+        depth: 10
+        durability: volatile
+        history: keep_all
+        lifespan:
+          nsec: 0
+          sec: 0
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 0
+          sec: 0
+        reliability: reliable
+      serialization_format: cdr
+      type: std_msgs/msg/Bool
+      type_description_hash: 
+        RIHS01_feb91e995ff9ebd09c0cb3d2aed18b11077585839fb5db80193b62d74528f6c9
   - message_count: 2
     topic_metadata:
       name: /plant/disconnected
@@ -180,7 +203,7 @@ rosbag2_bagfile_information:
       type: std_msgs/msg/Bool
       type_description_hash: 
         RIHS01_feb91e995ff9ebd09c0cb3d2aed18b11077585839fb5db80193b62d74528f6c9
-  - message_count: 13
+  - message_count: 14
     topic_metadata:
       name: /diagnostics
       offered_qos_profiles:
