@@ -25,7 +25,7 @@ from .bag_storage import BagError, RawBag, RawTopic, open_bag
 from .cdr import BOOL, JOINT_STATE, decode_bools, decode_joint_states
 
 __all__ = ['BagError', 'FlightRecord', 'read_flight', 'bag_namespaces', 'split_topic',
-           'normalise_namespace', 'CONTRACT_TOPICS']
+           'normalise_namespace', 'CONTRACT_TOPICS', 'DECISIONS']
 
 POSITION = 'actuator/position'
 COMMAND = 'actuator/command'

@@ -29,7 +29,7 @@ from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
 
-from .bag_reader import BagError, FlightRecord, read_flight
+from .bag_reader import DECISIONS, BagError, FlightRecord, read_flight
 from .calibration import Flight, calibrate_threshold
 from .detector import PRESETS, run_detector
 from .evaluation import RunScore, first_alarm, summarise
@@ -133,19 +133,24 @@ def online_agreement(flight: FlightRecord, fault: np.ndarray) -> OnlineAgreement
     Compare the recorded online decisions with ``fault``.
 
     Those of ``flight.online_topic`` (``detector/decisions``, else ``detector/fault``):
-    one message per fed sample, in log order.
+    one message per fed sample, in log order. ``detector/decisions`` is keep-all but
+    volatile: a recorder that subscribed late lost only the first ones, so fewer
+    messages than fed samples are matched to the last fed samples.
     """
     if flight.online_fault is None:
         return None
     fed = (np.arange(len(flight.t)) if flight.fault_model_position is None
            else np.flatnonzero(np.isfinite(flight.fault_model_position)))
     n = min(len(fed), len(flight.online_fault))
+    fed_count = len(fed)
+    if flight.online_topic == DECISIONS:
+        fed = fed[len(fed) - n:]
     same = flight.online_fault[:n] == fault[fed[:n]]
     differ = np.flatnonzero(~same)
     return OnlineAgreement(
         compared=n, fraction=float(same.mean()) if n else math.nan,
         first_disagreement_time=float(flight.t[fed[differ[0]]]) if differ.size else None,
-        messages=len(flight.online_fault), fed_samples=len(fed), topic=flight.online_topic)
+        messages=len(flight.online_fault), fed_samples=fed_count, topic=flight.online_topic)
 
 
 @dataclass

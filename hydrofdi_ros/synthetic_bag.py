@@ -79,7 +79,8 @@ class BagSignals:
     """The online detector's flag per sample on ``detector/fault`` (None: no such topic)."""
     decisions: np.ndarray | None = None
     """The online detector's flag per sample on ``detector/decisions``, this project's
-    extension of INTERFACE.md v1 (None: no such topic, as in a bag of another tool)."""
+    extension of INTERFACE.md v1 (None: no such topic, as in a bag of another tool); when
+    shorter than the samples, those of the last samples (a recorder subscribed late)."""
 
 
 def write_bag(path: Path | str, signals: BagSignals, actuator: str = 'left_aileron',
@@ -100,6 +101,7 @@ def write_bag(path: Path | str, signals: BagSignals, actuator: str = 'left_ailer
             truth = conn('plant/disconnected', BOOL, s.disconnected)
             fault = conn('detector/fault', BOOL, s.online_fault)
             decisions = conn('detector/decisions', BOOL, s.decisions)
+            missed = 0 if s.decisions is None else len(stamps) - len(s.decisions)
             for k, stamp in enumerate(stamps):
                 writer.write(command, stamp, joint_state(stamp, actuator, s.command[k]))
                 writer.write(position, stamp, joint_state(stamp, actuator, s.position[k]))
@@ -110,8 +112,8 @@ def write_bag(path: Path | str, signals: BagSignals, actuator: str = 'left_ailer
                     writer.write(truth, stamp, boolean(bool(s.disconnected[k])))
                 if fault is not None:
                     writer.write(fault, stamp, boolean(bool(s.online_fault[k])))
-                if decisions is not None:
-                    writer.write(decisions, stamp, boolean(bool(s.decisions[k])))
+                if decisions is not None and k >= missed:
+                    writer.write(decisions, stamp, boolean(bool(s.decisions[k - missed])))
     return path
 
 

@@ -29,10 +29,11 @@ Reference: weighted least squares over the data older than
 ``reference_delay`` (blocks of 1 s, exponential memory ``reference_memory``)
 gives the load parameters θ̂ and the nuisance η̂. The load reference is used
 only when it is significant, χ² = θ̂ᵀ Cov(θ̂)⁻¹ θ̂ > ``load_significance``
-(a flight without load never drifts towards an alarm), and made of at least
+(a flight without load or bias never drifts towards an alarm; a bias alone makes
+it significant, but it stays after a disconnection), and made of at least
 ``reference_min`` seconds of data (a fit of one or two manoeuvres can be
 significant yet extrapolate wrongly to the next), made of motion both ways
-(see MAX_OFFSET_FLOW_CORRELATION), and is shrunk by (1 - 3/χ²). A moving
+(see MAX_OFFSET_FLOW_CORRELATION), and is shrunk by (1 - 4/χ²). A moving
 sample is tested only where the reference has seen the rod move the same way
 (:mod:`.seen_region`).
 

@@ -334,11 +334,27 @@ def test_tuned_sensor_bias_stays_silent(bias):
 
     Random set seed 7, conditions 6, 55 and 286 (mixed manoeuvres at 0.01 s, no
     rest): over motion the bias is one with F_0's signature. Without the constant
-    regressor the three false-alarmed with either sign of the bias; it counts as
-    load, so a bias can only make a flight look connected.
+    regressor the three false-alarmed with either sign of the bias.
     """
     flights = random_scenarios(300, seed=7)
     nominal = [flights[i].with_fault(-1.0) for i in (6, 55, 286)]
     result = run_campaign(nominal, ActuatorParameters(), presets=('tuned',),
                           plant=replace(PlantParameters(), sensor_bias=bias))
     assert not any(s.false_alarm for s in result.scores['tuned'])
+
+
+def test_tuned_constant_counts_as_load():
+    """
+    Check paper-grid condition 268 at 0.01 s: silent nominal, detected faulty twin.
+
+    An 8 mm mixed eq. 6 flight without rest (F_0 -13 kN, q 15 kPa, σ 60 µm): its
+    fit puts part of F_0's signature into the constant. As a nuisance term the
+    constant then stayed through the slow phase after the large manoeuvres, where
+    F_0's signature falls with the speed, and the nominal flight false-alarmed
+    (at 0.05 mm near-rest exclusion); counted as load, it goes with F_0.
+    """
+    grid = paper_grid(sample_period=0.01)
+    faulty, nominal = run_campaign(with_twins([grid[268]]), ActuatorParameters(),
+                                   presets=('tuned',)).scores['tuned']
+    assert not nominal.false_alarm and not faulty.false_alarm
+    assert faulty.detection_time is not None and 0.0 <= faulty.detection_time <= REQUIREMENT

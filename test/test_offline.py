@@ -141,6 +141,19 @@ def test_online_agreement_prefers_the_decisions_topic(tmp_path: Path,
     assert '100.00 % of 6000 (detector/decisions)' in capsys.readouterr().out
 
 
+def test_decisions_of_a_late_recorder_are_matched_to_the_last_samples(tmp_path: Path) -> None:
+    """A recorder that subscribed late to detector/decisions lost its first ones only."""
+    x_m, out, f = offline_reference(FAULTY)
+    stamps = START_NS + np.round(f.t * 1e9).astype(np.int64)
+    bag = write_bag(tmp_path / 'late', BagSignals(stamps, f.command, f.position, fault_model=x_m,
+                                                  disconnected=f.disconnected,
+                                                  decisions=out['fault'][500:]))
+    agree = evaluate_bag(bag, ToolParameters()).online
+    assert agree.topic == 'detector/decisions'
+    assert (agree.compared, agree.messages, agree.fed_samples) == (5500, 5500, 6000)
+    assert agree.fraction == 1.0 and agree.first_disagreement_time is None
+
+
 def test_position_and_command_only_at_0_1_s(tmp_path: Path) -> None:
     bag = write_scenario_bag(tmp_path / 'bare', Scenario(sample_period=0.1, duration=30.0),
                              truth=False)

@@ -2,8 +2,8 @@
 A recorded flight replayed by bag_player into the live Fault Model and detector.
 
 The live decisions are taken from ``detector/decisions`` (every one, keep-all); the
-recorded ones from the bag's ``detector/decisions``, or its ``detector/fault`` in a
-bag recorded before that topic (as the example bags in bags/ are).
+recorded ones from the bag's ``detector/decisions`` (the example bags in bags/ have
+it), or its ``detector/fault`` in a bag recorded before that topic.
 """
 from __future__ import annotations
 
