@@ -74,7 +74,7 @@ class DetectorConfig:
     window: float = 2.0
     noise_std: float = 0.0
     noise_memory: float = 10.0
-    reference_delay: float = 4.0
+    reference_delay: float = 3.0
     reference_memory: float = 60.0
     load_significance: float = 15.0
     reference_min: float = 9.0
