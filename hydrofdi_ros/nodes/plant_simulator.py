@@ -40,7 +40,7 @@ NODE_PARAMETER_SPECS = {
                                 ' >1 faster, 0 as fast as the subscribers take it'),
     'publish_clock': ParameterSpec(0, 1, 'publish /clock with the sample times (simulated time)'),
     'wait_for_pipeline': ParameterSpec(0, 1, 'start only once a fault model and a detector'
-                                       ' are subscribed'),
+                                       ' are subscribed, and SETTLE_S (2 s) later'),
     'keep_alive': ParameterSpec(0, 1, 'stay up when the flight is over'),
 }
 NODE_DEFAULTS = {'actuator_id': DEFAULT_ACTUATOR_ID, 'time_scale': 1.0, 'publish_clock': False,
