@@ -141,11 +141,11 @@ def online_agreement(flight: FlightRecord, fault: np.ndarray) -> OnlineAgreement
         return None
     fed = (np.arange(len(flight.t)) if flight.fault_model_position is None
            else np.flatnonzero(np.isfinite(flight.fault_model_position)))
-    n = min(len(fed), len(flight.online_fault))
     fed_count = len(fed)
-    if flight.online_topic == DECISIONS:
-        fed = fed[len(fed) - n:]
-    same = flight.online_fault[:n] == fault[fed[:n]]
+    n = min(fed_count, len(flight.online_fault))
+    # The decisions topic lost only its first messages, if any; detector/fault any of them.
+    fed = fed[fed_count - n:] if flight.online_topic == DECISIONS else fed[:n]
+    same = flight.online_fault[:n] == fault[fed]
     differ = np.flatnonzero(~same)
     return OnlineAgreement(
         compared=n, fraction=float(same.mean()) if n else math.nan,

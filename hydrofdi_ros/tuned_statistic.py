@@ -57,24 +57,23 @@ from .seen_region import SeenRegion, block_range
 from .statistic import StatisticOutput
 from .window import SlidingSum
 
-#: Regressors: three load terms and a constant (columns 0-3), three nuisance terms (4-6).
+#: Regressors: the constant and three load terms (columns 0-3), three nuisance terms (4-6);
+#: all but the constant are loop-filtered (columns 1-6, see _regressors).
 N_LOAD = 4
 N_REG = 7
-BIAS = 3
+F0 = 1
 FLOW = 4
-#: The loop-filtered regressors (all but the constant) and their features (see _regressors).
-FILTERED = ((slice(0, BIAS), slice(0, BIAS)), (slice(BIAS + 1, N_REG), slice(BIAS, N_REG - 1)))
 #: Regressor scales: forces in N, stiffness terms at 10 mm, viscous term at 50 mm/s.
 POSITION_REF = 0.01
 VELOCITY_REF = 0.05
 LAG_REF = 1e-3
 BLOCK = 1.0
-#: Prior standard deviations of the regression coefficients: loads of the envelope (F_0
-#: 20 kN, stiffness terms 40 kN at 10 mm), a bias of 100 µm and the actuator's tolerances
+#: Prior standard deviations of the regression coefficients: a bias of 100 µm, loads of the
+#: envelope (F_0 20 kN, stiffness terms 40 kN at 10 mm) and the actuator's tolerances
 #: (flow gain 5 %, viscous friction 1 kN at 50 mm/s, lag 5 ms). They keep a reference made
 #: of few manoeuvres from extrapolating to implausible loads, and separate load from model
 #: error.
-PRIOR_STD = np.array([2e4, 4e4, 4e4, 1e-4, 0.05, 1e3, 5.0])
+PRIOR_STD = np.array([1e-4, 2e4, 4e4, 4e4, 0.05, 1e3, 5.0])
 #: Largest per-sample separation of the hypotheses, in noise standard deviations,
 #: and the Huber bound of the innovation beyond it: one sample moves the CUSUM
 #: by at most A_MAX·(A_MAX/2 + HUBER).
@@ -156,7 +155,7 @@ class TunedStatistic:
         zero = np.zeros(shape)[()]
         self._prev: tuple | None = None
         self._phi = np.zeros(shape + (N_REG,))
-        self._phi[..., BIAS] = 1.0
+        self._phi[..., 0] = 1.0
         self._features = np.zeros(shape + (N_REG - 1,))
         self._v_prev = zero
         self._after_gap = False
@@ -208,10 +207,9 @@ class TunedStatistic:
                 self._after_gap = False
             self._v_prev = v
             self._motion = (xbar, v)
-            for columns, features in FILTERED:
-                s = self._phi[..., columns]
-                s *= decay[..., None]
-                s += gain[..., None] * self.forcing_scale[features] * f[..., features]
+            s = self._phi[..., 1:]
+            s *= decay[..., None]
+            s += gain[..., None] * self.forcing_scale * f
         else:
             self._motion = (x_m, 0.0 * x_m)
         self._prev = (u, x_m)
@@ -299,8 +297,8 @@ class TunedStatistic:
         chi2 = np.einsum('...i,...ij,...j->...', theta, info, theta) / var_eff
         # Used once significant, made of at least ``reference_min`` seconds of data, and of
         # motion both ways (F_0's regressor |v| and the flow gain's v coincide one way).
-        offset_flow = ref_a[..., 0, FLOW] ** 2 / np.maximum(
-            ref_a[..., 0, 0] * ref_a[..., FLOW, FLOW], 1e-300)
+        offset_flow = ref_a[..., F0, FLOW] ** 2 / np.maximum(
+            ref_a[..., F0, F0] * ref_a[..., FLOW, FLOW], 1e-300)
         self._usable = ((chi2 > self.significance) & (dof > 0)
                         & (ref_n * self.ts >= self.reference_min)
                         & (offset_flow < MAX_OFFSET_FLOW_CORRELATION ** 2))[()]
