@@ -76,8 +76,10 @@ BLOCK = 1.0
 PRIOR_STD = np.array([1e-4, 2e4, 4e4, 4e4, 0.05, 1e3, 5.0])
 #: Largest per-sample separation of the hypotheses, in noise standard deviations,
 #: and the Huber bound of the innovation beyond it: one sample moves the CUSUM
-#: by at most A_MAX·(A_MAX/2 + HUBER).
-A_MAX = 2.0
+#: by at most A_MAX·(A_MAX/2 + HUBER) (10.5). It was 2: at 0.1 s the loop (15 1/s)
+#: answers a step within one or two samples, whose separation of 3-10 σ was cut to 2
+#: (paper grid at 0.1 s: SNR >= 10 within 10 s 28 -> 30 of 34, mean 4.94 -> 3.75 s).
+A_MAX = 3.0
 HUBER = 2.0
 #: The load prediction is used only beyond this many of its own standard
 #: deviations, so a reference never extrapolates to motions it has not seen.
@@ -90,13 +92,17 @@ PREDICTION_SIGMAS = 0.5
 #: direction seen least holds at least about a tenth of the motion energy.
 MAX_OFFSET_FLOW_CORRELATION = 0.8
 #: Evidence floor of the threshold: the raw alarm needs S above EVIDENCE_TIME seconds of
-#: the drift the reference predicts once disconnected (a²/2 per sample, an exponential mean
-#: over EVIDENCE_MEMORY seconds of the samples the test uses). Where that drift is large (a
-#: high-load, high-SNR flight), a burst of model error the size of h would otherwise alarm;
-#: there detection takes about a second of evidence. Counted over the samples the test uses
-#: (not over rest), the floor holds through a slow phase after large manoeuvres.
+#: the drift the reference predicts once disconnected (a²/2 per sample with a at most
+#: FLOOR_SEPARATION, an exponential mean over EVIDENCE_MEMORY seconds of the samples the
+#: test uses). Where that drift is large (a high-load, high-SNR flight), a burst of model
+#: error the size of h would otherwise alarm; there detection takes about a second of
+#: evidence. Counted over the samples the test uses (not over rest), the floor holds
+#: through a slow phase after large manoeuvres. FLOOR_SEPARATION is the separation cap the
+#: floor was set with (A_MAX was 2): with the floor's drift at A_MAX = 3 the high-load
+#: flights of random seed 7 waited for more evidence (SNR >= 10 within 10 s 19 -> 18 of 19).
 EVIDENCE_TIME = 1.0
 EVIDENCE_MEMORY = 10.0
+FLOOR_SEPARATION = 2.0
 #: The seen region (:mod:`.seen_region`) forgets with the reference: a block counts for
 #: SEEN_MEMORIES reference memories (its weight in the fit is then below e^-3, 5 %), so that
 #: hours of flight do not make the whole stroke "seen" for a reference of the last minutes.
@@ -357,10 +363,11 @@ class TunedStatistic:
         nu = np.minimum(np.maximum(np.sign(sep) * centred / sd, -bound), bound)
         llr = a * nu * tracking
         self._cusum = np.maximum(0.0, self._cusum + llr) * self._usable
-        # The drift a disconnection would give (a²/2 a sample), per second of the samples the
-        # test uses, for the floor.
+        # The drift a disconnection would give (a²/2 a sample, a capped at FLOOR_SEPARATION),
+        # per second of the samples the test uses, for the floor.
         used = tracking & self._usable
-        self._drift = self._drift + (self.drift_alpha * used) * (0.5 * a * a / self.ts
+        a_floor = np.minimum(a, FLOOR_SEPARATION)
+        self._drift = self._drift + (self.drift_alpha * used) * (0.5 * a_floor * a_floor / self.ts
                                                                  - self._drift)
         threshold = np.maximum(self.threshold, EVIDENCE_TIME * self._drift)
         return StatisticOutput(de, self._cusum, self._cusum > threshold,

@@ -7,11 +7,11 @@ rosbag2_bagfile_information:
   files:
   - duration:
       nanoseconds: 59800000000
-    message_count: 4817
+    message_count: 4814
     path: faulty_roll_0.mcap
     starting_time:
       nanoseconds_since_epoch: 100000000
-  message_count: 4817
+  message_count: 4814
   relative_file_paths:
   - faulty_roll_0.mcap
   ros_distro: rosbags
@@ -203,7 +203,7 @@ rosbag2_bagfile_information:
       type: std_msgs/msg/Bool
       type_description_hash: 
         RIHS01_feb91e995ff9ebd09c0cb3d2aed18b11077585839fb5db80193b62d74528f6c9
-  - message_count: 15
+  - message_count: 12
     topic_metadata:
       name: /diagnostics
       offered_qos_profiles:
