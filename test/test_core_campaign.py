@@ -358,3 +358,22 @@ def test_tuned_constant_counts_as_load():
                                    presets=('tuned',)).scores['tuned']
     assert not nominal.false_alarm and not faulty.false_alarm
     assert faulty.detection_time is not None and 0.0 <= faulty.detection_time <= REQUIREMENT
+
+
+@pytest.mark.parametrize('condition', [168, 303])
+def test_tuned_steps_at_0p1s_keep_their_evidence(condition):
+    """
+    Check paper-grid conditions 168 and 303 at 0.1 s: detected within 2 s, silent twins.
+
+    8 mm steps under F_0 = ∓13 kN (eq. 6 load at 11 kPa, hinge load at 15 kPa),
+    σ 20 µm. At 0.1 s the loop answers each step within one or two samples,
+    whose separation of the hypotheses is several noise standard deviations:
+    capped at 2 (A_MAX before) they were detected 13.8 s and 12.1 s after the
+    fault, with the cap of 3 after 1.0 s and 1.3 s (the known-signature bound:
+    0.7 s and 1.0 s).
+    """
+    grid = paper_grid(sample_period=0.1)
+    faulty, nominal = run_campaign(with_twins([grid[condition]]), ActuatorParameters(),
+                                   presets=('tuned',)).scores['tuned']
+    assert not nominal.false_alarm and not faulty.false_alarm
+    assert faulty.detection_time is not None and 0.0 <= faulty.detection_time <= 2.0
