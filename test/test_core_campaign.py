@@ -302,6 +302,14 @@ def test_tuned_high_load_grid_flights_at_100_hz_stay_silent_and_still_detect():
     assert all(t <= REQUIREMENT for t in detected[:2]), detected
 
 
+def _tuned_grid_twins(sample_period: float, condition: int,
+                      plant: PlantParameters | None = None) -> list[RunScore]:
+    """Return the tuned preset's scores of one paper-grid condition: faulty, then nominal."""
+    grid = paper_grid(sample_period=sample_period)
+    return run_campaign(with_twins([grid[condition]]), ActuatorParameters(), presets=('tuned',),
+                        plant=plant).scores['tuned']
+
+
 @pytest.mark.parametrize('plant, condition', [
     ({'bulk_modulus': 0.6e9, 'seal_friction': 300.0}, 169),
     ({'leakage': 1e-13}, 267),
@@ -319,10 +327,7 @@ def test_tuned_first_step_beyond_the_seen_region_stays_silent(plant, condition):
     still detected, on a step inside the seen region (17.3 s and 4.2 s after the
     fault).
     """
-    grid = paper_grid(sample_period=0.01)
-    result = run_campaign(with_twins([grid[condition]]), ActuatorParameters(),
-                          presets=('tuned',), plant=replace(PlantParameters(), **plant))
-    faulty, nominal = result.scores['tuned']
+    faulty, nominal = _tuned_grid_twins(0.01, condition, replace(PlantParameters(), **plant))
     assert not faulty.false_alarm and not nominal.false_alarm
     assert faulty.detection_time is not None and faulty.detection_time >= 0.0
 
@@ -353,9 +358,7 @@ def test_tuned_constant_counts_as_load():
     F_0's signature falls with the speed, and the nominal flight false-alarmed
     (at 0.05 mm near-rest exclusion); counted as load, it goes with F_0.
     """
-    grid = paper_grid(sample_period=0.01)
-    faulty, nominal = run_campaign(with_twins([grid[268]]), ActuatorParameters(),
-                                   presets=('tuned',)).scores['tuned']
+    faulty, nominal = _tuned_grid_twins(0.01, 268)
     assert not nominal.false_alarm and not faulty.false_alarm
     assert faulty.detection_time is not None and 0.0 <= faulty.detection_time <= REQUIREMENT
 
@@ -372,8 +375,6 @@ def test_tuned_steps_at_0p1s_keep_their_evidence(condition):
     fault, with the cap of 3 after 1.0 s and 1.3 s (the known-signature bound:
     0.7 s and 1.0 s).
     """
-    grid = paper_grid(sample_period=0.1)
-    faulty, nominal = run_campaign(with_twins([grid[condition]]), ActuatorParameters(),
-                                   presets=('tuned',)).scores['tuned']
+    faulty, nominal = _tuned_grid_twins(0.1, condition)
     assert not nominal.false_alarm and not faulty.false_alarm
     assert faulty.detection_time is not None and 0.0 <= faulty.detection_time <= 2.0
