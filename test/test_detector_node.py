@@ -150,6 +150,9 @@ def test_bad_input_is_counted_reported_and_harmless(start_node, probe, nominal_f
     status = wait_status(probe, feeder, lambda s: counters(s)['bad messages'] == '5')
     assert status.level == DiagnosticStatus.WARN
     assert status.name == f'hydrofdi_ros: {ACTUATOR_ID}' and status.hardware_id == ACTUATOR_ID
+    # Its inputs' links, as the plant simulator's wait_for_pipeline reads them.
+    assert counters(status)['node'] == '/detector'
+    assert all(counters(status)[f'publishers matched: /{topic}'] == '1' for topic in INPUTS)
 
     # A duplicate and an out-of-order stamp.
     feeder.send(0, joint_state(flight['stamp'][39], ACTUATOR_ID, flight['x'][39]))

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import re
 
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from hydrofdi_ros.nodes.common import SIGNAL_QOS
@@ -48,3 +49,23 @@ def test_disconnection_is_detected_within_10_s_and_latched(start_node, probe):
     assert changes and changes[0][0] == 'up', log
     assert fault_time <= changes[0][1] <= fault_time + 10.0, changes
     assert len(changes) == 1, f'the flag stays up: {changes}'
+
+
+def test_plant_waits_for_the_pipeline_and_says_for_what(start_node, probe):
+    positions: list[JointState] = []
+    probe.create_subscription(JointState, 'actuator/position', positions.append, SIGNAL_QOS)
+    plant = start_node('plant_simulator', '-p', 'time_scale:=0.0', '-p', 'duration:=5.0',
+                       '-p', 'wait_for_pipeline:=true')
+    spin_until(probe, lambda: False, 4.0)
+    assert not positions, 'no sample before a fault model and a detector are up'
+    start_node('fault_model')
+    detector = start_node('detector')
+    assert plant.wait(60) == 0, plant.output()
+    log = plant.output()
+    waiting = next(line for line in log.splitlines() if 'waiting for the pipeline:' in line)
+    assert 'a fault model and a detector' in waiting, log
+    assert 'pipeline matched: the flight starts' in log, log
+    # This probe does not report its matching: it had the grace, and every sample.
+    assert spin_until(probe, lambda: len(positions) == 50, 10), len(positions)
+    assert detector.stop() == 0
+    assert 'samples 50; bad 0' in detector.output(), detector.output()

@@ -7,7 +7,8 @@ to :class:`hydrofdi_ros.detector.StreamingDetector` in stamp order; each fed
 sample gives ``detector/energy_difference``, ``detector/residual``,
 ``detector/fault`` and ``detector/decisions``. ``/diagnostics`` carries one
 status for this actuator at about 1 Hz and whenever its level or message
-changes.
+changes, with the counters below and the inputs' matched publishers
+(:mod:`.status`).
 
 The decision d goes out twice. ``detector/fault`` (INTERFACE.md) is the
 latched state (transient local, depth 1): a late subscriber gets the current
@@ -28,7 +29,7 @@ from __future__ import annotations
 import heapq
 from dataclasses import dataclass
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -40,6 +41,7 @@ from ..parameters import ACTUATOR_PARAMETER_SPECS, ActuatorParameters, Parameter
 from .common import (ACTUATOR_ID_SPEC, DEFAULT_ACTUATOR_ID, LATCHED_QOS, NS_PER_S,
                      RESTART_JUMP_NS, SIGNAL_QOS, ChoiceSpec, declare_parameters, joint_value,
                      log_at_exit, run_node, stamp_to_ns)
+from .status import Level, StatusReporter
 
 #: The three inputs, in the order of a paired sample (x, u, x_M).
 INPUTS = ('actuator/position', 'actuator/command', 'fault_model/position')
@@ -52,7 +54,6 @@ NODE_PARAMETER_SPECS = {
 }
 NODE_DEFAULTS = {'preset': 'tuned', 'actuator_id': DEFAULT_ACTUATOR_ID,
                  'staleness_timeout': 2.0, 'pairing_queue': 1000}
-DIAGNOSTICS_PERIOD_S = 1.0
 
 
 @dataclass
@@ -96,18 +97,20 @@ class DetectorNode(Node):
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         start = self._steady.now().nanoseconds
         self._heard_ns = [start] * len(INPUTS)
-        self._shown: tuple[bytes, str] | None = None
 
         self._energy_pub = self.create_publisher(Float64, 'detector/energy_difference',
                                                  SIGNAL_QOS)
         self._residual_pub = self.create_publisher(Float64, 'detector/residual', SIGNAL_QOS)
         self._fault_pub = self.create_publisher(Bool, 'detector/fault', LATCHED_QOS)
         self._decisions_pub = self.create_publisher(Bool, 'detector/decisions', SIGNAL_QOS)
-        self._diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        for index, topic in enumerate(INPUTS):
-            self.create_subscription(JointState, topic,
-                                     lambda msg, i=index: self._on_input(i, msg), SIGNAL_QOS)
-        self.create_timer(DIAGNOSTICS_PERIOD_S, self._publish_diagnostics, clock=self._steady)
+        namespace = self.get_namespace().strip('/')
+        self._status = StatusReporter(self, f'hydrofdi_ros: {namespace or self._actuator_id}',
+                                      self._actuator_id, self._level, self._status_values,
+                                      lambda: self._inputs)
+        self._inputs = [self.create_subscription(JointState, topic,
+                                                 lambda msg, i=index: self._on_input(i, msg),
+                                                 SIGNAL_QOS, **self._status.on_match())
+                        for index, topic in enumerate(INPUTS)]
 
     # Parameters --------------------------------------------------------------
 
@@ -162,7 +165,7 @@ class DetectorNode(Node):
         setattr(self._counters, counter, getattr(self._counters, counter) + 1)
         self._problem, self._problem_ns = why, now
         self.get_logger().warn(why, throttle_duration_sec=1.0)
-        self._maybe_publish_diagnostics()
+        self._status.changed()
 
     def _restart(self, stamp: int, now: int) -> None:
         """Start the detector afresh: the stamps went back (a bag replayed again)."""
@@ -211,7 +214,7 @@ class DetectorNode(Node):
         self._decisions_pub.publish(decision)
         self._energy_pub.publish(Float64(data=float(out.energy_difference)))
         self._residual_pub.publish(Float64(data=float(out.residual)))
-        self._maybe_publish_diagnostics()
+        self._status.changed()
 
     def destroy_node(self) -> None:
         """Log what was done with the input, then destroy the node."""
@@ -221,7 +224,7 @@ class DetectorNode(Node):
 
     # Diagnostics -------------------------------------------------------------
 
-    def _level(self) -> tuple[bytes, str]:
+    def _level(self) -> Level:
         """Level and message of the status now."""
         now = self._steady.now().nanoseconds
         stale = [topic for topic, heard in zip(INPUTS, self._heard_ns)
@@ -237,15 +240,9 @@ class DetectorNode(Node):
             return DiagnosticStatus.WARN, self._problem
         return DiagnosticStatus.OK, 'monitoring'
 
-    def _maybe_publish_diagnostics(self) -> None:
-        if self._level() != self._shown:
-            self._publish_diagnostics()
-
-    def _publish_diagnostics(self) -> None:
-        level, message = self._shown = self._level()
+    def _status_values(self) -> dict[str, str]:
         out, c = self._output, self._counters
-        namespace = self.get_namespace().strip('/')
-        values = {
+        return {
             'ΔE_S': f'{out.energy_difference:.6g}' if out else 'n/a',
             'r': f'{out.residual:.6g}' if out else 'n/a',
             'd': str(bool(out.fault)).lower() if out else 'n/a',
@@ -258,13 +255,6 @@ class DetectorNode(Node):
             'restarts': str(c.restarts),
             'last problem': self._problem or 'none',
         }
-        status = DiagnosticStatus(
-            level=level, name=f'hydrofdi_ros: {namespace or self._actuator_id}',
-            message=message, hardware_id=self._actuator_id,
-            values=[KeyValue(key=k, value=v) for k, v in values.items()])
-        array = DiagnosticArray(status=[status])
-        array.header.stamp = self.get_clock().now().to_msg()
-        self._diagnostics_pub.publish(array)
 
 
 def main(args: list[str] | None = None) -> int:

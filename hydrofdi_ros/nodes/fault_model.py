@@ -1,13 +1,20 @@
 """Fault Model node: x_M (eq. 18) for each command sample, with the command's stamp."""
 from __future__ import annotations
 
+from diagnostic_msgs.msg import DiagnosticStatus
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from ..fault_model import FaultModel
 from ..parameters import ACTUATOR_PARAMETER_SPECS, ActuatorParameters
-from .common import (ACTUATOR_ID_SPEC, DEFAULT_ACTUATOR_ID, RESTART_JUMP_NS, SIGNAL_QOS,
-                     declare_parameters, joint_state, joint_value, run_node, stamp_to_ns)
+from .common import (ACTUATOR_ID_SPEC, DEFAULT_ACTUATOR_ID, NS_PER_S, RESTART_JUMP_NS,
+                     SIGNAL_QOS, declare_parameters, joint_state, joint_value, log_at_exit,
+                     run_node, stamp_to_ns)
+from .status import Level, StatusReporter
+
+#: A skipped command keeps the status at WARN for this long (s, steady clock).
+PROBLEM_HOLD_S = 2.0
 
 
 class FaultModelNode(Node):
@@ -15,8 +22,9 @@ class FaultModelNode(Node):
     Subscribe ``actuator/command``, publish ``fault_model/position``.
 
     Commands that are not valid contract samples, or whose stamp is not after
-    the previous one, are skipped (with a throttled warning); a stamp that
-    jumps backwards by more than a second (a bag restarted) restarts the model.
+    the previous one, are skipped (with a throttled warning) and counted on
+    ``/diagnostics``; a stamp that jumps backwards by more than a second (a bag
+    restarted) restarts the model.
     """
 
     node_name = 'fault_model'
@@ -29,31 +37,69 @@ class FaultModelNode(Node):
             self, {'actuator_id': ACTUATOR_ID_SPEC},
             {'actuator_id': DEFAULT_ACTUATOR_ID})['actuator_id']
         self._configure(actuator)
-        self._pub = self.create_publisher(JointState, 'fault_model/position', SIGNAL_QOS)
-        self.create_subscription(JointState, 'actuator/command', self._on_command, SIGNAL_QOS)
+        self._counters = {'commands': 0, 'bad messages': 0, 'stamps not after the previous': 0,
+                          'restarts': 0}
+        self._problem = ''
+        self._problem_ns = 0
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        namespace = self.get_namespace().strip('/')
+        self._status = StatusReporter(
+            self, f'hydrofdi_ros fault model: {namespace or self._actuator_id}',
+            self._actuator_id, self._level,
+            lambda: {k: str(v) for k, v in self._counters.items()}
+            | {'last problem': self._problem or 'none'},
+            lambda: self._links)
+        self._pub = self.create_publisher(JointState, 'fault_model/position', SIGNAL_QOS,
+                                          **self._status.on_publisher_match())
+        self._links = (self.create_subscription(JointState, 'actuator/command', self._on_command,
+                                                SIGNAL_QOS, **self._status.on_match()),
+                       self._pub)
 
     def _configure(self, actuator: dict) -> None:
         """(Re)build the model from the actuator parameters; the state restarts."""
         self._model = FaultModel(ActuatorParameters.from_mapping(actuator))
         self._last_ns: int | None = None
 
+    def _level(self) -> Level:
+        """Level and message of the status now."""
+        if self._problem and (self._steady.now().nanoseconds - self._problem_ns
+                              <= PROBLEM_HOLD_S * NS_PER_S):
+            return DiagnosticStatus.WARN, self._problem
+        return DiagnosticStatus.OK, 'modelling' if self._counters['commands'] else 'no command yet'
+
+    def _skip(self, counter: str, why: str) -> None:
+        self._counters[counter] += 1
+        self._problem, self._problem_ns = why, self._steady.now().nanoseconds
+        self.get_logger().warn(why, throttle_duration_sec=1.0)
+        self._status.changed()
+
     def _on_command(self, msg: JointState) -> None:
         stamp_ns = stamp_to_ns(msg.header.stamp)
         try:
             u = joint_value(msg, self._actuator_id)
         except ValueError as error:
-            self.get_logger().warn(f'command skipped: {error}', throttle_duration_sec=1.0)
+            self._skip('bad messages', f'command skipped: {error}')
             return
         if self._last_ns is not None and stamp_ns <= self._last_ns:
             if stamp_ns > self._last_ns - RESTART_JUMP_NS:
-                self.get_logger().warn('command skipped: stamp not after the previous one',
-                                       throttle_duration_sec=1.0)
+                self._skip('stamps not after the previous',
+                           'command skipped: stamp not after the previous one')
                 return
-            self.get_logger().warn('command stamps jumped backwards: model restarted')
+            self._counters['restarts'] += 1
+            self._problem = 'command stamps jumped backwards: model restarted'
+            self._problem_ns = self._steady.now().nanoseconds
+            self.get_logger().warn(self._problem)
             self._model.reset()
         self._last_ns = stamp_ns
         x_m = self._model.update(u, stamp_ns / 1e9)
         self._pub.publish(joint_state(stamp_ns, self._actuator_id, x_m))
+        self._counters['commands'] += 1
+        self._status.changed()
+
+    def destroy_node(self) -> None:
+        """Log what was done with the commands, then destroy the node."""
+        log_at_exit(self, '; '.join(f'{k} {v}' for k, v in self._counters.items()))
+        super().destroy_node()
 
 
 def main(args: list[str] | None = None) -> int:

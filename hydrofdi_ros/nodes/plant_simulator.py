@@ -15,6 +15,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -27,6 +28,7 @@ from ..scenario import LOAD_FORMS, SCENARIO_PARAMETER_SPECS, Scenario, simulate
 from .common import (ACTUATOR_ID_SPEC, DEFAULT_ACTUATOR_ID, LATCHED_QOS, NS_PER_S, SIGNAL_QOS,
                      ChoiceSpec, FinishingNode, declare_parameters, joint_state, ns_to_stamp,
                      run_node, sec_to_ns)
+from .status import matched_counts
 
 #: The scenario's parameters: the numeric ones of the core and its two choices.
 SCENARIO_SPECS = {
@@ -40,7 +42,8 @@ NODE_PARAMETER_SPECS = {
                                 ' >1 faster, 0 as fast as the subscribers take it'),
     'publish_clock': ParameterSpec(0, 1, 'publish /clock with the sample times (simulated time)'),
     'wait_for_pipeline': ParameterSpec(0, 1, 'start only once a fault model and a detector'
-                                       ' are subscribed, and SETTLE_S (2 s) later'),
+                                       ' are up and every link of the pipeline is matched'
+                                       ' both ways'),
     'keep_alive': ParameterSpec(0, 1, 'stay up when the flight is over'),
 }
 NODE_DEFAULTS = {'actuator_id': DEFAULT_ACTUATOR_ID, 'time_scale': 1.0, 'publish_clock': False,
@@ -48,12 +51,17 @@ NODE_DEFAULTS = {'actuator_id': DEFAULT_ACTUATOR_ID, 'time_scale': 1.0, 'publish
 
 #: Samples published per timer tick when running as fast as possible.
 BATCH = 50
-#: Settling time once the pipeline is seen, for the links between its nodes to match. The
-#: plant's publishers seeing their subscribers does not mean the subscribers have matched
-#: the plant's publishers yet (DDS matches each side on its own discovery data, and a
-#: volatile subscriber loses what was sent before); with 0.5 s, under load on two cores,
-#: the detector missed up to the first 98 samples in 3 of 38 live-record runs.
+#: The pipeline's signal topics: a link is up once both of its ends have matched each other.
+PIPELINE_TOPICS = ('actuator/position', 'actuator/command', 'fault_model/position')
+#: Grace for a node on those topics that does not report its matching on /diagnostics (a
+#: recorder, ``ros2 topic echo``): it is taken as matched this long after it is first seen.
+#: DDS matches each side of a link on its own discovery data, and a volatile subscriber
+#: loses what was sent before: with 0.5 s, under load on two cores, a detector without the
+#: report missed up to the first 98 samples in 3 of 38 live-record runs.
 SETTLE_S = 2.0
+#: How often the plant checks the pipeline, and logs what it still waits for.
+CHECK_S = 0.05
+WAIT_LOG_S = 5.0
 ACK_TIMEOUT = Duration(seconds=10)
 
 
@@ -88,7 +96,12 @@ class PlantSimulator(FinishingNode):
         self._disconnected: bool | None = None
         self._start_ns: int | None = None
         self._stamp_offset_ns = 0 if self._publish_clock else self.get_clock().now().nanoseconds
-        self._ready_since_ns: int | None = None
+        self._reports: dict[str, dict[tuple[str, str], int]] = {}
+        self._first_seen_ns: dict[str, int] = {}
+        self._wait_logged_ns = 0
+        self._next_check_ns = 0
+        if self._wait_for_pipeline:
+            self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 50)
         period = (self._flight.t[1] - self._flight.t[0]) if len(self._flight.t) > 1 else 0.01
         self._timer = self.create_timer(period / self._time_scale if self._time_scale else 0.0,
                                         self._tick, clock=self._steady)
@@ -98,25 +111,62 @@ class PlantSimulator(FinishingNode):
             + (f'disconnection at {fault:g} s' if math.isfinite(fault) else 'no disconnection')
             + f', time scale {self._time_scale:g}')
 
-    def _pipeline_ready(self) -> bool:
-        """Whether a fault model and a detector are up and matched with this node."""
-        pubs = {'actuator/position': (self._position_pub, 1),
-                'actuator/command': (self._command_pub, 2)}
-        for topic, (pub, needed) in pubs.items():
-            seen = self.count_subscribers(topic)
-            if seen < needed or pub.get_subscription_count() < seen:
-                return False
-        return (self.count_publishers('fault_model/position') >= 1
-                and self.count_subscribers('fault_model/position') >= 1)
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            node, counts = matched_counts(status)
+            if node:
+                self._reports[node] = counts
+
+    def _waiting_for(self, now_ns: int) -> list[str]:
+        """
+        Return the links of the pipeline not yet matched both ways (empty: ready).
+
+        Needs a fault model and a detector, and, on each pipeline topic, every
+        subscriber to have matched every publisher and every publisher every
+        subscriber, by its report on /diagnostics (:mod:`.status`); this node's
+        own publishers are asked directly, and a node that does not report is
+        taken as matched SETTLE_S after it is first seen.
+        """
+        me = self.get_fully_qualified_name()
+        missing = []
+        if (self.count_subscribers('actuator/command') < 2
+                or self.count_publishers('fault_model/position') < 1
+                or self.count_subscribers('fault_model/position') < 1):
+            missing.append('a fault model and a detector')
+        for relative in PIPELINE_TOPICS:
+            topic = self.resolve_topic_name(relative)
+            publishers = self.get_publishers_info_by_topic(topic)
+            subscribers = self.get_subscriptions_info_by_topic(topic)
+            for kind, ends, needed in (('publishers', subscribers, len(publishers)),
+                                       ('subscribers', publishers, len(subscribers))):
+                for end in ends:
+                    node = end.node_namespace.rstrip('/') + '/' + end.node_name
+                    if node == me:
+                        continue
+                    report = self._reports.get(node)
+                    first = self._first_seen_ns.setdefault(node, now_ns)
+                    if report is None and now_ns - first >= SETTLE_S * NS_PER_S:
+                        continue
+                    if report is None or report.get((kind, topic), 0) < needed:
+                        missing.append(f'{node} ({kind} of {topic})')
+        for pub in (self._position_pub, self._command_pub):
+            if pub.get_subscription_count() < self.count_subscribers(pub.topic_name):
+                missing.append(f'{me} (subscribers of {pub.topic_name})')
+        return missing
 
     def _ready(self, now_ns: int) -> bool:
         if not self._wait_for_pipeline:
             return True
-        if self._ready_since_ns is None:
-            if not self._pipeline_ready():
-                return False
-            self._ready_since_ns = now_ns
-        return now_ns - self._ready_since_ns >= SETTLE_S * NS_PER_S
+        if now_ns < self._next_check_ns:
+            return False
+        self._next_check_ns = now_ns + int(CHECK_S * NS_PER_S)
+        missing = self._waiting_for(now_ns)
+        if missing and now_ns - self._wait_logged_ns >= WAIT_LOG_S * NS_PER_S:
+            self._wait_logged_ns = now_ns
+            self.get_logger().info('waiting for the pipeline: ' + ', '.join(sorted(set(missing))))
+        if not missing:
+            self.get_logger().info('pipeline matched: the flight starts')
+        return not missing
 
     def _tick(self) -> None:
         now_ns = self._steady.now().nanoseconds

@@ -1,0 +1,73 @@
+"""The Fault Model node alone, fed by this test over DDS."""
+from __future__ import annotations
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from sensor_msgs.msg import JointState
+
+from hydrofdi_ros.fault_model import FaultModel
+from hydrofdi_ros.nodes.common import SIGNAL_QOS, joint_state
+from hydrofdi_ros.nodes.status import matched_counts
+from hydrofdi_ros.parameters import ActuatorParameters
+
+from conftest import spin_until
+from test_detector_node import ACTUATOR_ID, bad_messages
+
+PERIOD_NS = 10_000_000
+
+
+def values(status: DiagnosticStatus) -> dict[str, str]:
+    return {kv.key: kv.value for kv in status.values}
+
+
+def test_fault_model_node_reports_its_links_and_counts_bad_commands(start_node, probe):
+    node = start_node('fault_model')
+    commands = probe.create_publisher(JointState, 'actuator/command', SIGNAL_QOS)
+    x_m: list[float] = []
+    probe.create_subscription(JointState, 'fault_model/position',
+                              lambda m: x_m.append(m.position[0]), SIGNAL_QOS)
+    statuses: list[DiagnosticStatus] = []
+    probe.create_subscription(DiagnosticArray, '/diagnostics',
+                              lambda m: statuses.extend(m.status), 100)
+
+    def latest(predicate, timeout: float = 10.0) -> DiagnosticStatus:
+        start = len(statuses)
+        assert spin_until(probe, lambda: any(predicate(s) for s in statuses[start:]), timeout), (
+            [(s.level, s.message, values(s)) for s in statuses[-2:]])
+        return next(s for s in reversed(statuses) if predicate(s))
+
+    # Both ends of both links, as the node sees them: what the plant simulator waits for.
+    status = latest(lambda s: matched_counts(s)[1] == {
+        ('publishers', '/actuator/command'): 1, ('subscribers', '/fault_model/position'): 1})
+    assert matched_counts(status)[0] == '/fault_model'
+    assert status.name == f'hydrofdi_ros fault model: {ACTUATOR_ID}'
+    assert status.hardware_id == ACTUATOR_ID
+
+    # Good commands: x_M of the core's streaming Fault Model, one per command.
+    u = 2e-3 * np.sin(np.arange(60) * 0.1)
+    for k in range(30):
+        commands.publish(joint_state(k * PERIOD_NS, ACTUATOR_ID, u[k]))
+    assert spin_until(probe, lambda: len(x_m) == 30, 20), len(x_m)
+
+    # Contract violations and a stamp not after the previous: skipped, counted, WARN.
+    for msg in bad_messages(30 * PERIOD_NS):
+        commands.publish(msg)
+    commands.publish(joint_state(29 * PERIOD_NS, ACTUATOR_ID, u[29]))
+    status = latest(lambda s: values(s)['bad messages'] == '5'
+                    and values(s)['stamps not after the previous'] == '1')
+    assert status.level == DiagnosticStatus.WARN
+    assert 'skipped' in status.message
+
+    # Good commands afterwards go on from the same state.
+    for k in range(30, 60):
+        commands.publish(joint_state(k * PERIOD_NS, ACTUATOR_ID, u[k]))
+    assert spin_until(probe, lambda: len(x_m) == 60, 20), len(x_m)
+    model = FaultModel(ActuatorParameters())
+    np.testing.assert_array_equal(x_m, [model.update(u[k], k * PERIOD_NS / 1e9)
+                                        for k in range(60)])
+    status = latest(lambda s: values(s)['commands'] == '60' and s.level == DiagnosticStatus.OK,
+                    15)
+    assert status.message == 'modelling'
+    assert node.proc.poll() is None
+    assert node.stop() == 0
+    assert 'commands 60; bad messages 5' in node.output()
