@@ -109,7 +109,7 @@ class DetectorNode(Node):
                                       lambda: self._inputs)
         self._inputs = [self.create_subscription(JointState, topic,
                                                  lambda msg, i=index: self._on_input(i, msg),
-                                                 SIGNAL_QOS, **self._status.on_match())
+                                                 SIGNAL_QOS, **self._status.subscription_events())
                         for index, topic in enumerate(INPUTS)]
 
     # Parameters --------------------------------------------------------------

@@ -50,9 +50,9 @@ class FaultModelNode(Node):
             | {'last problem': self._problem or 'none'},
             lambda: self._links)
         self._pub = self.create_publisher(JointState, 'fault_model/position', SIGNAL_QOS,
-                                          **self._status.on_publisher_match())
+                                          **self._status.publisher_events())
         self._links = (self.create_subscription(JointState, 'actuator/command', self._on_command,
-                                                SIGNAL_QOS, **self._status.on_match()),
+                                                SIGNAL_QOS, **self._status.subscription_events()),
                        self._pub)
 
     def _configure(self, actuator: dict) -> None:

@@ -51,7 +51,7 @@ class StatusReporter:
         self._pub = node.create_publisher(DiagnosticArray, '/diagnostics', 10)
         node.create_timer(PERIOD_S, self.publish, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
-    def on_match(self) -> dict:
+    def subscription_events(self) -> dict:
         """
         Keyword arguments for ``create_subscription``: publish on every match change.
 
@@ -59,7 +59,7 @@ class StatusReporter:
         """
         return {'event_callbacks': SubscriptionEventCallbacks(matched=lambda _: self.publish())}
 
-    def on_publisher_match(self) -> dict:
+    def publisher_events(self) -> dict:
         """Keyword arguments for ``create_publisher``: publish on every match change."""
         return {'event_callbacks': PublisherEventCallbacks(matched=lambda _: self.publish())}
 
