@@ -11,13 +11,9 @@ from hydrofdi_ros.nodes.status import matched_counts
 from hydrofdi_ros.parameters import ActuatorParameters
 
 from conftest import spin_until
-from test_detector_node import ACTUATOR_ID, bad_messages
+from test_detector_node import ACTUATOR_ID, bad_messages, counters
 
 PERIOD_NS = 10_000_000
-
-
-def values(status: DiagnosticStatus) -> dict[str, str]:
-    return {kv.key: kv.value for kv in status.values}
 
 
 def test_fault_model_node_reports_its_links_and_counts_bad_commands(start_node, probe):
@@ -33,7 +29,7 @@ def test_fault_model_node_reports_its_links_and_counts_bad_commands(start_node, 
     def latest(predicate, timeout: float = 10.0) -> DiagnosticStatus:
         start = len(statuses)
         assert spin_until(probe, lambda: any(predicate(s) for s in statuses[start:]), timeout), (
-            [(s.level, s.message, values(s)) for s in statuses[-2:]])
+            [(s.level, s.message, counters(s)) for s in statuses[-2:]])
         return next(s for s in reversed(statuses) if predicate(s))
 
     # Both ends of both links, as the node sees them: what the plant simulator waits for.
@@ -53,8 +49,8 @@ def test_fault_model_node_reports_its_links_and_counts_bad_commands(start_node, 
     for msg in bad_messages(30 * PERIOD_NS):
         commands.publish(msg)
     commands.publish(joint_state(29 * PERIOD_NS, ACTUATOR_ID, u[29]))
-    status = latest(lambda s: values(s)['bad messages'] == '5'
-                    and values(s)['stamps not after the previous'] == '1')
+    status = latest(lambda s: counters(s)['bad messages'] == '5'
+                    and counters(s)['stamps not after the previous'] == '1')
     assert status.level == DiagnosticStatus.WARN
     assert 'skipped' in status.message
 
@@ -65,7 +61,7 @@ def test_fault_model_node_reports_its_links_and_counts_bad_commands(start_node, 
     model = FaultModel(ActuatorParameters())
     np.testing.assert_array_equal(x_m, [model.update(u[k], k * PERIOD_NS / 1e9)
                                         for k in range(60)])
-    status = latest(lambda s: values(s)['commands'] == '60' and s.level == DiagnosticStatus.OK,
+    status = latest(lambda s: counters(s)['commands'] == '60' and s.level == DiagnosticStatus.OK,
                     15)
     assert status.message == 'modelling'
     assert node.proc.poll() is None
