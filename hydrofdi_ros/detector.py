@@ -13,7 +13,8 @@ every method shares:
   statistic is told when motion restarts (the paper's statistic resets its
   integrators then);
 * confirmation: the statistic's raw alarm must hold for ``confirmation_time``
-  of consecutive active samples before the flag d (eq. 28) rises;
+  of consecutive active samples before the flag d (eq. 28) rises (built in
+  per preset and sample period, :data:`DEFAULT_CONFIRMATION_TIMES`);
 * latching: a disconnection is permanent, so the confirmed flag stays up
   until :meth:`StreamingDetector.reset`.
 
@@ -67,7 +68,7 @@ class DetectorConfig:
     tuned_threshold: float = 0.0
     paper_threshold: float = 0.0
     residual_threshold: float = 0.0
-    confirmation_time: float = 0.3
+    confirmation_time: float = -1.0
     motion_threshold: float = 2e-4
     motion_hold: float = 2.0
     prefilter_order: int = 50
@@ -106,7 +107,8 @@ DETECTOR_PARAMETER_SPECS: dict[str, ParameterSpec] = {
                                      ' built-in Remark 2 calibration)'),
     'residual_threshold': ParameterSpec(0.0, 1e12, 'th of the classical residual, m (0:'
                                         ' built-in calibration)'),
-    'confirmation_time': ParameterSpec(0.0, 60.0, 'time the raw alarm must hold, s'),
+    'confirmation_time': ParameterSpec(-1.0, 60.0, 'time the raw alarm must hold, s (-1:'
+                                       ' built-in for the preset and sample period)'),
     'motion_threshold': ParameterSpec(0.0, 1.0, 'Fault Model speed that counts as motion, m/s'),
     'motion_hold': ParameterSpec(0.0, 600.0, 'time motion keeps the detector active, s'),
     'prefilter_order': ParameterSpec(0, 10000, 'order of the moving-average FIR prefilter'),
@@ -139,6 +141,17 @@ DEFAULT_THRESHOLDS: dict[str, dict[float, float]] = {
     'tuned': {0.1: 19.7, 0.01: 22.0},
 }
 
+
+#: Built-in ``confirmation_time`` per preset and sample period (s), s. At 0.01 s the tuned
+#: statistic crosses its level before a fault on eight of nine plants' paper grids, for up
+#: to 0.25 s (bursts of model error in the fast strokes of large high-load rolls): 0.5 s
+#: leaves twice that, where 0.3 s left 0.05 s of margin (docs/detector.md). At 0.1 s the
+#: tuned statistic stays below its level, and the other presets keep 0.3 s everywhere.
+DEFAULT_CONFIRMATION_TIMES: dict[str, dict[float, float]] = {
+    'paper': {0.1: 0.3, 0.01: 0.3},
+    'residual': {0.1: 0.3, 0.01: 0.3},
+    'tuned': {0.1: 0.3, 0.01: 0.5},
+}
 
 #: Built-in ``tracking_threshold`` per sample period (s), m. A near-rest stretch where the
 #: signature model misfits gives ten times the spurious evidence per second at 0.01 s as at
@@ -224,8 +237,10 @@ class StreamingDetector:
         c, ts = self.config, self._period
         c = replace(c, threshold=resolve_threshold(c, ts), tracking_threshold=(
             c.tracking_threshold if c.tracking_threshold >= 0.0
-            else nearest_period(DEFAULT_TRACKING_THRESHOLDS, ts)))
-        self.threshold = c.threshold
+            else nearest_period(DEFAULT_TRACKING_THRESHOLDS, ts)), confirmation_time=(
+            c.confirmation_time if c.confirmation_time >= 0.0
+            else nearest_period(DEFAULT_CONFIRMATION_TIMES[c.preset], ts)))
+        self.threshold, self.confirmation_time = c.threshold, c.confirmation_time
         self._stat = STATISTICS[c.preset](self.actuator, c, ts)
         shape = np.shape(x)
         self._xm_prev: np.ndarray | None = None

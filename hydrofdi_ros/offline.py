@@ -91,6 +91,7 @@ class FlightRun:
     x_m: np.ndarray
     outputs: dict[str, np.ndarray]
     threshold: float | None
+    confirmation_time: float | None
     sample_period: float | None
 
 
@@ -108,7 +109,9 @@ def run_flight(flight: FlightRecord, params: ToolParameters,
         if progress:
             progress(min(start + CHUNK, n), n)
     outputs = {k: np.concatenate([c[k] for c in chunks]) for k in chunks[0]}
-    return FlightRun(x_m, outputs, getattr(detector, 'threshold', None), detector.sample_period)
+    # Resolved when the detector starts, so unset on a flight too short to start it.
+    return FlightRun(x_m, outputs, getattr(detector, 'threshold', None),
+                     getattr(detector, 'confirmation_time', None), detector.sample_period)
 
 
 @dataclass
@@ -177,6 +180,7 @@ class BagEvaluation:
             'detection_time': s.detection_time, 'false_alarm': s.false_alarm if known else None,
             'first_alarm_time': s.first_alarm_time,
             'preset': self.preset, 'threshold': self.run.threshold,
+            'confirmation_time': self.run.confirmation_time,
             'sample_period': self.run.sample_period, 'samples': len(f.t),
             'duration': float(f.t[-1] - f.t[0]) if len(f.t) else 0.0,
             'online_agreement': self.online.to_dict() if self.online else None,

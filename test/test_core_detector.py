@@ -213,7 +213,7 @@ def test_tuned_level_is_h_or_the_evidence_floor_and_the_flag_follows_it(flights)
     assert known[out['state'] != WARMING_UP].all() and np.all(level[known] >= h)
     assert level[known].max() > 2.0 * h                   # the floor raised it
     k = int(np.flatnonzero(out['fault'])[0])
-    window = slice(k - int(round(0.3 / 0.01)) + 1, k + 1)
+    window = slice(k - int(round(det.confirmation_time / 0.01)) + 1, k + 1)   # 0.5 s
     assert f.t[k] > T_F and np.all(out['residual'][window] > level[window])
     f, xm = flights
     det = make_detector(A, 'paper', sample_period=TS)
@@ -386,3 +386,14 @@ def test_tracking_threshold_built_in_per_sample_period(ts, built_in):
         det = make_detector(A, 'tuned', sample_period=ts, tracking_threshold=given)
         det.update(0.0, 0.0, 0.0, 0.0)
         assert det._stat.tracking_threshold == expected
+
+
+@pytest.mark.parametrize('preset, ts, built_in', [
+    ('tuned', 0.1, 0.3), ('tuned', 0.01, 0.5), ('tuned', 0.02, 0.5),
+    ('paper', 0.01, 0.3), ('residual', 0.01, 0.3)])
+def test_confirmation_time_built_in_per_preset_and_sample_period(preset, ts, built_in):
+    for given, expected in ((-1.0, built_in), (0.2, 0.2), (0.0, 0.0)):
+        det = make_detector(A, preset, sample_period=ts, confirmation_time=given)
+        det.update(0.0, 0.0, 0.0, 0.0)
+        assert det.confirmation_time == expected
+        assert det._n_confirm == max(1, round(expected / ts))

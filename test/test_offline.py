@@ -269,6 +269,7 @@ def test_calibrate_then_evaluate(bags: Path, tmp_path: Path) -> None:
                        '--json', out) == 0
         record = json.loads(out.read_text())['bags'][0]
         assert record['threshold'] == pytest.approx(params.detector[f'{preset}_threshold'])
+        assert record['confirmation_time'] == (0.5 if preset == 'tuned' else 0.3)
 
 
 def test_calibrate_refuses_a_faulty_bag(bags: Path, tmp_path: Path,
