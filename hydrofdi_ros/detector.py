@@ -12,9 +12,11 @@ every method shares:
   last ``motion_hold`` seconds; no decision is taken otherwise, and the
   statistic is told when motion restarts (the paper's statistic resets its
   integrators then);
-* confirmation: the statistic's raw alarm must hold for ``confirmation_time``
-  of consecutive active samples before the flag d (eq. 28) rises (built in
-  per preset and sample period, :data:`DEFAULT_CONFIRMATION_TIMES`);
+* confirmation: the statistic's raw alarm must hold, uninterrupted, over
+  active samples that confirm it (the statistic says which; every sample for
+  ``paper`` and ``residual``) for ``confirmation_time`` before the flag d
+  (eq. 28) rises (built in per preset and sample period,
+  :data:`DEFAULT_CONFIRMATION_TIMES`);
 * latching: a disconnection is permanent, so the confirmed flag stays up
   until :meth:`StreamingDetector.reset`.
 
@@ -304,7 +306,7 @@ class StreamingDetector:
         restart = active & np.logical_not(self._active)
         self._active = active
         out = self._stat.update(x, u, x_m, restart)
-        self._count = (self._count + 1) * (active & out.ready & out.alarm)
+        self._count = (self._count + out.confirms) * (active & out.ready & out.alarm)
         # A new object each sample (never updated in place), so outputs need no copy.
         self._latched = self._latched | (self._count >= self._n_confirm)
         state = _STATE_CODES[_FOUR * self._latched + _TWO * out.ready + active]

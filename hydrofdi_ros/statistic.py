@@ -14,6 +14,8 @@ class StatisticOutput(NamedTuple):
     alarm: np.ndarray              #: raw (unconfirmed) decision
     ready: np.ndarray              #: the statistic has enough data to decide
     level: np.ndarray              #: the level r is compared with at this sample
+    #: the sample counts towards the confirmation of a raw alarm (default: every sample)
+    confirms: np.ndarray | bool = True
 
 
 class DecisionStatistic(Protocol):

@@ -103,6 +103,13 @@ MAX_OFFSET_FLOW_CORRELATION = 0.8
 EVIDENCE_TIME = 1.0
 EVIDENCE_MEMORY = 10.0
 FLOOR_SEPARATION = 2.0
+#: A sample that adds no evidence (near rest, unseen motion) leaves S as it is, so a CUSUM
+#: that a burst of model error carried just above its level would stay there through a
+#: rest, and the confirmation, counted in time, would pass (random seed 41, condition 67:
+#: a step's settling took S to 1.08 times the level, frozen for 1.7 s). Such a sample
+#: confirms a raw alarm only with S at least FROZEN_MARGIN times the level; otherwise the
+#: confirmation waits for evidence. Chosen with that false alarm in view (docs/detector.md).
+FROZEN_MARGIN = 1.25
 #: The seen region (:mod:`.seen_region`) forgets with the reference: a block counts for
 #: SEEN_MEMORIES reference memories (its weight in the fit is then below e^-3, 5 %), so that
 #: hours of flight do not make the whole stroke "seen" for a reference of the last minutes.
@@ -371,4 +378,5 @@ class TunedStatistic:
                                                                  - self._drift)
         threshold = np.maximum(self.threshold, EVIDENCE_TIME * self._drift)
         return StatisticOutput(de, self._cusum, self._cusum > threshold,
-                               np.bool_(self._n_residuals > 0), threshold)
+                               np.bool_(self._n_residuals > 0), threshold,
+                               used | (self._cusum >= FROZEN_MARGIN * threshold))

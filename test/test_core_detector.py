@@ -19,6 +19,7 @@ from hydrofdi_ros.manoeuvres import command_profile
 from hydrofdi_ros.parameters import ActuatorParameters
 from hydrofdi_ros.scenario import Scenario, simulate_batch
 from hydrofdi_ros.seen_region import SeenRegion, block_range
+from hydrofdi_ros.tuned_statistic import FROZEN_MARGIN
 
 A = ActuatorParameters()
 TS, DUR, T_F = 0.1, 30.0, 15.0
@@ -323,6 +324,29 @@ def test_a_rest_period_does_not_blind_the_tuned_detector():
     assert np.all(np.isfinite(out['residual']))
     flag = _first_flag(t, out['fault'])
     assert flag is not None and rest * TS + s.fault_time <= flag <= rest * TS + s.fault_time + 10
+
+
+def test_a_crossing_frozen_by_rest_waits_for_evidence():
+    """
+    Random seed 41, condition 67, nominal: a step's settling takes S just above its level.
+
+    The rod then comes to rest (no sample adds evidence) with S frozen above the level: time
+    alone does not confirm it, and the next motion brings S down. Without FROZEN_MARGIN this
+    flight false-alarmed at 15.65 s.
+    """
+    s = random_scenarios(300, seed=41)[67].with_fault(-1.0)
+    fl = simulate_batch([s], A)[0]
+    xm = simulate_fault_model(A, fl.command, fl.t)
+    det = make_detector(A, 'tuned', sample_period=s.sample_period)
+    out = run_detector(det, fl.t, fl.position, fl.command, xm)
+    above = out['residual'] > out['level']
+    active = (out['state'] == MONITORING) | (out['state'] == FAULT)
+    frozen = above & (np.diff(out['residual'], prepend=0.0) == 0.0) & active
+    # The case exists: S frozen above the level, in motion by the gate, for over a second ...
+    assert frozen.sum() * s.sample_period > 1.0 > det.confirmation_time
+    assert np.all(out['residual'][frozen] < FROZEN_MARGIN * out['level'][frozen])
+    # ... and the flag stays down.
+    assert not out['fault'].any()
 
 
 def test_seen_region_is_per_direction_widened_and_ignores_slow_samples():
