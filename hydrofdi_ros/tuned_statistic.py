@@ -42,6 +42,8 @@ Test: with m_k = ψ_L,kᵀ θ̂ the predicted load energy signature and
 "disconnected" (θ = 0) against "connected as in the reference" is
 l_k = w_k m_k (m_k / 2 - ε_k), w_k = 1/(4 e_M² σ² + 2σ⁴), and the CUSUM
 S_k = max(0, S_{k-1} + l_k) raises the raw alarm above the threshold h.
+A sample the test leaves out (near rest, unseen motion) leaves S as it is;
+it confirms a raw alarm only with S at least FROZEN_MARGIN times the level.
 Its drift is -w m²/2 while connected and +w m²/2 once disconnected, so the
 detection time is about 2h / (signature energy per second) and shrinks with
 faster sampling (more independent samples per second).
