@@ -12,11 +12,10 @@ every method shares:
   last ``motion_hold`` seconds; no decision is taken otherwise, and the
   statistic is told when motion restarts (the paper's statistic resets its
   integrators then);
-* confirmation: the statistic's raw alarm must hold, uninterrupted, over
-  active samples that confirm it (the statistic says which; every sample for
-  ``paper`` and ``residual``) for ``confirmation_time`` before the flag d
-  (eq. 28) rises (built in per preset and sample period,
-  :data:`DEFAULT_CONFIRMATION_TIMES`);
+* confirmation: the statistic's raw alarm must hold for ``confirmation_time``
+  of consecutive active samples (built in per preset and sample period,
+  :data:`DEFAULT_CONFIRMATION_TIMES`), and the statistic must confirm it
+  (always for ``paper`` and ``residual``), before the flag d (eq. 28) rises;
 * latching: a disconnection is permanent, so the confirmed flag stays up
   until :meth:`StreamingDetector.reset`.
 
@@ -82,6 +81,7 @@ class DetectorConfig:
     load_significance: float = 15.0
     reference_min: float = 9.0
     tracking_threshold: float = -1.0
+    confirmation_margin: float = -1.0
 
     def __post_init__(self) -> None:
         check_choice('preset', self.preset, PRESETS)
@@ -126,6 +126,9 @@ DETECTOR_PARAMETER_SPECS: dict[str, ParameterSpec] = {
     'tracking_threshold': ParameterSpec(-1.0, 1.0, 'tracking error |u - x_M| below which a'
                                         ' sample adds no evidence (tuned), m (-1: built-in'
                                         ' for the sample period)'),
+    'confirmation_margin': ParameterSpec(-1.0, 100.0, 'multiple of the level S must reach to'
+                                         ' confirm a raw alarm (tuned; -1: built-in for the'
+                                         ' sample period)'),
 }
 
 #: Preset defaults (the paper's filter and window for ``paper`` and ``residual``).
@@ -154,6 +157,18 @@ DEFAULT_CONFIRMATION_TIMES: dict[str, dict[float, float]] = {
     'residual': {0.1: 0.3, 0.01: 0.3},
     'tuned': {0.1: 0.3, 0.01: 0.5},
 }
+
+#: Built-in ``confirmation_margin`` per sample period (s) of the tuned preset: a raw alarm
+#: confirms only with S at least this many times the level, since time above the level is
+#: no evidence where S does not move. A sample the test leaves out (near rest, unseen
+#: motion) leaves S as it is, so a burst of model error that stops just above the level
+#: stays there through a rest (random seed 41, condition 67: 1.08 times the level, frozen
+#: for 1.7 s); and a misfit can hold S just above the level for longer than the confirmation
+#: (P10 on random seed 61, condition 247: 1.03-1.09 times it for 0.53 s). Both at 0.01 s,
+#: both false alarms without the margin, which was chosen with them in view; at 0.1 s the
+#: statistic stays below its level before a fault, and 1.25 there cost 4 of 39 detections
+#: within 10 s at 5 <= SNR < 10 on the paper grid (docs/detector.md).
+DEFAULT_CONFIRMATION_MARGINS: dict[float, float] = {0.1: 1.0, 0.01: 1.25}
 
 #: Built-in ``tracking_threshold`` per sample period (s), m. A near-rest stretch where the
 #: signature model misfits gives ten times the spurious evidence per second at 0.01 s as at
@@ -241,7 +256,9 @@ class StreamingDetector:
             c.tracking_threshold if c.tracking_threshold >= 0.0
             else nearest_period(DEFAULT_TRACKING_THRESHOLDS, ts)), confirmation_time=(
             c.confirmation_time if c.confirmation_time >= 0.0
-            else nearest_period(DEFAULT_CONFIRMATION_TIMES[c.preset], ts)))
+            else nearest_period(DEFAULT_CONFIRMATION_TIMES[c.preset], ts)),
+            confirmation_margin=(c.confirmation_margin if c.confirmation_margin >= 0.0
+                                 else nearest_period(DEFAULT_CONFIRMATION_MARGINS, ts)))
         self.threshold, self.confirmation_time = c.threshold, c.confirmation_time
         self._stat = STATISTICS[c.preset](self.actuator, c, ts)
         shape = np.shape(x)
@@ -306,9 +323,9 @@ class StreamingDetector:
         restart = active & np.logical_not(self._active)
         self._active = active
         out = self._stat.update(x, u, x_m, restart)
-        self._count = (self._count + out.confirms) * (active & out.ready & out.alarm)
+        self._count = (self._count + 1) * (active & out.ready & out.alarm)
         # A new object each sample (never updated in place), so outputs need no copy.
-        self._latched = self._latched | (self._count >= self._n_confirm)
+        self._latched = self._latched | ((self._count >= self._n_confirm) & out.confirms)
         state = _STATE_CODES[_FOUR * self._latched + _TWO * out.ready + active]
         return DetectorOutput(out.energy_difference, out.residual, self._latched, state,
                               out.level)

@@ -14,7 +14,8 @@ class StatisticOutput(NamedTuple):
     alarm: np.ndarray              #: raw (unconfirmed) decision
     ready: np.ndarray              #: the statistic has enough data to decide
     level: np.ndarray              #: the level r is compared with at this sample
-    #: the sample counts towards the confirmation of a raw alarm (default: every sample)
+    #: a raw alarm held for the confirmation time may raise the flag at this sample
+    #: (default: always)
     confirms: np.ndarray | bool = True
 
 

@@ -42,8 +42,8 @@ Test: with m_k = ψ_L,kᵀ θ̂ the predicted load energy signature and
 "disconnected" (θ = 0) against "connected as in the reference" is
 l_k = w_k m_k (m_k / 2 - ε_k), w_k = 1/(4 e_M² σ² + 2σ⁴), and the CUSUM
 S_k = max(0, S_{k-1} + l_k) raises the raw alarm above the threshold h.
-A sample the test leaves out (near rest, unseen motion) leaves S as it is;
-it confirms a raw alarm only with S at least FROZEN_MARGIN times the level.
+A raw alarm that has held for the confirmation time raises the flag only
+with S at least ``confirmation_margin`` times the level (1.25 at 0.01 s).
 Its drift is -w m²/2 while connected and +w m²/2 once disconnected, so the
 detection time is about 2h / (signature energy per second) and shrinks with
 faster sampling (more independent samples per second).
@@ -105,13 +105,6 @@ MAX_OFFSET_FLOW_CORRELATION = 0.8
 EVIDENCE_TIME = 1.0
 EVIDENCE_MEMORY = 10.0
 FLOOR_SEPARATION = 2.0
-#: A sample that adds no evidence (near rest, unseen motion) leaves S as it is, so a CUSUM
-#: that a burst of model error carried just above its level would stay there through a
-#: rest, and the confirmation, counted in time, would pass (random seed 41, condition 67:
-#: a step's settling took S to 1.08 times the level, frozen for 1.7 s). Such a sample
-#: confirms a raw alarm only with S at least FROZEN_MARGIN times the level; otherwise the
-#: confirmation waits for evidence. Chosen with that false alarm in view (docs/detector.md).
-FROZEN_MARGIN = 1.25
 #: The seen region (:mod:`.seen_region`) forgets with the reference: a block counts for
 #: SEEN_MEMORIES reference memories (its weight in the fit is then below e^-3, 5 %), so that
 #: hours of flight do not make the whole stroke "seen" for a reference of the last minutes.
@@ -150,6 +143,7 @@ class TunedStatistic:
         self.significance = config.load_significance
         self.reference_min = config.reference_min
         self.tracking_threshold = config.tracking_threshold
+        self.confirmation_margin = config.confirmation_margin
         self.fixed_sigma = config.noise_std
         self.noise_alpha = min(1.0, sample_period / config.noise_memory)
         self.noise_warm_up = 1 + int(1.0 / self.noise_alpha)
@@ -381,4 +375,4 @@ class TunedStatistic:
         threshold = np.maximum(self.threshold, EVIDENCE_TIME * self._drift)
         return StatisticOutput(de, self._cusum, self._cusum > threshold,
                                np.bool_(self._n_residuals > 0), threshold,
-                               used | (self._cusum >= FROZEN_MARGIN * threshold))
+                               self._cusum >= self.confirmation_margin * threshold)

@@ -17,9 +17,9 @@ from hydrofdi_ros.fault_model import simulate_fault_model
 from hydrofdi_ros.flight_conditions import random_scenarios
 from hydrofdi_ros.manoeuvres import command_profile
 from hydrofdi_ros.parameters import ActuatorParameters
+from hydrofdi_ros.plant import PlantParameters
 from hydrofdi_ros.scenario import Scenario, simulate_batch
 from hydrofdi_ros.seen_region import SeenRegion, block_range
-from hydrofdi_ros.tuned_statistic import FROZEN_MARGIN
 
 A = ActuatorParameters()
 TS, DUR, T_F = 0.1, 30.0, 15.0
@@ -326,26 +326,30 @@ def test_a_rest_period_does_not_blind_the_tuned_detector():
     assert flag is not None and rest * TS + s.fault_time <= flag <= rest * TS + s.fault_time + 10
 
 
-def test_a_crossing_frozen_by_rest_waits_for_evidence():
-    """
-    Random seed 41, condition 67, nominal: a step's settling takes S just above its level.
+#: Two nominal 0.01 s flights whose S stayed just above its level for longer than the
+#: confirmation: a step's settling, then rest freezing S (random seed 41, condition 67, our
+#: plant), and a misfit holding it there in motion (random seed 61, condition 247, on P10).
+LONG_CROSSINGS = [
+    (41, 67, {}),
+    (61, 247, dict(servo_time_constant=2.5e-3, bulk_modulus=0.7e9, chamber_volume=8e-5,
+                   leakage=8e-14, seal_friction=450.0, surface_mass=1000.0, rod_mass=25.0)),
+]
 
-    The rod then comes to rest (no sample adds evidence) with S frozen above the level: time
-    alone does not confirm it, and the next motion brings S down. Without FROZEN_MARGIN this
-    flight false-alarmed at 15.65 s.
-    """
-    s = random_scenarios(300, seed=41)[67].with_fault(-1.0)
-    fl = simulate_batch([s], A)[0]
+
+@pytest.mark.parametrize('seed, condition, plant', LONG_CROSSINGS)
+def test_time_above_the_level_alone_does_not_confirm(seed, condition, plant):
+    """Both false-alarmed without the margin; S never reached 1.25 times the level."""
+    s = random_scenarios(300, seed=seed)[condition].with_fault(-1.0)
+    fl = simulate_batch([s], A, PlantParameters(**plant))[0]
     xm = simulate_fault_model(A, fl.command, fl.t)
     det = make_detector(A, 'tuned', sample_period=s.sample_period)
     out = run_detector(det, fl.t, fl.position, fl.command, xm)
-    above = out['residual'] > out['level']
-    active = (out['state'] == MONITORING) | (out['state'] == FAULT)
-    frozen = above & (np.diff(out['residual'], prepend=0.0) == 0.0) & active
-    # The case exists: S frozen above the level, in motion by the gate, for over a second ...
-    assert frozen.sum() * s.sample_period > 1.0 > det.confirmation_time
-    assert np.all(out['residual'][frozen] < FROZEN_MARGIN * out['level'][frozen])
-    # ... and the flag stays down.
+    above = (out['residual'] > out['level']) & (out['state'] != IDLE)
+    runs = np.diff(np.concatenate([[0], above.astype(int), [0]]))
+    longest = (np.flatnonzero(runs < 0) - np.flatnonzero(runs > 0)).max() * s.sample_period
+    assert longest > det.confirmation_time                  # time alone would confirm
+    assert det._stat.confirmation_margin == 1.25
+    assert np.all(out['residual'][above] < 1.25 * out['level'][above])
     assert not out['fault'].any()
 
 
@@ -421,3 +425,11 @@ def test_confirmation_time_built_in_per_preset_and_sample_period(preset, ts, bui
         det.update(0.0, 0.0, 0.0, 0.0)
         assert det.confirmation_time == expected
         assert det._n_confirm == max(1, round(expected / ts))
+
+
+@pytest.mark.parametrize('ts, built_in', [(0.1, 1.0), (0.01, 1.25), (0.02, 1.25)])
+def test_confirmation_margin_built_in_per_sample_period(ts, built_in):
+    for given, expected in ((-1.0, built_in), (2.0, 2.0), (0.0, 0.0)):
+        det = make_detector(A, 'tuned', sample_period=ts, confirmation_margin=given)
+        det.update(0.0, 0.0, 0.0, 0.0)
+        assert det._stat.confirmation_margin == expected
