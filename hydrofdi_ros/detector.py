@@ -148,9 +148,9 @@ DEFAULT_THRESHOLDS: dict[str, dict[float, float]] = {
 
 
 #: Built-in ``confirmation_time`` per preset and sample period (s), s. At 0.01 s the tuned
-#: statistic crosses its level before a fault on eight of nine plants' paper grids, for up
-#: to 0.25 s (bursts of model error in the fast strokes of large high-load rolls): 0.5 s
-#: leaves twice that, where 0.3 s left 0.05 s of margin (docs/detector.md). At 0.1 s the
+#: statistic crosses its level before a fault on ten of eleven plants' paper grids, for up
+#: to 0.26 s (bursts of model error in the fast strokes of large high-load rolls): 0.5 s
+#: leaves about twice that, where 0.3 s left 0.05 s of margin (docs/detector.md). At 0.1 s the
 #: tuned statistic stays below its level, and the other presets keep 0.3 s everywhere.
 DEFAULT_CONFIRMATION_TIMES: dict[str, dict[float, float]] = {
     'paper': {0.1: 0.3, 0.01: 0.3},
@@ -252,13 +252,13 @@ class StreamingDetector:
 
     def _start(self, x: np.ndarray) -> None:
         c, ts = self.config, self._period
-        c = replace(c, threshold=resolve_threshold(c, ts), tracking_threshold=(
-            c.tracking_threshold if c.tracking_threshold >= 0.0
-            else nearest_period(DEFAULT_TRACKING_THRESHOLDS, ts)), confirmation_time=(
-            c.confirmation_time if c.confirmation_time >= 0.0
-            else nearest_period(DEFAULT_CONFIRMATION_TIMES[c.preset], ts)),
-            confirmation_margin=(c.confirmation_margin if c.confirmation_margin >= 0.0
-                                 else nearest_period(DEFAULT_CONFIRMATION_MARGINS, ts)))
+        built_in = {'tracking_threshold': DEFAULT_TRACKING_THRESHOLDS,
+                    'confirmation_time': DEFAULT_CONFIRMATION_TIMES[c.preset],
+                    'confirmation_margin': DEFAULT_CONFIRMATION_MARGINS}
+        # A negative value selects the built-in one of the nearest tabulated period.
+        c = replace(c, threshold=resolve_threshold(c, ts), **{
+            name: value if (value := getattr(c, name)) >= 0.0 else nearest_period(table, ts)
+            for name, table in built_in.items()})
         self.threshold, self.confirmation_time = c.threshold, c.confirmation_time
         self._stat = STATISTICS[c.preset](self.actuator, c, ts)
         shape = np.shape(x)
