@@ -51,7 +51,8 @@ def test_recorded_live_run_evaluates_to_the_live_decisions(start_node, probe, tm
     assert result.online.messages == fed, (result.online, counters[0])
     # ... and it made one per sample: it had every input sample (a start-up race in which
     # its inputs matched the plant late shows here as unpaired samples).
-    assert fed == n and unpaired == 0, counters[0]
+    dropped = [line for line in detector.output().splitlines() if 'dropped' in line]
+    assert fed == n and unpaired == 0, (counters[0], dropped)
     assert result.online.compared == n, result.online
     assert result.online.fraction == 1.0, result.online
     assert result.score.detected, result.score

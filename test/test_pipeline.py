@@ -7,6 +7,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from hydrofdi_ros.nodes.common import SIGNAL_QOS
+from hydrofdi_ros.nodes.status import topic_ends, unmatched_links
 
 from conftest import spin_until
 
@@ -69,3 +70,26 @@ def test_plant_waits_for_the_pipeline_and_says_for_what(start_node, probe):
     assert spin_until(probe, lambda: len(positions) == 50, 10), len(positions)
     assert detector.stop() == 0
     assert 'samples 50; bad 0' in detector.output(), detector.output()
+
+
+def test_a_link_the_graph_does_not_show_yet_is_waited_for():
+    # The plant has discovered the detector (on other topics) and the recorder's x_M
+    # subscription, but not yet the detector's: the fault model has matched one
+    # subscriber, the one the graph shows. The detector's report names the link.
+    xm, me = '/fault_model/position', '/plant_simulator'
+    reports = {'/detector': {('publishers', xm): 1}, '/fault_model': {('subscribers', xm): 1}}
+    ends = {xm: topic_ends(xm, ['/fault_model'], ['/recorder'], reports)}
+    assert ends[xm] == (['/fault_model'], ['/recorder', '/detector'])
+    assert unmatched_links(me, ends, reports, {}, settled={'/recorder'}) == [
+        f'/fault_model (subscribers of {xm})']
+    # A node that does not report waits for its grace.
+    reports['/fault_model'][('subscribers', xm)] = 2
+    assert unmatched_links(me, ends, reports, {}, settled=()) == [
+        f'/recorder (publishers of {xm})']
+    assert unmatched_links(me, ends, reports, {}, settled={'/recorder'}) == []
+    # The plant's own publishers: asked directly, against every end known.
+    command = '/actuator/command'
+    reports = {'/detector': {('publishers', command): 1}}
+    ends = {command: topic_ends(command, [me], ['/fault_model'], reports)}
+    assert unmatched_links(me, ends, reports, {command: 1}, settled={'/fault_model'}) == [
+        f'{me} (subscribers of {command})']

@@ -195,6 +195,7 @@ class DetectorNode(Node):
                 self._problem = (f'sample {stamp / NS_PER_S:.9f} s dropped: no '
                                  + ', '.join(INPUTS[i] for i in missing))
                 self._problem_ns = now
+                self.get_logger().warn(self._problem, throttle_duration_sec=1.0)
             else:
                 self._feed(stamp, *slot)
             heapq.heappop(self._order)

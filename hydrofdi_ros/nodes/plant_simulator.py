@@ -18,6 +18,7 @@ import math
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
+from rclpy.topic_endpoint_info import TopicEndpointInfo
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
@@ -28,7 +29,7 @@ from ..scenario import LOAD_FORMS, SCENARIO_PARAMETER_SPECS, Scenario, simulate
 from .common import (ACTUATOR_ID_SPEC, DEFAULT_ACTUATOR_ID, LATCHED_QOS, NS_PER_S, SIGNAL_QOS,
                      ChoiceSpec, FinishingNode, declare_parameters, joint_state, ns_to_stamp,
                      run_node, sec_to_ns)
-from .status import matched_counts
+from .status import matched_counts, topic_ends, unmatched_links
 
 #: The scenario's parameters: the numeric ones of the core and its two choices.
 SCENARIO_SPECS = {
@@ -63,6 +64,16 @@ SETTLE_S = 2.0
 CHECK_S = 0.05
 WAIT_LOG_S = 5.0
 ACK_TIMEOUT = Duration(seconds=10)
+
+
+def full_name(name: str, namespace: str) -> str:
+    """Return a node's fully qualified name from its name and namespace."""
+    return namespace.rstrip('/') + '/' + name
+
+
+def end_name(end: TopicEndpointInfo) -> str:
+    """Return the fully qualified name of the node of a graph endpoint."""
+    return full_name(end.node_name, end.node_namespace)
 
 
 class PlantSimulator(FinishingNode):
@@ -125,34 +136,32 @@ class PlantSimulator(FinishingNode):
         subscriber to have matched every publisher and every publisher every
         subscriber, by its report on /diagnostics (:mod:`.status`); this node's
         own publishers are asked directly, and a node that does not report is
-        taken as matched SETTLE_S after it is first seen.
+        taken as matched SETTLE_S after it is first seen. The ends are those of
+        the graph and of the reports of the nodes in it (:func:`.status.topic_ends`).
         """
-        me = self.get_fully_qualified_name()
-        missing = []
-        if (self.count_subscribers('actuator/command') < 2
-                or self.count_publishers('fault_model/position') < 1
-                or self.count_subscribers('fault_model/position') < 1):
-            missing.append('a fault model and a detector')
+        alive = {full_name(name, namespace)
+                 for name, namespace in self.get_node_names_and_namespaces()}
+        reports = {node: counts for node, counts in self._reports.items() if node in alive}
+        ends = {}
         for relative in PIPELINE_TOPICS:
             topic = self.resolve_topic_name(relative)
-            publishers = self.get_publishers_info_by_topic(topic)
-            subscribers = self.get_subscriptions_info_by_topic(topic)
-            for kind, ends, needed in (('publishers', subscribers, len(publishers)),
-                                       ('subscribers', publishers, len(subscribers))):
-                for end in ends:
-                    node = end.node_namespace.rstrip('/') + '/' + end.node_name
-                    if node == me:
-                        continue
-                    report = self._reports.get(node)
-                    first = self._first_seen_ns.setdefault(node, now_ns)
-                    if report is None and now_ns - first >= SETTLE_S * NS_PER_S:
-                        continue
-                    if report is None or report.get((kind, topic), 0) < needed:
-                        missing.append(f'{node} ({kind} of {topic})')
-        for pub in (self._position_pub, self._command_pub):
-            if pub.get_subscription_count() < self.count_subscribers(pub.topic_name):
-                missing.append(f'{me} (subscribers of {pub.topic_name})')
-        return missing
+            ends[relative] = topic_ends(
+                topic, [end_name(e) for e in self.get_publishers_info_by_topic(topic)],
+                [end_name(e) for e in self.get_subscriptions_info_by_topic(topic)], reports)
+        for names in (names for pair in ends.values() for names in pair):
+            for node in names:
+                self._first_seen_ns.setdefault(node, now_ns)
+        settled = {node for node, first in self._first_seen_ns.items()
+                   if now_ns - first >= SETTLE_S * NS_PER_S}
+        commanded = ends['actuator/command'][1]
+        modelled, monitored = ends['fault_model/position']
+        missing = ([] if len(commanded) >= 2 and modelled and monitored
+                   else ['a fault model and a detector'])
+        own = {pub.topic_name: pub.get_subscription_count()
+               for pub in (self._position_pub, self._command_pub)}
+        return missing + unmatched_links(
+            self.get_fully_qualified_name(),
+            {self.resolve_topic_name(t): pair for t, pair in ends.items()}, reports, own, settled)
 
     def _ready(self, now_ns: int) -> bool:
         if not self._wait_for_pipeline:

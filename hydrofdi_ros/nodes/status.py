@@ -15,7 +15,7 @@ plant simulator waits for these keys before its first sample
 """
 from __future__ import annotations
 
-from typing import Callable, Iterable, Mapping
+from typing import Callable, Collection, Iterable, Mapping
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
@@ -31,6 +31,10 @@ SUBSCRIBERS_MATCHED = 'subscribers matched: '
 
 Level = tuple[bytes, str]
 """A status's level (DiagnosticStatus.OK, ...) and message."""
+Counts = dict[tuple[str, str], int]
+"""Matched counts keyed by (``'publishers'`` or ``'subscribers'``, full topic name)."""
+Ends = tuple[list[str], list[str]]
+"""A topic's publishers and subscribers, one node name per endpoint."""
 
 
 class StatusReporter:
@@ -85,7 +89,7 @@ class StatusReporter:
         self._pub.publish(array)
 
 
-def matched_counts(status: DiagnosticStatus) -> tuple[str, dict[tuple[str, str], int]]:
+def matched_counts(status: DiagnosticStatus) -> tuple[str, Counts]:
     """
     Return the node a status is from ('' if it does not say) and its matched counts.
 
@@ -100,3 +104,45 @@ def matched_counts(status: DiagnosticStatus) -> tuple[str, dict[tuple[str, str],
             if kv.key.startswith(prefix) and kv.value.isdigit():
                 counts[kind, kv.key[len(prefix):]] = int(kv.value)
     return node, counts
+
+
+def topic_ends(topic: str, publishers: Iterable[str], subscribers: Iterable[str],
+               reports: Mapping[str, Counts]) -> Ends:
+    """
+    Return ``topic``'s ends: those of the graph, and those that only a report names.
+
+    A node's endpoints are discovered one by one: a node may be in the graph
+    with some of its endpoints and not yet others. Its report lists all its
+    links, so a reporting node whose report names a link on ``topic`` counts
+    as an end of it even before the graph shows that endpoint.
+    """
+    ends: Ends = (list(publishers), list(subscribers))
+    for names, kind in zip(ends, ('subscribers', 'publishers')):
+        names += sorted(node for node, counts in reports.items()
+                        if (kind, topic) in counts and node not in names)
+    return ends
+
+
+def unmatched_links(me: str, ends: Mapping[str, Ends], reports: Mapping[str, Counts],
+                    own: Mapping[str, int], settled: Collection[str]) -> list[str]:
+    """
+    Return the links not yet matched both ways, as ``node (kind of topic)``.
+
+    ``ends`` are each topic's ends (:func:`topic_ends`), ``reports`` the
+    counts of the nodes that report (:func:`matched_counts`), ``own`` the
+    subscribers matched by ``me``'s own publishers, per topic. A node that
+    does not report is taken as matched once it is in ``settled``.
+    """
+    missing = []
+    for topic, (publishers, subscribers) in ends.items():
+        for kind, nodes, needed in (('publishers', subscribers, len(publishers)),
+                                    ('subscribers', publishers, len(subscribers))):
+            for node in dict.fromkeys(nodes):
+                report = reports.get(node)
+                if node == me or (report is None and node in settled):
+                    continue
+                if report is None or report.get((kind, topic), 0) < needed:
+                    missing.append(f'{node} ({kind} of {topic})')
+        if topic in own and own[topic] < len(subscribers):
+            missing.append(f'{me} (subscribers of {topic})')
+    return missing
