@@ -78,7 +78,7 @@ def test_recorder_closes_the_bag_on_signal(tmp_path: Path, sig: int) -> None:
     assert code == 0, log
     assert (bag / 'metadata.yaml').is_file()
     assert 'messages recorded: /left_aileron/actuator/position: 300' in log
-    assert ('never matched: /clock, /diagnostics, /left_aileron/detector/decisions,'
+    assert ('never matched: /clock, /left_aileron/detector/decisions,'
             ' /left_aileron/detector/energy_difference') in log
 
     files = sorted(bag.glob('*.mcap'))
@@ -93,8 +93,18 @@ def test_recorder_closes_the_bag_on_signal(tmp_path: Path, sig: int) -> None:
         assert {s.name for s in summary.schemas.values()} >= {JOINT_STATE, BOOL}
         total += summary.statistics.message_count
     with Reader(bag) as reader:
-        assert reader.message_count == total == 3 * 300 + 2 * 30
+        statuses = [TYPESTORE.deserialize_cdr(data, c.msgtype).status[0]
+                    for c, _, data in reader.messages() if c.topic == '/diagnostics']
+        assert reader.message_count == total == 3 * 300 + 2 * 30 + len(statuses)
         assert sum(1 for _ in reader.messages()) == total
+    # The recorder's own statuses: it reports its links (the plant simulator waits for them).
+    assert statuses and {s.name for s in statuses} == {'hydrofdi_ros recorder: /left_aileron'}
+    values = [{kv.key: kv.value for kv in status.values} for status in statuses]
+    assert values[-1]['node'] == '/left_aileron/recorder' and values[-1]['output'] == str(bag)
+    matched = [v['publishers matched: /left_aileron/actuator/position'] for v in values]
+    assert matched[-1] == '0' and '1' in matched      # the publisher came, and went
+    assert values[-1]['messages: /left_aileron/actuator/position'] == '300'
+    assert statuses[-1].level == 1      # WARN: topics unmatched at wait_timeout, still none
 
     flight = read_flight(bag)
     assert flight.namespace == '/left_aileron' and flight.name == 'flight'

@@ -54,8 +54,9 @@ NODE_DEFAULTS = {'actuator_id': DEFAULT_ACTUATOR_ID, 'time_scale': 1.0, 'publish
 BATCH = 50
 #: The pipeline's signal topics: a link is up once both of its ends have matched each other.
 PIPELINE_TOPICS = ('actuator/position', 'actuator/command', 'fault_model/position')
-#: Grace for a node on those topics that does not report its matching on /diagnostics (a
-#: recorder, ``ros2 topic echo``): it is taken as matched this long after it is first seen.
+#: Grace for a node on those topics that does not report its matching on /diagnostics
+#: (``ros2 topic echo``, another project's recorder): it is taken as matched this long after
+#: it is first seen.
 #: DDS matches each side of a link on its own discovery data, and a volatile subscriber
 #: loses what was sent before: with 0.5 s, under load on two cores, a detector without the
 #: report missed up to the first 98 samples in 3 of 38 live-record runs.

@@ -15,6 +15,12 @@ sees the recorder before its first sample; other topics are subscribed as soon
 as they appear in the graph. Topics still without a publisher after
 ``wait_timeout`` are logged, and again at the end with the count per topic.
 
+Status: ``/diagnostics`` carries the recorder's status (:mod:`.status`): the
+bag's path, the messages recorded per topic and its matched links, so that the
+plant simulator starts as soon as the recorder has matched it; WARN once
+topics are still unmatched after ``wait_timeout``. The recorder records
+``/diagnostics``, so its bag holds its own statuses too.
+
 Log time is the node's clock at receipt (simulated time with use_sim_time;
 messages received before the first ``/clock`` are logged at its time).
 SIGINT or SIGTERM closes the bag (``metadata.yaml`` written) and exits 0.
@@ -30,9 +36,11 @@ from __future__ import annotations
 import time
 
 import rclpy.logging
+from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
+from rclpy.subscription import Subscription
 from rosbags.interfaces import Connection, Qos, QosDurability, QosHistory, QosLiveliness
 from rosbags.interfaces import QosReliability, QosTime
 from rosbags.rosbag2.errors import WriterError
@@ -43,6 +51,7 @@ from ..cdr import TYPESTORE
 from ..parameters import ParameterError, ParameterSpec
 from .bag_topics import GLOBAL_TOPICS, message_class, topic_profile
 from .common import declare_parameters, run_node
+from .status import Level, StatusReporter
 
 DEFAULT_TOPICS = [*CONTRACT_TOPICS, *GLOBAL_TOPICS]
 
@@ -81,8 +90,15 @@ class Recorder(Node):
         self.counts: dict[str, int] = {}
         self.early: list[tuple[Connection, bytes]] = []
         self.matched: set[str] = set()
+        self.unmatched: list[str] = []
         self.pending = {self.resolve_topic_name(t): t for t in self.topics}
         self.deadline = time.monotonic() + params['wait_timeout']
+        self.links: list[Subscription] = []
+        self.status = StatusReporter(
+            self, f'hydrofdi_ros recorder: {self.get_namespace().rstrip("/") or self.get_name()}',
+            '', self._level, lambda: {'output': str(self.writer.path)}
+            | {f'messages: {t}': str(n) for t, n in self.counts.items()},
+            lambda: self.links)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.flush_timer = self.create_timer(params['flush_period'], self._tick, clock=steady)
         self._discover()
@@ -110,7 +126,15 @@ class Recorder(Node):
             self.deadline = None
             never = sorted(set(self.counts) - self.matched) + sorted(self.pending)
             if never:
+                self.unmatched = never
                 self.get_logger().warning(f'no publisher matched yet: {", ".join(never)}')
+                self.status.changed()
+
+    def _level(self) -> Level:
+        never = [t for t in self.unmatched if t not in self.matched]
+        if never:
+            return DiagnosticStatus.WARN, f'no publisher matched yet: {", ".join(never)}'
+        return DiagnosticStatus.OK, f'recording {len(self.counts)} topics'
 
     def _subscribe(self, name: str, msgtype: str, relative: str) -> None:
         if msgtype not in TYPESTORE.types:
@@ -120,9 +144,9 @@ class Recorder(Node):
         connection = self.writer.add_connection(name, msgtype, typestore=TYPESTORE,
                                                 offered_qos_profiles=[rosbags_qos(profile)])
         self.counts[name] = 0
-        self.create_subscription(message_class(msgtype), name,
-                                 lambda data, c=connection: self._write(c, data), profile,
-                                 raw=True)
+        self.links.append(self.create_subscription(
+            message_class(msgtype), name, lambda data, c=connection: self._write(c, data),
+            profile, raw=True, **self.status.subscription_events()))
 
     def _write(self, connection: Connection, data: bytes) -> None:
         self.counts[connection.topic] += 1
