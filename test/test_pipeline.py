@@ -7,6 +7,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from hydrofdi_ros.nodes.common import SIGNAL_QOS
+from hydrofdi_ros.nodes.plant_simulator import pipeline_present
 from hydrofdi_ros.nodes.status import topic_ends, unmatched_links
 
 from conftest import spin_until
@@ -93,3 +94,17 @@ def test_a_link_the_graph_does_not_show_yet_is_waited_for():
     ends = {command: topic_ends(command, [me], ['/fault_model'], reports)}
     assert unmatched_links(me, ends, reports, {command: 1}, settled={'/fault_model'}) == [
         f'{me} (subscribers of {command})']
+
+
+def test_a_recorder_does_not_stand_in_for_the_detector():
+    plant, model, recorder, detector = '/plant_simulator', '/fault_model', '/recorder', '/detector'
+    ends = {'actuator/position': ([plant], [recorder]),
+            'actuator/command': ([plant], [model, recorder]),
+            'fault_model/position': ([model], [recorder])}
+    assert not pipeline_present(ends, detectors=[])
+    assert not pipeline_present(ends, detectors=[detector])   # its inputs not discovered yet
+    for topic, (_, subscribers) in ends.items():
+        subscribers.append(detector)
+    assert pipeline_present(ends, detectors=[detector])
+    ends['actuator/command'][1].remove(model)                  # x_M from no command
+    assert not pipeline_present(ends, detectors=[detector])

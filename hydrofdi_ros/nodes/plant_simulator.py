@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Iterable, Mapping
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock, ClockType
@@ -29,7 +30,7 @@ from ..scenario import LOAD_FORMS, SCENARIO_PARAMETER_SPECS, Scenario, simulate
 from .common import (ACTUATOR_ID_SPEC, DEFAULT_ACTUATOR_ID, LATCHED_QOS, NS_PER_S, SIGNAL_QOS,
                      ChoiceSpec, FinishingNode, declare_parameters, joint_state, ns_to_stamp,
                      run_node, sec_to_ns)
-from .status import matched_counts, topic_ends, unmatched_links
+from .status import Ends, matched_counts, topic_ends, unmatched_links
 
 #: The scenario's parameters: the numeric ones of the core and its two choices.
 SCENARIO_SPECS = {
@@ -54,6 +55,8 @@ NODE_DEFAULTS = {'actuator_id': DEFAULT_ACTUATOR_ID, 'time_scale': 1.0, 'publish
 BATCH = 50
 #: The pipeline's signal topics: a link is up once both of its ends have matched each other.
 PIPELINE_TOPICS = ('actuator/position', 'actuator/command', 'fault_model/position')
+#: A detector publishes this (INTERFACE.md).
+DECISION_TOPIC = 'detector/fault'
 #: Grace for a node on those topics that does not report its matching on /diagnostics
 #: (``ros2 topic echo``, another project's recorder): it is taken as matched this long after
 #: it is first seen.
@@ -75,6 +78,23 @@ def full_name(name: str, namespace: str) -> str:
 def end_name(end: TopicEndpointInfo) -> str:
     """Return the fully qualified name of the node of a graph endpoint."""
     return full_name(end.node_name, end.node_namespace)
+
+
+def pipeline_present(ends: Mapping[str, Ends], detectors: Iterable[str]) -> bool:
+    """
+    Return whether a fault model and a detector are up, with every input subscribed.
+
+    ``ends`` are the pipeline topics' ends (relative names, :func:`.status.topic_ends`),
+    ``detectors`` the publishers of the decision. A fault model publishes x_M and
+    subscribes the command; a detector publishes the decision and subscribes all
+    three signals. A recorder subscribes them too: counting subscribers alone, it
+    would stand in for a detector that the plant has not discovered yet.
+    """
+    detectors = list(detectors)
+    models = ends['fault_model/position'][0]
+    return bool(detectors and models) and all(
+        node in ends['actuator/command'][1] for node in models) and all(
+        node in ends[topic][1] for node in detectors for topic in PIPELINE_TOPICS)
 
 
 class PlantSimulator(FinishingNode):
@@ -154,10 +174,9 @@ class PlantSimulator(FinishingNode):
                 self._first_seen_ns.setdefault(node, now_ns)
         settled = {node for node, first in self._first_seen_ns.items()
                    if now_ns - first >= SETTLE_S * NS_PER_S}
-        commanded = ends['actuator/command'][1]
-        modelled, monitored = ends['fault_model/position']
-        missing = ([] if len(commanded) >= 2 and modelled and monitored
-                   else ['a fault model and a detector'])
+        detectors = [end_name(e) for e in self.get_publishers_info_by_topic(
+            self.resolve_topic_name(DECISION_TOPIC))]
+        missing = [] if pipeline_present(ends, detectors) else ['a fault model and a detector']
         own = {pub.topic_name: pub.get_subscription_count()
                for pub in (self._position_pub, self._command_pub)}
         return missing + unmatched_links(
