@@ -19,6 +19,7 @@ Thresholds depend on the sample period; calibrate per sample period.
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import replace
 from typing import Any, Iterable, Mapping, Sequence
 
@@ -28,6 +29,7 @@ from .detector import MONITORING, make_detector, run_detector
 from .fault_model import simulate_fault_model
 from .flight_conditions import random_scenarios
 from .parameters import ActuatorParameters
+from .plant import PlantParameters
 from .scenario import Scenario, simulate_batch
 
 #: Margins (stated): tuned h = 2 × the nominal maximum, and at least the
@@ -43,10 +45,12 @@ Flight = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # t, x, u, x_M
 
 def _residuals(flights: Iterable[Flight], actuator: ActuatorParameters, preset: str,
                params: Mapping[str, Any]) -> list[dict[str, np.ndarray]]:
+    # A threshold that never raises the raw alarm: the statistic over the whole flight, as no
+    # latched flag takes samples out of the monitored ones (0 would mean the built-in).
+    never = 1e12 if preset == 'tuned' else sys.float_info.min
     outs = []
     for t, x, u, x_m in flights:
-        det = make_detector(actuator, preset,
-                            **{**params, 'threshold': 1e12 if preset == 'tuned' else 0.0})
+        det = make_detector(actuator, preset, **{**params, 'threshold': never})
         outs.append(run_detector(det, t, x, u, x_m))
     return outs
 
@@ -76,9 +80,10 @@ def calibrate_threshold(flights: Sequence[Flight], actuator: ActuatorParameters,
     return REMARK2_MARGIN * float(np.median(monitored))
 
 
-def simulated_flights(scenarios: Sequence[Scenario], actuator: ActuatorParameters) -> Flight:
-    """Simulate ``scenarios`` (one sample period) and return (t, x, u, x_M) batch arrays."""
-    f = simulate_batch(scenarios, actuator)
+def simulated_flights(scenarios: Sequence[Scenario], actuator: ActuatorParameters,
+                      plant: PlantParameters | None = None) -> Flight:
+    """Simulate ``scenarios`` (one sample period, on ``plant``: ours by default); (t, x, u, x_M)."""
+    f = simulate_batch(scenarios, actuator, plant)
     return f.t, f.position, f.command, simulate_fault_model(actuator, f.command, f.t)
 
 
@@ -97,12 +102,20 @@ def calibration_scenarios(preset: str, sample_period: float, n: int = 60, seed: 
 def calibrate_simulated(actuator: ActuatorParameters,
                         presets: Sequence[str] = ('tuned', 'paper', 'residual'),
                         sample_periods: Sequence[float] = (0.1, 0.01), n: int = 60,
-                        seed: int = 9001) -> dict[str, dict[float, float]]:
-    """Thresholds per preset and sample period from simulated nominal flights."""
+                        seed: int = 9001, plant: PlantParameters | None = None,
+                        params: Mapping[str, Any] | None = None
+                        ) -> dict[str, dict[float, float]]:
+    """
+    Thresholds per preset and sample period from simulated nominal flights.
+
+    With the defaults this is the built-in calibration (``DEFAULT_THRESHOLDS``);
+    ``plant`` calibrates for another plant, ``params`` with other detector parameters.
+    """
     out: dict[str, dict[float, float]] = {}
     for preset in presets:
         for ts in sample_periods:
-            flights = simulated_flights(calibration_scenarios(preset, ts, n, seed), actuator)
+            flights = simulated_flights(calibration_scenarios(preset, ts, n, seed), actuator,
+                                        plant)
             out.setdefault(preset, {})[ts] = calibrate_threshold(
-                [flights], actuator, preset, {'sample_period': ts})
+                [flights], actuator, preset, {**(params or {}), 'sample_period': ts})
     return out

@@ -3,6 +3,7 @@
 #                       [--png FILE]
 #     hydrofdi evaluate BAG [BAG ...] [--params FILE] [--json FILE] [--namespace NS] [--preset P]
 #     hydrofdi calibrate NOMINAL_BAG [...] [--params FILE] [--namespace NS] --out FILE
+#     hydrofdi calibrate --simulate [--plant NAME=VALUE ...] [--sample-period T] --out FILE
 #     hydrofdi plot (BAG | --scenario [--seed S --fault-time T ...]) [--params FILE] [--preset P]
 #                   --out FILE.png
 #
@@ -25,7 +26,8 @@ from .campaign import run_campaign, with_twins
 from .detector import PRESETS
 from .evaluation import markdown_table
 from .flight_conditions import paper_grid, random_scenarios
-from .offline import BagEvaluation, calibrate_bags, evaluate_bag, find_bags, summary
+from .offline import (BagEvaluation, calibrate_bags, calibrate_plant, evaluate_bag, find_bags,
+                      summary)
 from .params_file import load_tool_parameters, write_parameters
 from .parameters import ActuatorParameters, ParameterError
 from .plant import PER_FLIGHT_PARAMETER_SPECS, PlantParameters
@@ -222,12 +224,28 @@ def _evaluate(args: argparse.Namespace) -> int:
 
 def _calibrate(args: argparse.Namespace) -> int:
     params = load_tool_parameters(args.params)
-    bags = find_bags(args.bags)
-    values = calibrate_bags(bags, params, args.namespace,
-                            Progress('calibrate', unit='bags') if len(bags) > 1 else None)
-    write_parameters(args.out, values, comment=(
-        f'hydrofdi calibrate: thresholds from {len(bags)} nominal bag(s):\n'
-        + '\n'.join(f'  {b}' for b in bags)))
+    if bool(args.bags) == args.simulate:
+        raise ParameterError('calibrate takes NOMINAL_BAG(s) or --simulate (one of them)')
+    if args.simulate:
+        if args.n < 1 or not args.sample_period > 0.0:
+            raise ParameterError(f'--n {args.n} and --sample-period {args.sample_period:g}:'
+                                 ' at least one flight and a positive period')
+        plant = plant_overrides(args.plant)
+        print(f'hydrofdi calibrate: {args.n} simulated nominal flights at {args.sample_period:g} s'
+              + (', plant with ' + ', '.join(f'{k} = {v:g}' for k, v in plant.items())
+                 if plant else ''), flush=True)
+        values = calibrate_plant(params, args.sample_period, replace(PlantParameters(), **plant),
+                                 args.n, args.seed)
+        source = (f'{args.n} simulated nominal flights (seed {args.seed})'
+                  + ''.join(f'\n  --plant {k}={v:g}' for k, v in plant.items()))
+    else:
+        if args.plant:
+            raise ParameterError('--plant goes with --simulate (bags bring their own plant)')
+        bags = find_bags(args.bags)
+        values = calibrate_bags(bags, params, args.namespace,
+                                Progress('calibrate', unit='bags') if len(bags) > 1 else None)
+        source = f'{len(bags)} nominal bag(s):\n' + '\n'.join(f'  {b}' for b in bags)
+    write_parameters(args.out, values, comment=f'hydrofdi calibrate: thresholds from {source}')
     thresholds = ', '.join(f'{k} = {v:.6g}' for k, v in values.items() if k.endswith('threshold'))
     print(f"sample_period = {values['sample_period']:g} s: {thresholds}")
     print(f'wrote {args.out}')
@@ -290,10 +308,21 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument('--json', help='write the results here')
     ev.set_defaults(func=_evaluate)
 
-    cal = sub.add_parser('calibrate', help='thresholds from nominal bags, as a parameter file')
-    cal.add_argument('bags', nargs='+', metavar='NOMINAL_BAG',
+    cal = sub.add_parser('calibrate', help='thresholds from nominal bags (or simulated nominal'
+                         ' flights on a plant model), as a parameter file')
+    cal.add_argument('bags', nargs='*', metavar='NOMINAL_BAG',
                      help='a nominal bag directory or a folder of them')
     _add_bag_options(cal, preset=False)
+    sim = cal.add_argument_group('simulated (instead of bags): the built-in calibration on a plant')
+    sim.add_argument('--simulate', action='store_true',
+                     help='calibrate on simulated nominal flights instead of bags')
+    sim.add_argument('--plant', action='append', default=[], metavar='NAME=VALUE',
+                     help='a parameter of the full plant model (PlantParameters, SI units);'
+                     ' repeatable')
+    sim.add_argument('--sample-period', type=float, default=0.1, help='s (default 0.1)')
+    sim.add_argument('--n', type=int, default=60, help='nominal flights (default 60)')
+    sim.add_argument('--seed', type=int, default=9001, help='seed of the flights (default 9001,'
+                     ' which the campaigns do not use)')
     cal.add_argument('--out', required=True, help='the parameter file to write')
     cal.set_defaults(func=_calibrate)
 

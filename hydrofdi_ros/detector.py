@@ -138,11 +138,11 @@ PRESET_DEFAULTS: dict[str, dict[str, Any]] = {
     'tuned': {},
 }
 #: Calibrated thresholds per preset and sample period (s), from
-#: `hydrofdi calibrate` on simulated nominal flights (docs/detector.md). An unset
-#: (0) threshold takes the entry of the nearest sample period.
+#: `hydrofdi calibrate --simulate` (calibration.calibrate_simulated, our plant,
+#: docs/detector.md). An unset (0) threshold takes the entry of the nearest sample period.
 DEFAULT_THRESHOLDS: dict[str, dict[float, float]] = {
     'paper': {0.1: 2.54e-6, 0.01: 1.96e-5},
-    'residual': {0.1: 3.96e-6, 0.01: 2.79e-6},
+    'residual': {0.1: 2.64e-6, 0.01: 2.79e-6},
     'tuned': {0.1: 19.7, 0.01: 22.0},
 }
 

@@ -30,11 +30,12 @@ from typing import Any, Callable, Iterable, Sequence
 import numpy as np
 
 from .bag_reader import DECISIONS, BagError, FlightRecord, read_flight
-from .calibration import Flight, calibrate_threshold
+from .calibration import Flight, calibrate_simulated, calibrate_threshold
 from .detector import PRESETS, run_detector
 from .evaluation import RunScore, first_alarm, summarise
 from .fault_model import FaultModel
 from .params_file import ToolParameters
+from .plant import PlantParameters
 
 #: Samples per detector call, so that a long bag reports progress.
 CHUNK = 20_000
@@ -267,8 +268,30 @@ def calibrate_bags(paths: Sequence[Path | str], params: ToolParameters,
         raise BagError(f'the bags have different sample periods ({listing}); calibrate per'
                        ' sample period')
     period = next(iter(periods.values()))
-    kept = {k: v for k, v in params.detector.items() if not k.endswith('threshold')}
-    detector = {**kept, 'sample_period': period}
+    detector = _calibration_detector(params, period)
     thresholds = {f'{preset}_threshold': float(calibrate_threshold(
         flights, params.actuator, preset, detector)) for preset in PRESETS}
     return {**params.actuator.to_mapping(), **detector, **thresholds}
+
+
+def calibrate_plant(params: ToolParameters, sample_period: float,
+                    plant: PlantParameters | None = None, n: int = 60,
+                    seed: int = 9001) -> dict[str, Any]:
+    """
+    Thresholds of every preset from simulated nominal flights on ``plant``.
+
+    The built-in calibration (:func:`.calibration.calibrate_simulated`: ``n``
+    random nominal flights for ``tuned``, the Remark 2 flight for the others)
+    on another plant model, as the flat parameter mapping of :func:`calibrate_bags`.
+    """
+    detector = _calibration_detector(params, sample_period)
+    values = calibrate_simulated(params.actuator, PRESETS, (sample_period,), n, seed, plant,
+                                 detector)
+    thresholds = {f'{preset}_threshold': float(v[sample_period]) for preset, v in values.items()}
+    return {**params.actuator.to_mapping(), **detector, **thresholds}
+
+
+def _calibration_detector(params: ToolParameters, sample_period: float) -> dict[str, Any]:
+    """Return the detector parameters a calibration runs with: the given ones but thresholds."""
+    kept = {k: v for k, v in params.detector.items() if not k.endswith('threshold')}
+    return {**kept, 'sample_period': sample_period}

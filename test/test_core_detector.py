@@ -5,6 +5,7 @@ One batch of simulated flights (0.1 s, 30 s, full plant) serves every test here.
 """
 from __future__ import annotations
 
+import sys
 from dataclasses import replace
 
 import numpy as np
@@ -253,7 +254,10 @@ def test_remark2_threshold_between_zero_and_r_delta(flights, preset):
     f, xm = flights
     cal = f.t, f.position[I_RES], f.command[I_RES], xm[I_RES]
     th = calibrate_threshold([cal], A, preset, {'sample_period': TS})
-    out = run_detector(make_detector(A, preset, sample_period=TS, threshold=0.0), *cal)
+    # r_δ over every monitored sample: a threshold that never alarms (a latched flag, with
+    # the built-in one, would leave the samples after it out).
+    out = run_detector(make_detector(A, preset, sample_period=TS, threshold=sys.float_info.min),
+                       *cal)
     r_delta = float(np.median(out['residual'][out['state'] == MONITORING]))
     assert 0.0 < th < r_delta, (th, r_delta)
     assert th == pytest.approx(REMARK2_MARGIN * r_delta)

@@ -14,7 +14,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 
 from hydrofdi_ros.campaign import run_campaign
 from hydrofdi_ros.cli import main
-from hydrofdi_ros.detector import make_detector, run_detector
+from hydrofdi_ros.detector import PRESETS, default_threshold, make_detector, run_detector
 from hydrofdi_ros.fault_model import simulate_fault_model
 from hydrofdi_ros.offline import evaluate_bag
 from hydrofdi_ros.parameters import ActuatorParameters, ParameterError
@@ -70,6 +70,11 @@ def bags(tmp_path_factory: pytest.TempPathFactory) -> Path:
     write_scenario_bag(folder / 'faulty', FAULTY, online=True)
     write_scenario_bag(folder / 'nominal', NOMINAL)
     return folder
+
+
+#: P12 of docs/results.md: 1.5 ms servo lag, 0.5 GPa, 1.2e-4 m³ chambers, 500 N seals, 30 kg rod.
+SOFT_PLANT = ('servo_time_constant=1.5e-3', 'bulk_modulus=0.5e9', 'chamber_volume=1.2e-4',
+              'seal_friction=500', 'rod_mass=30')
 
 
 def run_cli(*args: str) -> int:
@@ -278,6 +283,29 @@ def test_calibrate_refuses_a_faulty_bag(bags: Path, tmp_path: Path,
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and 'faulty' in err[0] and 'nominal flights' in err[0]
     assert not (tmp_path / 'cal.yaml').exists()
+
+
+def test_calibrate_simulated_is_the_built_in_calibration_on_a_plant(
+        tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    # Our plant at 0.1 s: the built-in thresholds (DEFAULT_THRESHOLDS), every preset.
+    ours = tmp_path / 'ours.yaml'
+    assert run_cli('calibrate', '--simulate', '--sample-period', '0.1', '--out', ours) == 0
+    params = load_tool_parameters(ours)
+    for preset in PRESETS:
+        assert params.detector[f'{preset}_threshold'] == pytest.approx(
+            default_threshold(preset, 0.1), rel=0.01), preset
+    # A soft plant with stiff seals (P12 of docs/results.md) at 0.01 s: more model error,
+    # a CUSUM peak of 2.6 times the built-in level over its nominal flights.
+    soft = tmp_path / 'soft.yaml'
+    assert run_cli('calibrate', '--simulate', '--sample-period', '0.01', '--out', soft,
+                   *(f'--plant={kv}' for kv in SOFT_PLANT)) == 0
+    threshold = load_tool_parameters(soft).detector['tuned_threshold']
+    assert threshold > 4 * default_threshold('tuned', 0.01)
+    assert f'tuned_threshold = {threshold:.6g}' in capsys.readouterr().out
+    # Bags or --simulate, one of them; --plant only with --simulate.
+    assert run_cli('calibrate', '--out', tmp_path / 'none.yaml') == 2
+    assert run_cli('calibrate', '--simulate', '--n', '0', '--out', tmp_path / 'none.yaml') == 2
+    assert not (tmp_path / 'none.yaml').exists()
 
 
 def is_png(path: Path) -> bool:
