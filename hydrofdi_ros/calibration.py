@@ -82,7 +82,7 @@ def calibrate_threshold(flights: Sequence[Flight], actuator: ActuatorParameters,
 
 def simulated_flights(scenarios: Sequence[Scenario], actuator: ActuatorParameters,
                       plant: PlantParameters | None = None) -> Flight:
-    """Simulate ``scenarios`` (one sample period, on ``plant``: ours by default); (t, x, u, x_M)."""
+    """Simulate ``scenarios`` (one sample period; ``plant``: ours by default): (t, x, u, x_M)."""
     f = simulate_batch(scenarios, actuator, plant)
     return f.t, f.position, f.command, simulate_fault_model(actuator, f.command, f.t)
 

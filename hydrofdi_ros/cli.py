@@ -313,7 +313,7 @@ def build_parser() -> argparse.ArgumentParser:
     cal.add_argument('bags', nargs='*', metavar='NOMINAL_BAG',
                      help='a nominal bag directory or a folder of them')
     _add_bag_options(cal, preset=False)
-    sim = cal.add_argument_group('simulated (instead of bags): the built-in calibration on a plant')
+    sim = cal.add_argument_group('simulated, instead of bags: the built-in calibration on a plant')
     sim.add_argument('--simulate', action='store_true',
                      help='calibrate on simulated nominal flights instead of bags')
     sim.add_argument('--plant', action='append', default=[], metavar='NAME=VALUE',
