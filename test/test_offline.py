@@ -294,7 +294,7 @@ def test_calibrate_simulated_is_the_built_in_calibration_on_a_plant(
     for preset in PRESETS:
         assert params.detector[f'{preset}_threshold'] == pytest.approx(
             default_threshold(preset, 0.1), rel=0.01), preset
-    # A soft plant with stiff seals (P12 of docs/results.md) at 0.01 s: more model error,
+    # A plant with an oil column 4x softer (P12 of docs/results.md) at 0.01 s: more model error,
     # a CUSUM peak of 2.6 times the built-in level over its nominal flights.
     soft = tmp_path / 'soft.yaml'
     assert run_cli('calibrate', '--simulate', '--sample-period', '0.01', '--out', soft,
