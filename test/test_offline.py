@@ -16,9 +16,11 @@ from hydrofdi_ros.campaign import run_campaign
 from hydrofdi_ros.cli import main
 from hydrofdi_ros.detector import PRESETS, default_threshold, make_detector, run_detector
 from hydrofdi_ros.fault_model import simulate_fault_model
+from hydrofdi_ros.flight_conditions import random_scenarios
 from hydrofdi_ros.offline import evaluate_bag
 from hydrofdi_ros.parameters import ActuatorParameters, ParameterError
 from hydrofdi_ros.params_file import ToolParameters, load_tool_parameters
+from hydrofdi_ros.plant import PlantParameters
 from hydrofdi_ros.plots import detectability_map
 from hydrofdi_ros.scenario import Scenario, simulate
 from hydrofdi_ros.synthetic_bag import JOINT_STATE, TYPESTORE, BagSignals, joint_state, write_bag
@@ -302,6 +304,17 @@ def test_calibrate_simulated_is_the_built_in_calibration_on_a_plant(
     threshold = load_tool_parameters(soft).detector['tuned_threshold']
     assert threshold > 4 * default_threshold('tuned', 0.01)
     assert f'tuned_threshold = {threshold:.6g}' in capsys.readouterr().out
+    # The limit it answers (docs/results.md): a nominal flight of that plant (random seed
+    # 97, condition 11) false-alarms at the built-in level, and not at the plant's own.
+    nominal = random_scenarios(300, seed=97)[11].with_fault(-1.0)
+    plant = PlantParameters(**{k: float(v) for k, v in (kv.split('=') for kv in SOFT_PLANT)})
+    flight = simulate(nominal, ACTUATOR, plant)
+    x_m = simulate_fault_model(ACTUATOR, flight.command, flight.t)
+    for level, alarms in ((0.0, True), (threshold, False)):
+        out = run_detector(make_detector(ACTUATOR, 'tuned', sample_period=0.01, threshold=level),
+                           flight.t, flight.position, flight.command, x_m)
+        assert bool(out['fault'].any()) == alarms, (level, 'update docs/results.md if the'
+                                                    ' built-in level now holds on P12')
     # Bags or --simulate, one of them; --plant only with --simulate.
     assert run_cli('calibrate', '--out', tmp_path / 'none.yaml') == 2
     assert run_cli('calibrate', '--simulate', '--n', '0', '--out', tmp_path / 'none.yaml') == 2
