@@ -1,18 +1,22 @@
 """
-The seen region of a load reference: where it has seen the rod move, each way.
+The seen region of a load reference: where, and how fast, it has seen the rod move, each way.
 
 The tuned statistic's signature model (:mod:`.tuned_statistic`) is linear in
 the load and fitted on past data; beyond the motions it was fitted on it
 extrapolates, and the error of extrapolating a misspecified model is not in
 the fit's covariance. Measured: a first step 3 mm beyond the positions the
 reference had seen moving that way was predicted 3-4 times too large (the
-soft and the leaky plants, paper grid at 0.01 s, 13 kN, 8 mm: false alarms).
+soft and the leaky plants, paper grid at 0.01 s, 13 kN, 8 mm: false alarms);
+a stroke at 26 mm/s, 2.5 times the fastest the reference had seen that way,
+had its nuisance predicted at 66-115 µm where the flight had 4-12 µm (our
+plant, random seed 107, a 0.01 s roll: a false alarm).
 
 The region is, per direction of motion, the interval of the positions x̄ of
 the reference's samples moving faster than SEEN_SPEED that way, widened by
-SEEN_MARGIN of its length on each side. It is kept per 1 s block of the
-reference, for a fixed number of blocks (the reference's memory), so that it
-forgets with the reference.
+SEEN_MARGIN of its length on each side, and the speeds from SEEN_SPEED to the
+fastest of them, widened by SPEED_MARGIN of that interval (about twice the
+fastest). It is kept per 1 s block of the reference, for a fixed number of
+blocks (the reference's memory), so that it forgets with the reference.
 """
 from __future__ import annotations
 
@@ -20,27 +24,34 @@ import numpy as np
 
 #: Speed (m/s) above which a sample counts as moving, up (v > 0) or down.
 SEEN_SPEED = 1e-3
-#: Widening of each direction's interval, as a fraction of its length.
+#: Widening of each direction's position interval, as a fraction of its length.
 SEEN_MARGIN = 0.1
-#: (lo, hi) up, then (lo, hi) down, of a block with no motion: contains nothing.
-_EMPTY = np.array([np.inf, -np.inf, np.inf, -np.inf])
+#: Widening of each direction's speed interval (SEEN_SPEED to the fastest seen), as a
+#: fraction of its length. 0.1 cost detections on our plant's random seeds 7 and 17 (SNR
+#: >= 10 within 10 s 19 -> 18 of 19, 14 -> 13 of 16: post-fault strokes faster than any
+#: before); 1.0 none of them, and it still stops the 2.7x stroke of seed 107.
+SPEED_MARGIN = 1.0
+#: (lo, hi, fastest) up, then (lo, hi, fastest) down, of a block with no motion: contains
+#: nothing.
+_EMPTY = np.array([np.inf, -np.inf, -np.inf, np.inf, -np.inf, -np.inf])
 
 
 def block_range(used: np.ndarray, xbar: np.ndarray, v: np.ndarray) -> tuple:
-    """Return (lo, hi) of the positions of a block's used samples moving up, then down."""
+    """Return (lo, hi, fastest) of a block's used samples moving up, then down."""
     out = []
     for moving in (used & (v > SEEN_SPEED), used & (v < -SEEN_SPEED)):
         out += [np.where(moving, xbar, np.inf).min(axis=0),
-                np.where(moving, xbar, -np.inf).max(axis=0)]
+                np.where(moving, xbar, -np.inf).max(axis=0),
+                np.where(moving, abs(v), -np.inf).max(axis=0)]
     return tuple(out)
 
 
 class SeenRegion:
-    """The positions a reference has seen, each way, over its last ``blocks`` blocks."""
+    """The positions and speeds a reference has seen, each way, over its last ``blocks``."""
 
     def __init__(self, shape: tuple[int, ...], blocks: int) -> None:
-        # Per block, newest last: (lo, hi) up, then (lo, hi) down.
-        empty = _EMPTY.reshape((4,) + (1,) * len(shape))
+        # Per block, newest last: (lo, hi, fastest) up, then (lo, hi, fastest) down.
+        empty = _EMPTY.reshape((6,) + (1,) * len(shape))
         self._blocks = np.repeat(empty[None], blocks, axis=0) + np.zeros(shape)
         self.bounds = tuple(self._blocks[0])
 
@@ -48,14 +59,17 @@ class SeenRegion:
         """Add a block that joins the reference (from :func:`block_range`); drop the oldest."""
         self._blocks[:-1] = self._blocks[1:]
         self._blocks[-1] = block
-        lows, highs = self._blocks[:, 0::2].min(axis=0), self._blocks[:, 1::2].max(axis=0)
+        lows, highs = self._blocks[:, 0::3].min(axis=0), self._blocks[:, 1::3].max(axis=0)
+        fastest = self._blocks[:, 2::3].max(axis=0)
         margin = SEEN_MARGIN * (highs - lows)
         (lo_up, lo_down), (hi_up, hi_down) = lows - margin, highs + margin
-        self.bounds = (lo_up[()], hi_up[()], lo_down[()], hi_down[()])
+        fast_up, fast_down = fastest + SPEED_MARGIN * (fastest - SEEN_SPEED)
+        self.bounds = (lo_up[()], hi_up[()], fast_up[()], lo_down[()], hi_down[()],
+                       fast_down[()])
 
     def contains(self, xbar: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Return whether the motion (position x̄, speed v) lies in the region (or is slow)."""
-        lo_up, hi_up, lo_down, hi_down = self.bounds
-        inside_up = (xbar >= lo_up) & (xbar <= hi_up)
-        inside_down = (xbar >= lo_down) & (xbar <= hi_down)
+        lo_up, hi_up, fast_up, lo_down, hi_down, fast_down = self.bounds
+        inside_up = (xbar >= lo_up) & (xbar <= hi_up) & (v <= fast_up)
+        inside_down = (xbar >= lo_down) & (xbar <= hi_down) & (-v <= fast_down)
         return (inside_up | (v <= SEEN_SPEED)) & (inside_down | (v >= -SEEN_SPEED))

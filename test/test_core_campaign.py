@@ -332,6 +332,21 @@ def test_tuned_first_step_beyond_the_seen_region_stays_silent(plant, condition):
     assert faulty.detection_time is not None and faulty.detection_time >= 0.0
 
 
+def test_tuned_stroke_faster_than_the_reference_has_seen_stays_silent():
+    """
+    Check the fresh random seed 107's condition 216 on our plant: both flights silent.
+
+    A 7 mm 0.01 s eq. 6 roll whose reference had seen at most 10 mm/s each way
+    strokes at 26 mm/s at 17.1 s: the nuisance fit, extrapolated, predicted
+    66-115 µm where the flight had 4-12 µm, and S went from 2 to 43 in three
+    samples, a false alarm in both flights (before its fault at 23.3 s). The seen
+    region now bounds the speed too (about twice the fastest seen that way).
+    """
+    twins = with_twins([random_scenarios(300, seed=107)[216]])
+    faulty, nominal = run_campaign(twins, ActuatorParameters(), presets=('tuned',)).scores['tuned']
+    assert not faulty.false_alarm and not nominal.false_alarm
+
+
 @pytest.mark.parametrize('bias', [30e-6, -30e-6])
 def test_tuned_sensor_bias_stays_silent(bias):
     """

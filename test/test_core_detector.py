@@ -372,6 +372,15 @@ def test_seen_region_is_per_direction_widened_and_ignores_slow_samples():
     assert not region.contains(2e-3, 5e-3)                 # the up block has dropped out
 
 
+def test_seen_region_bounds_the_speed_each_way():
+    """Up to the fastest speed seen that way, widened by the speed interval's length."""
+    region = SeenRegion((), blocks=2)
+    region.add(block_range(np.ones(2, dtype=bool), np.array([1e-3, 3e-3]),
+                           np.array([5e-3, -2e-3])))
+    assert region.contains(1e-3, 8.9e-3) and not region.contains(1e-3, 9.1e-3)   # 2·5 - 1
+    assert region.contains(3e-3, -2.9e-3) and not region.contains(3e-3, -3.1e-3)  # 2·2 - 1
+
+
 def test_the_seen_region_forgets_with_the_reference():
     """
     An 8 mm roll, then 2 mm rolls: the seen region shrinks once the big one is forgotten.
