@@ -13,7 +13,7 @@ import pytest
 from rosbags.rosbag2 import StoragePlugin, Writer
 
 from hydrofdi_ros.campaign import run_campaign
-from hydrofdi_ros.cli import main
+from hydrofdi_ros.cli import main, plant_overrides
 from hydrofdi_ros.detector import PRESETS, default_threshold, make_detector, run_detector
 from hydrofdi_ros.fault_model import simulate_fault_model
 from hydrofdi_ros.flight_conditions import random_scenarios
@@ -307,7 +307,7 @@ def test_calibrate_simulated_is_the_built_in_calibration_on_a_plant(
     # The limit it answers (docs/results.md): a nominal flight of that plant (random seed
     # 97, condition 11) false-alarms at the built-in level, and not at the plant's own.
     nominal = random_scenarios(300, seed=97)[11].with_fault(-1.0)
-    plant = PlantParameters(**{k: float(v) for k, v in (kv.split('=') for kv in SOFT_PLANT)})
+    plant = PlantParameters(**plant_overrides(list(SOFT_PLANT)))
     flight = simulate(nominal, ACTUATOR, plant)
     x_m = simulate_fault_model(ACTUATOR, flight.command, flight.t)
     for level, alarms in ((0.0, True), (threshold, False)):

@@ -103,7 +103,7 @@ def test_a_recorder_does_not_stand_in_for_the_detector():
             'fault_model/position': ([model], [recorder])}
     assert not pipeline_present(ends, detectors=[])
     assert not pipeline_present(ends, detectors=[detector])   # its inputs not discovered yet
-    for topic, (_, subscribers) in ends.items():
+    for _, subscribers in ends.values():
         subscribers.append(detector)
     assert pipeline_present(ends, detectors=[detector])
     ends['actuator/command'][1].remove(model)                  # x_M from no command

@@ -163,10 +163,10 @@ class PlantSimulator(FinishingNode):
         alive = {full_name(name, namespace)
                  for name, namespace in self.get_node_names_and_namespaces()}
         reports = {node: counts for node, counts in self._reports.items() if node in alive}
-        ends = {}
+        ends, full = {}, {}
         for relative in PIPELINE_TOPICS:
             topic = self.resolve_topic_name(relative)
-            ends[relative] = topic_ends(
+            ends[relative] = full[topic] = topic_ends(
                 topic, [end_name(e) for e in self.get_publishers_info_by_topic(topic)],
                 [end_name(e) for e in self.get_subscriptions_info_by_topic(topic)], reports)
         for names in (names for pair in ends.values() for names in pair):
@@ -179,9 +179,8 @@ class PlantSimulator(FinishingNode):
         missing = [] if pipeline_present(ends, detectors) else ['a fault model and a detector']
         own = {pub.topic_name: pub.get_subscription_count()
                for pub in (self._position_pub, self._command_pub)}
-        return missing + unmatched_links(
-            self.get_fully_qualified_name(),
-            {self.resolve_topic_name(t): pair for t, pair in ends.items()}, reports, own, settled)
+        return missing + unmatched_links(self.get_fully_qualified_name(), full, reports, own,
+                                         settled)
 
     def _ready(self, now_ns: int) -> bool:
         if not self._wait_for_pipeline:
