@@ -33,7 +33,7 @@ SEEN_MARGIN = 0.1
 SPEED_MARGIN = 1.0
 #: (lo, hi, fastest) up, then (lo, hi, fastest) down, of a block with no motion: contains
 #: nothing.
-_EMPTY = np.array([np.inf, -np.inf, -np.inf, np.inf, -np.inf, -np.inf])
+EMPTY = (np.inf, -np.inf, -np.inf, np.inf, -np.inf, -np.inf)
 
 
 def block_range(used: np.ndarray, xbar: np.ndarray, v: np.ndarray) -> tuple:
@@ -46,12 +46,18 @@ def block_range(used: np.ndarray, xbar: np.ndarray, v: np.ndarray) -> tuple:
     return tuple(out)
 
 
+def merge_ranges(a: tuple, b: tuple) -> tuple:
+    """Return the (lo, hi, fastest) ranges of two blocks' samples together."""
+    return tuple(np.minimum(p, q) if j % 3 == 0 else np.maximum(p, q)
+                 for j, (p, q) in enumerate(zip(a, b)))
+
+
 class SeenRegion:
     """The positions and speeds a reference has seen, each way, over its last ``blocks``."""
 
     def __init__(self, shape: tuple[int, ...], blocks: int) -> None:
         # Per block, newest last: (lo, hi, fastest) up, then (lo, hi, fastest) down.
-        empty = _EMPTY.reshape((6,) + (1,) * len(shape))
+        empty = np.reshape(EMPTY, (6,) + (1,) * len(shape))
         self._blocks = np.repeat(empty[None], blocks, axis=0) + np.zeros(shape)
         self.bounds = tuple(self._blocks[0])
 

@@ -35,7 +35,10 @@ it significant, but it stays after a disconnection), and made of at least
 significant yet extrapolate wrongly to the next), made of motion both ways
 (see MAX_OFFSET_FLOW_CORRELATION), and is shrunk by (1 - 4/χ²). A moving
 sample is tested only where the reference has seen the rod move the same way
-(:mod:`.seen_region`).
+(:mod:`.seen_region`). While S is above a quarter of the level, the blocks
+recorded in motion since S last left zero are held back from the reference
+(at most 10 s), so that a disconnection being detected is not learnt as a
+load gone.
 
 Test: with m_k = ψ_L,kᵀ θ̂ the predicted load energy signature and
 ε_k = z_k - (nuisance prediction), the log-likelihood ratio of
@@ -55,7 +58,7 @@ import numpy as np
 from .energy import power_difference
 from .fault_model import loop_gain
 from .parameters import ActuatorParameters
-from .seen_region import SeenRegion, block_range
+from .seen_region import EMPTY, SeenRegion, block_range, merge_ranges
 from .statistic import StatisticOutput
 from .window import SlidingSum
 
@@ -109,6 +112,17 @@ FLOOR_SEPARATION = 2.0
 #: SEEN_MEMORIES reference memories (its weight in the fit is then below e^-3, 5 %), so that
 #: hours of flight do not make the whole stroke "seen" for a reference of the last minutes.
 SEEN_MEMORIES = 3.0
+#: Hold-back of the reference: while S is above HOLD_FRACTION of the level, the blocks due to
+#: join the reference that were recorded in motion since S last left zero wait (for at most
+#: HOLD_TIME seconds), and join with the next block that does not wait. A disconnection
+#: being detected then does not teach the reference that the load has gone (which shrinks
+#: θ̂ and slows the test). Blocks from before the excursion join as ever: holding those too
+#: held back the last connected manoeuvres and cost as much as it gained. A block at rest
+#: joins (and with it the held ones): at rest a leaky plant's droop under load drifts, the
+#: reference must follow it, and holding it raised a nominal S above the level for 0.2 s
+#: (leaky plant P2, paper grid at 0.1 s, condition 246, against 0.95 of it without a hold).
+HOLD_FRACTION = 0.25
+HOLD_TIME = 10.0
 #: Robust noise estimate: mean |second difference| of x - x_M, each clipped at CLIP times it.
 CLIP = 5.0
 #: Floor of the test's noise variance, m² (1 nm).
@@ -122,6 +136,11 @@ def _residual_sum_of_squares(beta: np.ndarray, a: np.ndarray, b: np.ndarray,
     """Return Σ (y - φᵀβ)² from the moments A = Σ φφᵀ, b = Σ φ y, yy = Σ y² (at least 0)."""
     return np.maximum(yy - 2.0 * np.einsum('...i,...i->...', beta, b)
                       + np.einsum('...i,...ij,...j->...', beta, a, beta), 0.0)
+
+
+def _expand(a: np.ndarray, like: np.ndarray) -> np.ndarray:
+    """Give ``a`` (batch shape) trailing axes to broadcast against ``like`` (batch + more)."""
+    return np.reshape(a, np.shape(a) + (1,) * (np.ndim(like) - np.ndim(a)))
 
 
 class TunedStatistic:
@@ -152,6 +171,7 @@ class TunedStatistic:
         self.delay_blocks = int(np.ceil(config.reference_delay / BLOCK))
         self.forget = np.exp(-BLOCK / config.reference_memory)
         self.seen_blocks = int(np.ceil(SEEN_MEMORIES * config.reference_memory / BLOCK))
+        self.hold_blocks = int(round(HOLD_TIME / BLOCK))
         scale = 1.0 / (2.0 * a.piston_area * a.supply_pressure)
         #: Forcing of the filtered regressors per feature [|v|, x|v|, |x|v, v, |v|v, Δv].
         self.forcing_scale = np.array([-scale, -scale / POSITION_REF, -scale / POSITION_REF, 1.0,
@@ -176,6 +196,16 @@ class TunedStatistic:
         # Regression moments (A, b, yy, n) over all samples, then over the samples the test uses.
         self._ref = tuple(np.zeros(shape + s) for s in ((N_REG, N_REG), (N_REG,), (), ()) * 2)
         self._seen = SeenRegion(shape, self.seen_blocks)
+        # Blocks held back (see HOLD_FRACTION): their moments with the reference's forgetting,
+        # the forgetting the reference owes them, their seen ranges, and how many; blocks
+        # pushed so far, and the block in which S was last zero.
+        self._held = tuple(np.zeros_like(r) for r in self._ref)
+        self._held_decay = np.ones(shape)
+        self._held_ranges = tuple(np.zeros(shape) + e for e in EMPTY)
+        self._held_n = np.zeros(shape)
+        self._pushed = 0
+        self._zero_block = np.zeros(shape)[()]
+        self._level = (np.zeros(shape) + self.threshold)[()]
         self._residual_tail = np.zeros((2,) + shape)
         self._n_residuals = 0
         self._abs_d2 = zero
@@ -264,7 +294,7 @@ class TunedStatistic:
         self._sigma2 = (np.zeros(self._shape) + sigma * sigma)[()]
 
     def _push_block(self) -> None:
-        """Close a 1 s block; the block older than the delay joins the reference fit."""
+        """Close a 1 s block; the block older than the delay joins the reference (or waits)."""
         phi, delta_y = self._buf[..., :N_REG], self._buf[..., N_REG]
         used, xbar, v = (self._buf[..., N_REG + j] for j in (1, 2, 3))
         self._update_noise(delta_y - np.vecdot(phi, self._beta))
@@ -277,11 +307,32 @@ class TunedStatistic:
                            np.einsum('k...,k...,k...->...', used, delta_y, delta_y),
                            used.sum(axis=0), block_range(used > 0, xbar, v)))
         self._blk_n = 0
+        self._pushed += 1
         if len(self._ring) <= self.delay_blocks:
             return
-        *old, seen = self._ring.pop(0)
-        self._ref = tuple(self.forget * r + o for r, o in zip(self._ref, old))
-        self._seen.add(seen)
+        self._join(*self._ring.pop(0), index=self._pushed - 1 - self.delay_blocks)
+        self._fit()
+
+    def _join(self, *block: np.ndarray, index: int) -> None:
+        """Add block ``index`` (moments, then seen ranges) to the reference, or hold it back."""
+        *moments, ranges = block
+        moving = (ranges[2] > 0.0) | (ranges[5] > 0.0)      # its fastest up or down
+        hold = ((self._cusum > HOLD_FRACTION * self._level) & self._usable & moving
+                & (index >= self._zero_block) & (self._held_n < self.hold_blocks))
+        join = ~hold
+        held = tuple(self.forget * h + m for h, m in zip(self._held, moments))
+        decay = self._held_decay * self.forget
+        ranges = merge_ranges(self._held_ranges, ranges)
+        self._ref = tuple(np.where(_expand(join, r), _expand(decay, r) * r + h, r)
+                          for r, h in zip(self._ref, held))
+        self._seen.add(tuple(np.where(join, r, e) for r, e in zip(ranges, EMPTY)))
+        self._held = tuple(np.where(_expand(join, h), 0.0, h) for h in held)
+        self._held_decay = np.where(join, 1.0, decay)
+        self._held_ranges = tuple(np.where(join, e, r) for r, e in zip(ranges, EMPTY))
+        self._held_n = np.where(join, 0.0, self._held_n + 1.0)
+
+    def _fit(self) -> None:
+        """Refit the reference from its moments: β̂, its covariance, σ_eff², usability."""
         ref_a, ref_b, ref_yy, ref_n, used_a, used_b, used_yy, used_n = self._ref
         # Posterior mean under the prior, noise variance at the sensor's σ.
         noise_var = np.maximum(self._abs_d2 / MEAN_ABS_D2, 1e-9) ** 2
@@ -366,6 +417,8 @@ class TunedStatistic:
         nu = np.minimum(np.maximum(np.sign(sep) * centred / sd, -bound), bound)
         llr = a * nu * tracking
         self._cusum = np.maximum(0.0, self._cusum + llr) * self._usable
+        if not self._cusum.all():
+            self._zero_block = np.where(self._cusum > 0.0, self._zero_block, self._pushed)[()]
         # The drift a disconnection would give (a²/2 a sample, a capped at FLOOR_SEPARATION),
         # per second of the samples the test uses, for the floor.
         used = tracking & self._usable
@@ -373,6 +426,7 @@ class TunedStatistic:
         self._drift = self._drift + (self.drift_alpha * used) * (0.5 * a_floor * a_floor / self.ts
                                                                  - self._drift)
         threshold = np.maximum(self.threshold, EVIDENCE_TIME * self._drift)
+        self._level = threshold
         return StatisticOutput(de, self._cusum, self._cusum > threshold,
                                np.bool_(self._n_residuals > 0), threshold,
                                self._cusum >= self.confirmation_margin * threshold)

@@ -15,7 +15,7 @@ from hydrofdi_ros.calibration import REMARK2_MARGIN, TUNED_MARGIN, arl_floor, ca
 from hydrofdi_ros.detector import (FAULT, IDLE, MONITORING, PERIOD_SPACINGS, PRESETS, WARMING_UP,
                                    make_detector, run_detector)
 from hydrofdi_ros.fault_model import simulate_fault_model
-from hydrofdi_ros.flight_conditions import random_scenarios
+from hydrofdi_ros.flight_conditions import paper_grid, random_scenarios
 from hydrofdi_ros.manoeuvres import command_profile
 from hydrofdi_ros.parameters import ActuatorParameters
 from hydrofdi_ros.plant import PlantParameters
@@ -355,6 +355,28 @@ def test_time_above_the_level_alone_does_not_confirm(seed, condition, plant):
     assert det._stat.confirmation_margin == 1.25
     assert np.all(out['residual'][above] < 1.25 * out['level'][above])
     assert not out['fault'].any()
+
+
+def test_a_disconnection_being_detected_is_held_out_of_the_reference():
+    """
+    Paper grid at 0.1 s, condition 156 (SNR 6.2): held back, detected within 10 s.
+
+    While the reference absorbed the disconnected flight it took 29.7 s.
+    """
+    s = paper_grid(sample_period=TS)[156]
+    fl = simulate_batch([s], A)[0]
+    xm = simulate_fault_model(A, fl.command, fl.t)
+    det = make_detector(A, 'tuned', sample_period=TS)
+    data = []                                    # the reference's weighted sample count
+    for tk, x, u, m in zip(fl.t, fl.position, fl.command, xm):
+        out = det.update(float(tk), x, u, m)
+        data.append(float(det._stat._ref[3]))
+        if out.fault:
+            break
+    assert s.fault_time < tk <= s.fault_time + 10.0
+    # Nothing recorded after the fault joined the reference before the flag.
+    joined = np.asarray(data)[fl.t[:len(data)] >= s.fault_time + 5.0]
+    assert joined.size > 10 and np.all(joined == joined[0])
 
 
 def test_seen_region_is_per_direction_widened_and_ignores_slow_samples():
