@@ -13,9 +13,10 @@ every method shares:
   statistic is told when motion restarts (the paper's statistic resets its
   integrators then);
 * confirmation: the statistic's raw alarm must hold for ``confirmation_time``
-  of consecutive active samples (built in per preset and sample period,
-  :data:`DEFAULT_CONFIRMATION_TIMES`), and the statistic must confirm it
-  (always for ``paper`` and ``residual``), before the flag d (eq. 28) rises;
+  of consecutive active samples that count (built in per preset and sample
+  period, :data:`DEFAULT_CONFIRMATION_TIMES`), and the statistic must confirm
+  it (both always for ``paper`` and ``residual``), before the flag d (eq. 28)
+  rises;
 * latching: a disconnection is permanent, so the confirmed flag stays up
   until :meth:`StreamingDetector.reset`.
 
@@ -167,7 +168,10 @@ DEFAULT_CONFIRMATION_TIMES: dict[str, dict[float, float]] = {
 #: (P10 on random seed 61, condition 247: 1.03-1.09 times it for 0.53 s). Both at 0.01 s,
 #: both false alarms without the margin, which was chosen with them in view; at 0.1 s the
 #: statistic stays below its level before a fault, and 1.25 there cost 4 of 39 detections
-#: within 10 s at 5 <= SNR < 10 on the paper grid (docs/detector.md).
+#: within 10 s at 5 <= SNR < 10 on the paper grid (docs/detector.md). A sample the test
+#: leaves out counts towards the confirmation time only with S at the margin (the
+#: statistic's ``counts``): random seed 137, condition 260, held S at 1.19 times the level
+#: through 1.3 s of rest, then met the margin for three samples (a false alarm).
 DEFAULT_CONFIRMATION_MARGINS: dict[float, float] = {0.1: 1.0, 0.01: 1.25}
 
 #: Built-in ``tracking_threshold`` per sample period (s), m. A near-rest stretch where the
@@ -323,7 +327,7 @@ class StreamingDetector:
         restart = active & np.logical_not(self._active)
         self._active = active
         out = self._stat.update(x, u, x_m, restart)
-        self._count = (self._count + 1) * (active & out.ready & out.alarm)
+        self._count = (self._count + out.counts) * (active & out.ready & out.alarm)
         # A new object each sample (never updated in place), so outputs need no copy.
         self._latched = self._latched | ((self._count >= self._n_confirm) & out.confirms)
         state = _STATE_CODES[_FOUR * self._latched + _TWO * out.ready + active]

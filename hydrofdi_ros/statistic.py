@@ -17,6 +17,8 @@ class StatisticOutput(NamedTuple):
     #: a raw alarm held for the confirmation time may raise the flag at this sample
     #: (default: always)
     confirms: np.ndarray | bool = True
+    #: the sample counts towards the confirmation time (default: always)
+    counts: np.ndarray | bool = True
 
 
 class DecisionStatistic(Protocol):

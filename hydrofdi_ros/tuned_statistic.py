@@ -46,7 +46,8 @@ Test: with m_k = ψ_L,kᵀ θ̂ the predicted load energy signature and
 l_k = w_k m_k (m_k / 2 - ε_k), w_k = 1/(4 e_M² σ² + 2σ⁴), and the CUSUM
 S_k = max(0, S_{k-1} + l_k) raises the raw alarm above the threshold h.
 A raw alarm that has held for the confirmation time raises the flag only
-with S at least ``confirmation_margin`` times the level (1.25 at 0.01 s).
+with S at least ``confirmation_margin`` times the level (1.25 at 0.01 s),
+and a sample the test leaves out counts towards that time only with S there.
 Its drift is -w m²/2 while connected and +w m²/2 once disconnected, so the
 detection time is about 2h / (signature energy per second) and shrinks with
 faster sampling (more independent samples per second).
@@ -427,6 +428,7 @@ class TunedStatistic:
                                                                  - self._drift)
         threshold = np.maximum(self.threshold, EVIDENCE_TIME * self._drift)
         self._level = threshold
+        confirms = self._cusum >= self.confirmation_margin * threshold
         return StatisticOutput(de, self._cusum, self._cusum > threshold,
-                               np.bool_(self._n_residuals > 0), threshold,
-                               self._cusum >= self.confirmation_margin * threshold)
+                               np.bool_(self._n_residuals > 0), threshold, confirms,
+                               used | confirms)

@@ -357,6 +357,30 @@ def test_time_above_the_level_alone_does_not_confirm(seed, condition, plant):
     assert not out['fault'].any()
 
 
+def test_rest_below_the_margin_does_not_count_towards_the_confirmation():
+    """
+    Random seed 137, condition 260 (nominal, 0.01 s): S held above the level through a rest.
+
+    The held time and then three samples at the margin confirmed it (a false alarm) while
+    rest counted towards the confirmation; a sample the test leaves out counts only with S
+    at the margin.
+    """
+    s = random_scenarios(300, seed=137)[260].with_fault(-1.0)
+    fl = simulate_batch([s], A)[0]
+    xm = simulate_fault_model(A, fl.command, fl.t)
+    det = make_detector(A, 'tuned', sample_period=s.sample_period)
+    out = run_detector(det, fl.t, fl.position, fl.command, xm)
+    above = (out['residual'] > out['level']) & (out['state'] != IDLE)
+    runs = np.diff(np.concatenate([[0], above.astype(int), [0]]))
+    starts, ends = np.flatnonzero(runs > 0), np.flatnonzero(runs < 0)
+    k = np.argmax(ends - starts)
+    assert (ends[k] - starts[k]) * s.sample_period > det.confirmation_time   # time alone
+    crossing = slice(starts[k], ends[k])
+    margin = det._stat.confirmation_margin
+    assert np.any(out['residual'][crossing] >= margin * out['level'][crossing])  # the margin
+    assert not out['fault'].any()
+
+
 def test_a_disconnection_being_detected_is_held_out_of_the_reference():
     """
     Paper grid at 0.1 s, condition 156 (SNR 6.2): held back, detected within 10 s.
