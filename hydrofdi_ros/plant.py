@@ -49,6 +49,8 @@ PLANT_PARAMETER_SPECS: dict[str, ParameterSpec] = {
     'seal_friction': ParameterSpec(0.0, 1e5, 'Coulomb friction of the rod seals, N'),
     'sensor_bias': ParameterSpec(-1e-3, 1e-3, 'constant bias of the monitored position sensor'
                                  ' (the loop does not see it), m'),
+    'load_rate': ParameterSpec(-1.0, 1.0, 'relative change of the aerodynamic load per second'
+                               ' (a dynamic pressure that changes), 1/s'),
 }
 #: Ranges of the parameters that vary between flights (a value, or an array over the batch);
 #: a :class:`~hydrofdi_ros.scenario.Scenario` carries them.
@@ -73,6 +75,9 @@ class PlantParameters:
     hydraulic mode in the position loop is unstable at rest (+4 ± 463j 1/s),
     and 50 N makes it decay. ``sensor_bias`` is added to the measured position
     only (a monitoring sensor apart from the loop's, or its calibration error).
+    ``load_rate`` (1/s) scales the whole aerodynamic load (eq. 6 and F_0) by
+    max(0, 1 + load_rate·t): a flight that accelerates or decelerates, where
+    every other flight holds its dynamic pressure.
     Fields that vary between flights accept arrays over the batch. Values out of
     :data:`PLANT_PARAMETER_SPECS` or :data:`PER_FLIGHT_PARAMETER_SPECS` raise
     :class:`~hydrofdi_ros.parameters.ParameterError` naming the field.
@@ -86,6 +91,7 @@ class PlantParameters:
     leakage: float = 1e-14
     seal_friction: float = 50.0
     sensor_bias: float = 0.0
+    load_rate: float = 0.0
     flow_gain_factor: float | np.ndarray = 1.0
     damping_factor: float | np.ndarray = 1.0
     viscous_friction: float | np.ndarray = 0.0
@@ -119,12 +125,13 @@ class _Plant:
         self.bv = plant.viscous_friction * ones
         self.fc = (plant.coulomb_friction + plant.seal_friction) * ones
         self.connected = np.ones(batch, dtype=bool)
+        self.load_scale = 1.0
 
     def mass(self) -> np.ndarray:
         return self.p.rod_mass + np.where(self.connected, self.p.surface_mass, 0.0)
 
     def load_force(self, x: np.ndarray, v: np.ndarray) -> np.ndarray:
-        return np.where(self.connected, self.load.force(x, v), 0.0)
+        return np.where(self.connected, self.load_scale * self.load.force(x, v), 0.0)
 
     def flow(self, xs: np.ndarray, dp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Valve flow per unit area (m/s) and the square-root term."""
@@ -166,7 +173,8 @@ class _Plant:
         m = self.mass()
         th = np.tanh(v / VELOCITY_SCALE)
         dfx, dfv = self.load.slopes(x, v)
-        dfx, dfv = np.where(self.connected, dfx, 0.0), np.where(self.connected, dfv, 0.0)
+        dfx = np.where(self.connected, self.load_scale * dfx, 0.0)
+        dfv = np.where(self.connected, self.load_scale * dfv, 0.0)
         return {
             '00': np.full(xs.shape, -1.0 / p.servo_time_constant),
             '03': np.where(unsat, -a.position_gain / p.servo_time_constant, 0.0),
@@ -249,6 +257,7 @@ def simulate_plant(actuator: ActuatorParameters, plant: PlantParameters, load: A
         uk = u[:, k]
         for j in range(n_sub):
             sys.connected = t[k] + j * h < fault_time
+            sys.load_scale = max(0.0, 1.0 + plant.load_rate * (t[k] + j * h))
             solve = _LinearSolve(sys.jacobian(z, uk), GAMMA * h)
             k1 = solve(sys.rhs(z, uk))
             f2 = sys.rhs(tuple(zi + h * ki for zi, ki in zip(z, k1)), uk)

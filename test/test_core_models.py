@@ -149,6 +149,22 @@ def test_disconnection_removes_the_load(plant_runs):
     assert run.disconnected[3].all() and not run.disconnected[0].any()
 
 
+def test_a_load_rate_scales_the_load_over_the_flight():
+    """With load_rate = -1/20 s the load is gone at 20 s: the rod then moves as if unloaded."""
+    ts, n = 0.01, 3000
+    t = np.arange(n) * ts
+    u = command_profile('roll', t, 6e-3, 0.0, np.random.default_rng(4))[None].repeat(2, 0)
+    load = _load([(12e3, 8e3, False), (0.0, 0.0, False)])
+    steady = simulate_plant(A, PlantParameters(), load, u, ts)
+    fading = simulate_plant(A, PlantParameters(load_rate=-1.0 / 20.0), load, u, ts)
+    unloaded = steady.position[1]
+    # The same rod at the start, the load's signature at full size; none left after 20 s
+    # (the loop contracts the difference at K within a second).
+    assert np.abs(fading.position[0] - steady.position[0])[t < 0.5].max() < 2e-6
+    assert np.abs(steady.position[0] - unloaded)[t > 21.0].max() > 50e-6
+    assert np.abs(fading.position[0] - unloaded)[t > 21.0].max() < 1e-9
+
+
 def test_plant_step_halving_converges_with_hinge_load_and_disconnection(plant_runs):
     """
     Halving max_step (2 ms -> 1 ms) moves the samples by < 2 µm, a tenth of the smallest noise.
