@@ -320,6 +320,10 @@ class TunedStatistic:
         moving = (ranges[2] > 0.0) | (ranges[5] > 0.0)      # its fastest up or down
         hold = ((self._cusum > HOLD_FRACTION * self._level) & self._usable & moving
                 & (index >= self._zero_block) & (self._held_n < self.hold_blocks))
+        if not (hold.any() or self._held_n.any()):      # the common case: nothing waits
+            self._ref = tuple(self.forget * r + m for r, m in zip(self._ref, moments))
+            self._seen.add(ranges)
+            return
         join = ~hold
         held = tuple(self.forget * h + m for h, m in zip(self._held, moments))
         decay = self._held_decay * self.forget
@@ -418,8 +422,9 @@ class TunedStatistic:
         nu = np.minimum(np.maximum(np.sign(sep) * centred / sd, -bound), bound)
         llr = a * nu * tracking
         self._cusum = np.maximum(0.0, self._cusum + llr) * self._usable
-        if not self._cusum.all():
-            self._zero_block = np.where(self._cusum > 0.0, self._zero_block, self._pushed)[()]
+        # Multiplying by booleans: exact, and cheap on numpy scalars (np.where is not).
+        positive = self._cusum > 0.0
+        self._zero_block = self._zero_block * positive + self._pushed * np.logical_not(positive)
         # The drift a disconnection would give (a²/2 a sample, a capped at FLOOR_SEPARATION),
         # per second of the samples the test uses, for the floor.
         used = tracking & self._usable
