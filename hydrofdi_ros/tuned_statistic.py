@@ -206,7 +206,6 @@ class TunedStatistic:
         self._held_n = np.zeros(shape)
         self._pushed = 0
         self._zero_block = np.zeros(shape)[()]
-        self._level = (np.zeros(shape) + self.threshold)[()]
         self._residual_tail = np.zeros((2,) + shape)
         self._n_residuals = 0
         self._abs_d2 = zero
@@ -318,7 +317,8 @@ class TunedStatistic:
         """Add block ``index`` (moments, then seen ranges) to the reference, or hold it back."""
         *moments, ranges = block
         moving = (ranges[2] > 0.0) | (ranges[5] > 0.0)      # its fastest up or down
-        hold = ((self._cusum > HOLD_FRACTION * self._level) & self._usable & moving
+        level = np.maximum(self.threshold, EVIDENCE_TIME * self._drift)   # as at the last sample
+        hold = ((self._cusum > HOLD_FRACTION * level) & self._usable & moving
                 & (index >= self._zero_block) & (self._held_n < self.hold_blocks))
         if not (hold.any() or self._held_n.any()):      # the common case: nothing waits
             self._ref = tuple(self.forget * r + m for r, m in zip(self._ref, moments))
@@ -432,7 +432,6 @@ class TunedStatistic:
         self._drift = self._drift + (self.drift_alpha * used) * (0.5 * a_floor * a_floor / self.ts
                                                                  - self._drift)
         threshold = np.maximum(self.threshold, EVIDENCE_TIME * self._drift)
-        self._level = threshold
         confirms = self._cusum >= self.confirmation_margin * threshold
         return StatisticOutput(de, self._cusum, self._cusum > threshold,
                                np.bool_(self._n_residuals > 0), threshold, confirms,
