@@ -27,7 +27,11 @@ In the energy domain each becomes ψ_j = -2 e_M s_j.
 
 Reference: weighted least squares over the data older than
 ``reference_delay`` (blocks of 1 s, exponential memory ``reference_memory``)
-gives the load parameters θ̂ and the nuisance η̂. The load reference is used
+gives the load parameters θ̂ and the nuisance η̂. The load changes with the
+dynamic pressure, so it is modelled as θ e^{ρt}, with a falling rate ρ chosen
+on a grid (RATE_GRID) and t counted from the block being tested: the fit then
+predicts the load now, not its mean over the memory (a load falling 1 %/s
+otherwise looked, 40 s on, like a disconnection). The load reference is used
 only when it is significant, χ² = θ̂ᵀ Cov(θ̂)⁻¹ θ̂ > ``load_significance``
 (a flight without load or bias never drifts towards an alarm; a bias alone makes
 it significant, but it stays after a disconnection), and made of at least
@@ -124,6 +128,25 @@ SEEN_MEMORIES = 3.0
 #: (leaky plant P2, paper grid at 0.1 s, condition 246, against 0.95 of it without a hold).
 HOLD_FRACTION = 0.25
 HOLD_TIME = 10.0
+#: Load rate: the load of a flight changes with its dynamic pressure, so the reference models it
+#: as θ e^{ρ t} (every load term, the constant too, scaled alike), t measured from the middle
+#: of the block being tested. The cost of a rate of RATE_GRID (1/s) is the fit's residual and
+#: prior, in units of the residual variance at ρ = 0, plus (ρ / RATE_PRIOR_STD)²; the rate of
+#: least cost is chosen when it saves more than RATE_EVIDENCE over ρ = 0 (nominal flights of
+#: random seed 7, constant load: at most 18.5 over 300 conditions, 99 % below 3; a load falling
+#: 1 %/s: 15 at the 90th percentile, 108 at the 99th). Only falls: a load that rises is
+#: predicted too small at ρ = 0, which delays a detection but never raises a false alarm, while
+#: a rise fitted to model error could. The rate in use is the one chosen RATE_DELAY seconds
+#: before, and none is learnt while S is above HOLD_FRACTION of the level: a change of
+#: dynamic pressure is smooth and lasts, and a disconnection that joins the reference before
+#: it is flagged (a fall to zero, which the steepest rate fits best) must not be learnt as a
+#: fall. Measured: a load falling 1 %/s, random seed 7, 2 false alarms of 600 at ρ = 0, none
+#: now (paper grid at 0.01 s: 5 of 648, none now).
+RATE_GRID = np.linspace(-0.02, 0.0, 5)
+RATE_PRIOR_STD = 0.01
+RATE_DELAY = 5.0
+RATE_EVIDENCE = 10.0
+ZERO_RATE = len(RATE_GRID) - 1
 #: Robust noise estimate: mean |second difference| of x - x_M, each clipped at CLIP times it.
 CLIP = 5.0
 #: Floor of the test's noise variance, m² (1 nm).
@@ -137,6 +160,12 @@ def _residual_sum_of_squares(beta: np.ndarray, a: np.ndarray, b: np.ndarray,
     """Return Σ (y - φᵀβ)² from the moments A = Σ φφᵀ, b = Σ φ y, yy = Σ y² (at least 0)."""
     return np.maximum(yy - 2.0 * np.einsum('...i,...i->...', beta, b)
                       + np.einsum('...i,...ij,...j->...', beta, a, beta), 0.0)
+
+
+def _pick(a: np.ndarray, index: np.ndarray, batch: int) -> np.ndarray:
+    """Take, per batch element, the rate grid point ``index`` from the axis after the batch's."""
+    index = np.reshape(index, np.shape(index) + (1,) * (np.ndim(a) - batch))
+    return np.take_along_axis(a, index, axis=batch).squeeze(axis=batch)
 
 
 def _expand(a: np.ndarray, like: np.ndarray) -> np.ndarray:
@@ -173,6 +202,16 @@ class TunedStatistic:
         self.forget = np.exp(-BLOCK / config.reference_memory)
         self.seen_blocks = int(np.ceil(SEEN_MEMORIES * config.reference_memory / BLOCK))
         self.hold_blocks = int(round(HOLD_TIME / BLOCK))
+        self.rate_delay_blocks = int(round(RATE_DELAY / BLOCK))
+        # Load scaling e^{ρ t} per rate and regressor: over a block's samples (t from the middle
+        # of the block tested when it joins), and the ageing of the reference by one block.
+        age = self.block_len * sample_period
+        t = (np.arange(1 - self.block_len, 1) - (self.delay_blocks + 0.5) * self.block_len
+             ) * sample_period
+        load = np.arange(N_REG) < N_LOAD
+        self._block_scale = np.where(load, np.exp(np.multiply.outer(t, RATE_GRID))[..., None],
+                                     1.0)
+        self._age_scale = np.where(load, np.exp(-RATE_GRID * age)[:, None], 1.0)
         scale = 1.0 / (2.0 * a.piston_area * a.supply_pressure)
         #: Forcing of the filtered regressors per feature [|v|, x|v|, |x|v, v, |v|v, Δv].
         self.forcing_scale = np.array([-scale, -scale / POSITION_REF, -scale / POSITION_REF, 1.0,
@@ -194,8 +233,11 @@ class TunedStatistic:
         self._buf = np.zeros((self.block_len,) + shape + (N_REG + 4,))
         self._blk_n = 0
         self._ring: list[tuple[np.ndarray, ...]] = []
-        # Regression moments (A, b, yy, n) over all samples, then over the samples the test uses.
-        self._ref = tuple(np.zeros(shape + s) for s in ((N_REG, N_REG), (N_REG,), (), ()) * 2)
+        # Regression moments (A, b, yy, n) over all samples, then over the samples the test uses;
+        # A and b per load rate (the axis after the batch's).
+        rates = (len(RATE_GRID),)
+        self._ref = tuple(np.zeros(shape + s)
+                          for s in (rates + (N_REG, N_REG), rates + (N_REG,), (), ()) * 2)
         self._seen = SeenRegion(shape, self.seen_blocks)
         # Blocks held back (see HOLD_FRACTION): their moments with the reference's forgetting,
         # the forgetting the reference owes them, their seen ranges, and how many; blocks
@@ -217,6 +259,8 @@ class TunedStatistic:
         self._cov_load = self._cov[..., :N_LOAD, :N_LOAD]
         self._var_terms = (np.ones(shape)[()], np.ones(shape)[()])
         self._usable = np.zeros(shape, dtype=bool)[()]
+        self._rate = zero
+        self._rate_choices: list[np.ndarray] = []
         self._cusum = zero
         self._drift = zero
 
@@ -298,12 +342,16 @@ class TunedStatistic:
         phi, delta_y = self._buf[..., :N_REG], self._buf[..., N_REG]
         used, xbar, v = (self._buf[..., N_REG + j] for j in (1, 2, 3))
         self._update_noise(delta_y - np.vecdot(phi, self._beta))
+        scale = np.reshape(self._block_scale, (self.block_len,) + (1,) * len(self._shape)
+                           + self._block_scale.shape[1:])
+        phi = phi[..., None, :] * scale                 # per load rate
         self._ring.append((np.einsum('k...i,k...j->...ij', phi, phi),
-                           np.einsum('k...i,k...->...i', phi, delta_y),
+                           np.einsum('k...i,k...->...i', phi, delta_y[..., None]),
                            np.einsum('k...,k...->...', delta_y, delta_y),
                            np.full(self._shape, float(self.block_len)),
-                           np.einsum('k...,k...i,k...j->...ij', used, phi, phi),
-                           np.einsum('k...,k...i,k...->...i', used, phi, delta_y),
+                           np.einsum('k...,k...i,k...j->...ij', used[..., None], phi, phi),
+                           np.einsum('k...,k...i,k...->...i', used[..., None], phi,
+                                     delta_y[..., None]),
                            np.einsum('k...,k...,k...->...', used, delta_y, delta_y),
                            used.sum(axis=0), block_range(used > 0, xbar, v)))
         self._blk_n = 0
@@ -313,9 +361,16 @@ class TunedStatistic:
         self._join(*self._ring.pop(0), index=self._pushed - 1 - self.delay_blocks)
         self._fit()
 
+    def _aged(self, moments: tuple) -> tuple:
+        """Moments one block older: their load terms scaled by e^{-ρ·block} (see RATE_GRID)."""
+        d = self._age_scale
+        dd = d[:, :, None] * d[:, None, :]
+        return tuple(m * s for m, s in zip(moments, (dd, d, 1.0, 1.0) * 2))
+
     def _join(self, *block: np.ndarray, index: int) -> None:
         """Add block ``index`` (moments, then seen ranges) to the reference, or hold it back."""
         *moments, ranges = block
+        self._ref = self._aged(self._ref)
         moving = (ranges[2] > 0.0) | (ranges[5] > 0.0)      # its fastest up or down
         level = np.maximum(self.threshold, EVIDENCE_TIME * self._drift)   # as at the last sample
         hold = ((self._cusum > HOLD_FRACTION * level) & self._usable & moving
@@ -325,7 +380,7 @@ class TunedStatistic:
             self._seen.add(ranges)
             return
         join = ~hold
-        held = tuple(self.forget * h + m for h, m in zip(self._held, moments))
+        held = tuple(self.forget * h + m for h, m in zip(self._aged(self._held), moments))
         decay = self._held_decay * self.forget
         ranges = merge_ranges(self._held_ranges, ranges)
         self._ref = tuple(np.where(_expand(join, r), _expand(decay, r) * r + h, r)
@@ -337,24 +392,44 @@ class TunedStatistic:
         self._held_n = np.where(join, 0.0, self._held_n + 1.0)
 
     def _fit(self) -> None:
-        """Refit the reference from its moments: β̂, its covariance, σ_eff², usability."""
+        """Refit the reference from its moments: ρ̂, β̂, its covariance, σ_eff², usability."""
         ref_a, ref_b, ref_yy, ref_n, used_a, used_b, used_yy, used_n = self._ref
-        # Posterior mean under the prior, noise variance at the sensor's σ.
+        batch = len(self._shape)
+        # Posterior mean under the prior, noise variance at the sensor's σ; per load rate.
         noise_var = np.maximum(self._abs_d2 / MEAN_ABS_D2, 1e-9) ** 2
-        prior = np.asarray(noise_var)[..., None] / PRIOR_STD ** 2
+        prior = np.asarray(noise_var)[..., None, None] / PRIOR_STD ** 2
         cov = np.linalg.inv(ref_a + np.eye(N_REG) * prior[..., None, :])
         beta = np.einsum('...ij,...j->...i', cov, ref_b)
         # Residual variance: sensor noise plus what the signature model misses.
-        rss = _residual_sum_of_squares(beta, ref_a, ref_b, ref_yy)
-        dof = ref_n - N_REG
+        rss = _residual_sum_of_squares(beta, ref_a, ref_b, ref_yy[..., None])
+        dof = (ref_n - N_REG)[..., None]
         # σ_eff², at least (1 nm)²: an exact fit of a rest period gives rss = 0, then 0/0.
         var_eff = np.where(dof > 0, np.maximum(rss / np.maximum(dof, 1.0), MIN_VARIANCE),
                            np.inf)
         # ... and at least the residual variance over the samples the test uses: at 0.01 s
         # the samples near rest, fitted by the constant alone, would dilute the model error.
-        rss_used = _residual_sum_of_squares(beta, used_a, used_b, used_yy)
-        var_eff = np.maximum(var_eff, np.where(used_n > N_REG,
-                                               rss_used / np.maximum(used_n - N_REG, 1.0), 0.0))
+        rss_used = _residual_sum_of_squares(beta, used_a, used_b, used_yy[..., None])
+        used_dof = (used_n - N_REG)[..., None]
+        var_eff = np.maximum(var_eff, np.where(used_dof > 0,
+                                               rss_used / np.maximum(used_dof, 1.0), 0.0))
+        # The load rate of least cost (see RATE_GRID); ρ = 0 until there is a fit.
+        s2_zero = var_eff[..., ZERO_RATE:ZERO_RATE + 1]
+        cost = ((rss + np.asarray(noise_var)[..., None]
+                 * np.sum((beta / PRIOR_STD) ** 2, axis=-1)) / s2_zero
+                + (RATE_GRID / RATE_PRIOR_STD) ** 2)
+        best = np.argmin(cost, axis=-1)
+        gain = cost[..., ZERO_RATE] - np.min(cost, axis=-1)
+        choice = np.where(np.isfinite(s2_zero[..., 0]) & (gain > RATE_EVIDENCE), best, ZERO_RATE)
+        # While a detection may be in progress (as for the hold-back), no new rate is learnt.
+        if self._rate_choices:
+            level = np.maximum(self.threshold, EVIDENCE_TIME * self._drift)
+            detecting = (self._cusum > HOLD_FRACTION * level) & self._usable
+            choice = np.where(detecting, self._rate_choices[-1], choice)
+        self._rate_choices.append(choice)
+        index = (self._rate_choices.pop(0) if len(self._rate_choices) > self.rate_delay_blocks
+                 else np.full(self._shape, ZERO_RATE))
+        self._rate = RATE_GRID[index][()]
+        cov, beta, var_eff, ref_a = (_pick(a, index, batch) for a in (cov, beta, var_eff, ref_a))
         s2 = np.where(np.isfinite(var_eff), var_eff, 1.0)
         self._var_terms = ((4.0 * s2)[()], (2.0 * s2 * s2)[()])
         theta = beta[..., :N_LOAD]
@@ -364,7 +439,7 @@ class TunedStatistic:
         # motion both ways (F_0's regressor |v| and the flow gain's v coincide one way).
         offset_flow = ref_a[..., F0, FLOW] ** 2 / np.maximum(
             ref_a[..., F0, F0] * ref_a[..., FLOW, FLOW], 1e-300)
-        self._usable = ((chi2 > self.significance) & (dof > 0)
+        self._usable = ((chi2 > self.significance) & (dof[..., 0] > 0)
                         & (ref_n * self.ts >= self.reference_min)
                         & (offset_flow < MAX_OFFSET_FLOW_CORRELATION ** 2))[()]
         shrink = np.clip(1.0 - N_LOAD / np.maximum(chi2, 1e-30), 0.0, 1.0)

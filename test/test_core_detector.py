@@ -403,6 +403,30 @@ def test_a_disconnection_being_detected_is_held_out_of_the_reference():
     assert joined.size > 10 and np.all(joined == joined[0])
 
 
+def test_a_falling_load_is_followed_and_a_constant_one_is_not():
+    """
+    Random seed 7, condition 224 (nominal, 0.01 s, F_0 = -12.9 kN), the load falling 1 %/s.
+
+    At ρ = 0 the reference predicted the load of the flight's first half and false-alarmed
+    at 40.0 s; it now learns a fall near the true one (d ln F / dt = -1.5 %/s at 35 s). The
+    same flight at a constant load learns none.
+    """
+    s = random_scenarios(300, seed=7)[224].with_fault(-1.0)
+    for load_rate in (-0.01, 0.0):
+        fl = simulate_batch([s], A, PlantParameters(load_rate=load_rate))[0]
+        xm = simulate_fault_model(A, fl.command, fl.t)
+        det = make_detector(A, 'tuned', sample_period=s.sample_period)
+        rates = []
+        for tk, x, u, m in zip(fl.t, fl.position, fl.command, xm):
+            assert not det.update(float(tk), x, u, m).fault
+            rates.append(float(det._stat._rate))
+        rates = np.asarray(rates)
+        if load_rate:
+            assert -0.02 <= rates[fl.t >= 40.0][0] <= -0.01
+        else:
+            assert np.all(rates == 0.0)
+
+
 def test_seen_region_is_per_direction_widened_and_ignores_slow_samples():
     """Positions seen moving up do not count for moving down; 10 % margin; slow: always in."""
     region = SeenRegion((), blocks=2)
