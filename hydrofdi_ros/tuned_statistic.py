@@ -211,7 +211,8 @@ class TunedStatistic:
         load = np.arange(N_REG) < N_LOAD
         self._block_scale = np.where(load, np.exp(np.multiply.outer(t, RATE_GRID))[..., None],
                                      1.0)
-        self._age_scale = np.where(load, np.exp(-RATE_GRID * age)[:, None], 1.0)
+        d = np.where(load, np.exp(-RATE_GRID * age)[:, None], 1.0)
+        self._age_scale = (d[:, :, None] * d[:, None, :], d, 1.0, 1.0) * 2   # per moment
         scale = 1.0 / (2.0 * a.piston_area * a.supply_pressure)
         #: Forcing of the filtered regressors per feature [|v|, x|v|, |x|v, v, |v|v, Δv].
         self.forcing_scale = np.array([-scale, -scale / POSITION_REF, -scale / POSITION_REF, 1.0,
@@ -361,19 +362,21 @@ class TunedStatistic:
         self._join(*self._ring.pop(0), index=self._pushed - 1 - self.delay_blocks)
         self._fit()
 
+    def _detecting(self) -> np.ndarray:
+        """Whether a detection may be in progress: S above HOLD_FRACTION of the level."""
+        level = np.maximum(self.threshold, EVIDENCE_TIME * self._drift)   # as at the last sample
+        return (self._cusum > HOLD_FRACTION * level) & self._usable
+
     def _aged(self, moments: tuple) -> tuple:
         """Moments one block older: their load terms scaled by e^{-ρ·block} (see RATE_GRID)."""
-        d = self._age_scale
-        dd = d[:, :, None] * d[:, None, :]
-        return tuple(m * s for m, s in zip(moments, (dd, d, 1.0, 1.0) * 2))
+        return tuple(m * s for m, s in zip(moments, self._age_scale))
 
     def _join(self, *block: np.ndarray, index: int) -> None:
         """Add block ``index`` (moments, then seen ranges) to the reference, or hold it back."""
         *moments, ranges = block
         self._ref = self._aged(self._ref)
         moving = (ranges[2] > 0.0) | (ranges[5] > 0.0)      # its fastest up or down
-        level = np.maximum(self.threshold, EVIDENCE_TIME * self._drift)   # as at the last sample
-        hold = ((self._cusum > HOLD_FRACTION * level) & self._usable & moving
+        hold = (self._detecting() & moving
                 & (index >= self._zero_block) & (self._held_n < self.hold_blocks))
         if not (hold.any() or self._held_n.any()):      # the common case: nothing waits
             self._ref = tuple(self.forget * r + m for r, m in zip(self._ref, moments))
@@ -422,9 +425,7 @@ class TunedStatistic:
         choice = np.where(np.isfinite(s2_zero[..., 0]) & (gain > RATE_EVIDENCE), best, ZERO_RATE)
         # While a detection may be in progress (as for the hold-back), no new rate is learnt.
         if self._rate_choices:
-            level = np.maximum(self.threshold, EVIDENCE_TIME * self._drift)
-            detecting = (self._cusum > HOLD_FRACTION * level) & self._usable
-            choice = np.where(detecting, self._rate_choices[-1], choice)
+            choice = np.where(self._detecting(), self._rate_choices[-1], choice)
         self._rate_choices.append(choice)
         index = (self._rate_choices.pop(0) if len(self._rate_choices) > self.rate_delay_blocks
                  else np.full(self._shape, ZERO_RATE))
