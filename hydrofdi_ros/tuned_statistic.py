@@ -130,22 +130,28 @@ HOLD_FRACTION = 0.25
 HOLD_TIME = 10.0
 #: Load rate: the load of a flight changes with its dynamic pressure, so the reference models it
 #: as θ e^{ρ t} (every load term, the constant too, scaled alike), t measured from the middle
-#: of the block being tested. The cost of a rate of RATE_GRID (1/s) is the fit's residual and
-#: prior, in units of the residual variance at ρ = 0, plus (ρ / RATE_PRIOR_STD)²; the rate of
-#: least cost is chosen when it saves more than RATE_EVIDENCE over ρ = 0 (nominal flights of
-#: random seed 7, constant load: at most 18.5 over 300 conditions, 99 % below 3; a load falling
-#: 1 %/s: 15 at the 90th percentile, 108 at the 99th). Only falls: a load that rises is
-#: predicted too small at ρ = 0, which delays a detection but never raises a false alarm, while
-#: a rise fitted to model error could. The rate in use is the one chosen RATE_DELAY seconds
-#: before, and none is learnt while S is above HOLD_FRACTION of the level: a change of
-#: dynamic pressure is smooth and lasts, and a disconnection that joins the reference before
-#: it is flagged (a fall to zero, which the steepest rate fits best) must not be learnt as a
-#: fall. Measured: a load falling 1 %/s, random seed 7, 2 false alarms of 600 at ρ = 0, none
-#: now (paper grid at 0.01 s: 5 of 648, none now).
+#: of the block being tested. The cost of a rate of RATE_GRID (1/s) is prequential: each block
+#: recorded after RATE_MIN_DATA seconds of flight is, before it joins, predicted by each rate's
+#: last fit (3 s ahead, as the test predicts), and its residual over the samples near which the
+#: test works, in units of the residual variance at ρ = 0, is summed with the reference's
+#: forgetting; plus (ρ / RATE_PRIOR_STD)². The rate of least cost is chosen when it saves more
+#: than RATE_EVIDENCE over ρ = 0. Measured and not kept: ranked by the fit's own residual, the
+#: soft plant P1's model error was fitted as a fall of 2 %/s before the fault (its paper grid
+#: at 0.01 s lost a run within 10 s, 95 -> 94 of 108); prequential from the first usable fit,
+#: one block that a young fit mispredicted chose a fall of 2 %/s (P4, paper grid at 0.1 s, a
+#: run 9.8 -> 19.7 s; one run fewer within 10 s on seven plants' 0.1 s grids).
+#: Only falls: a load that rises is predicted too small at ρ = 0, which delays a detection but
+#: never raises a false alarm, while a rise fitted to model error could. The rate in use is the
+#: one chosen RATE_DELAY seconds before, and none is learnt while S is above HOLD_FRACTION of
+#: the level: a change of dynamic pressure is smooth and lasts, and a disconnection that joins
+#: the reference before it is flagged (a fall to zero, which the steepest rate fits best) must
+#: not be learnt as a fall. Measured: a load falling 1 %/s, random seed 7, 2 false alarms of
+#: 600 at ρ = 0, none now (paper grid at 0.01 s: 5 of 648, none now).
 RATE_GRID = np.linspace(-0.02, 0.0, 5)
 RATE_PRIOR_STD = 0.01
 RATE_DELAY = 5.0
 RATE_EVIDENCE = 10.0
+RATE_MIN_DATA = 20.0
 ZERO_RATE = len(RATE_GRID) - 1
 #: Robust noise estimate: mean |second difference| of x - x_M, each clipped at CLIP times it.
 CLIP = 5.0
@@ -262,6 +268,9 @@ class TunedStatistic:
         self._usable = np.zeros(shape, dtype=bool)[()]
         self._rate = zero
         self._rate_choices: list[np.ndarray] = []
+        self._betas = np.zeros(shape + (len(RATE_GRID), N_REG))
+        self._var_zero = np.full(shape, np.inf)[()]
+        self._pred_loss = np.zeros(shape + (len(RATE_GRID),))
         self._cusum = zero
         self._drift = zero
 
@@ -371,10 +380,22 @@ class TunedStatistic:
         """Moments one block older: their load terms scaled by e^{-ρ·block} (see RATE_GRID)."""
         return tuple(m * s for m, s in zip(moments, self._age_scale))
 
+    def _score_rates(self, moments: list, index: int) -> None:
+        """Add block ``index``'s prequential loss per load rate (see RATE_GRID)."""
+        # Each rate's last fit, its origin moved on by a block (load terms times e^{ρ·block}),
+        # predicts the block's samples away from rest.
+        beta = self._betas / self._age_scale[1]
+        a_blk, b_blk, yy_blk = moments[4], moments[5], moments[6]
+        loss = _residual_sum_of_squares(beta, a_blk, b_blk, yy_blk[..., None])
+        ok = np.isfinite(self._var_zero) & self._usable & (index * BLOCK >= RATE_MIN_DATA)
+        loss = loss / np.where(ok, self._var_zero, 1.0)[..., None]
+        self._pred_loss = self.forget * self._pred_loss + loss * ok[..., None]
+
     def _join(self, *block: np.ndarray, index: int) -> None:
         """Add block ``index`` (moments, then seen ranges) to the reference, or hold it back."""
         *moments, ranges = block
         self._ref = self._aged(self._ref)
+        self._score_rates(moments, index)
         moving = (ranges[2] > 0.0) | (ranges[5] > 0.0)      # its fastest up or down
         hold = (self._detecting() & moving
                 & (index >= self._zero_block) & (self._held_n < self.hold_blocks))
@@ -417,9 +438,9 @@ class TunedStatistic:
                                                rss_used / np.maximum(used_dof, 1.0), 0.0))
         # The load rate of least cost (see RATE_GRID); ρ = 0 until there is a fit.
         s2_zero = var_eff[..., ZERO_RATE:ZERO_RATE + 1]
-        cost = ((rss + np.asarray(noise_var)[..., None]
-                 * np.sum((beta / PRIOR_STD) ** 2, axis=-1)) / s2_zero
-                + (RATE_GRID / RATE_PRIOR_STD) ** 2)
+        self._betas = beta
+        self._var_zero = s2_zero[..., 0]
+        cost = self._pred_loss + (RATE_GRID / RATE_PRIOR_STD) ** 2
         best = np.argmin(cost, axis=-1)
         gain = cost[..., ZERO_RATE] - np.min(cost, axis=-1)
         choice = np.where(np.isfinite(s2_zero[..., 0]) & (gain > RATE_EVIDENCE), best, ZERO_RATE)
