@@ -139,7 +139,11 @@ HOLD_TIME = 10.0
 #: soft plant P1's model error was fitted as a fall of 2 %/s before the fault (its paper grid
 #: at 0.01 s lost a run within 10 s, 95 -> 94 of 108); prequential from the first usable fit,
 #: one block that a young fit mispredicted chose a fall of 2 %/s (P4, paper grid at 0.1 s, a
-#: run 9.8 -> 19.7 s; one run fewer within 10 s on seven plants' 0.1 s grids).
+#: run 9.8 -> 19.7 s; one run fewer within 10 s on seven plants' 0.1 s grids). A block that no
+#: rate predicts to within RATE_OUTLIER residual variances per sample is left out: a
+#: disconnection that joins the reference undetected is one (random seed 17, condition 255, a
+#: 7 mm `mixed` flight: one block 2.6 s after its fault chose a fall of 2 %/s, and its late
+#: detection went 16.5 -> 29.7 s).
 #: Only falls: a load that rises is predicted too small at ρ = 0, which delays a detection but
 #: never raises a false alarm, while a rise fitted to model error could. The rate in use is the
 #: one chosen RATE_DELAY seconds before, and none is learnt while S is above HOLD_FRACTION of
@@ -152,6 +156,7 @@ RATE_PRIOR_STD = 0.01
 RATE_DELAY = 5.0
 RATE_EVIDENCE = 10.0
 RATE_MIN_DATA = 20.0
+RATE_OUTLIER = 3.0
 ZERO_RATE = len(RATE_GRID) - 1
 #: Robust noise estimate: mean |second difference| of x - x_M, each clipped at CLIP times it.
 CLIP = 5.0
@@ -389,6 +394,7 @@ class TunedStatistic:
         loss = _residual_sum_of_squares(beta, a_blk, b_blk, yy_blk[..., None])
         ok = np.isfinite(self._var_zero) & self._usable & (index * BLOCK >= RATE_MIN_DATA)
         loss = loss / np.where(ok, self._var_zero, 1.0)[..., None]
+        ok = ok & (np.min(loss, axis=-1) <= RATE_OUTLIER * np.maximum(moments[7], 1.0))
         self._pred_loss = self.forget * self._pred_loss + loss * ok[..., None]
 
     def _join(self, *block: np.ndarray, index: int) -> None:
