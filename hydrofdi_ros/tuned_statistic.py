@@ -132,9 +132,9 @@ HOLD_TIME = 10.0
 #: as θ e^{ρ t} (every load term, the constant too, scaled alike), t measured from the middle
 #: of the block being tested. The cost of a rate of RATE_GRID (1/s) is prequential: each block
 #: recorded after RATE_MIN_DATA seconds of flight is, before it joins, predicted by each rate's
-#: last fit (3 s ahead, as the test predicts), and its residual over the samples near which the
-#: test works, in units of the residual variance at ρ = 0, is summed with the reference's
-#: forgetting; plus (ρ / RATE_PRIOR_STD)². The rate of least cost is chosen when it saves more
+#: last fit (3 s ahead, as the test predicts), and its residual over the samples away from rest,
+#: in units of the residual variance at ρ = 0, is summed with the reference's forgetting; plus
+#: (ρ / RATE_PRIOR_STD)². The rate of least cost is chosen when it saves more
 #: than RATE_EVIDENCE over ρ = 0. Measured and not kept: ranked by the fit's own residual, the
 #: soft plant P1's model error was fitted as a fall of 2 %/s before the fault (its paper grid
 #: at 0.01 s lost a run within 10 s, 95 -> 94 of 108); prequential from the first usable fit,
