@@ -443,13 +443,12 @@ class TunedStatistic:
         var_eff = np.maximum(var_eff, np.where(used_dof > 0,
                                                rss_used / np.maximum(used_dof, 1.0), 0.0))
         # The load rate of least cost (see RATE_GRID); ρ = 0 until there is a fit.
-        s2_zero = var_eff[..., ZERO_RATE:ZERO_RATE + 1]
         self._betas = beta
-        self._var_zero = s2_zero[..., 0]
+        self._var_zero = var_eff[..., ZERO_RATE]
         cost = self._pred_loss + (RATE_GRID / RATE_PRIOR_STD) ** 2
         best = np.argmin(cost, axis=-1)
         gain = cost[..., ZERO_RATE] - np.min(cost, axis=-1)
-        choice = np.where(np.isfinite(s2_zero[..., 0]) & (gain > RATE_EVIDENCE), best, ZERO_RATE)
+        choice = np.where(np.isfinite(self._var_zero) & (gain > RATE_EVIDENCE), best, ZERO_RATE)
         # While a detection may be in progress (as for the hold-back), no new rate is learnt.
         if self._rate_choices:
             choice = np.where(self._detecting(), self._rate_choices[-1], choice)
