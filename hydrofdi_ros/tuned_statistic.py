@@ -135,7 +135,11 @@ HOLD_TIME = 10.0
 #: last fit (3 s ahead, as the test predicts), and its residual over the samples away from rest,
 #: in units of the residual variance at ρ = 0, is summed with the reference's forgetting; plus
 #: (ρ / RATE_PRIOR_STD)². The rate of least cost is chosen when it saves more
-#: than RATE_EVIDENCE over ρ = 0. Measured and not kept: ranked by the fit's own residual, the
+#: than RATE_EVIDENCE over ρ = 0 without the block it saved most on: one block's misfit is not
+#: a trend (random seed 151, condition 132, a 9.6 mm `ramps` flight: one block recorded 12 s
+#: before its fault saved 28 at -2 %/s, and that rate, in use at the fault, took the detection
+#: 2.3 -> 13.4 s; P2's and P3's condition 0 of seed 7, 1.0 -> 10.4 s, and seed 83's condition
+#: 204, 4.1 -> 12.6 s, the same way). Measured and not kept: ranked by the fit's own residual, the
 #: soft plant P1's model error was fitted as a fall of 2 %/s before the fault (its paper grid
 #: at 0.01 s lost a run within 10 s, 95 -> 94 of 108); prequential from the first usable fit,
 #: one block that a young fit mispredicted chose a fall of 2 %/s (P4, paper grid at 0.1 s, a
@@ -276,6 +280,7 @@ class TunedStatistic:
         self._betas = np.zeros(shape + (len(RATE_GRID), N_REG))
         self._var_zero = np.full(shape, np.inf)[()]
         self._pred_loss = np.zeros(shape + (len(RATE_GRID),))
+        self._pred_best = np.zeros(shape + (len(RATE_GRID),))
         self._cusum = zero
         self._drift = zero
 
@@ -395,7 +400,11 @@ class TunedStatistic:
         ok = np.isfinite(self._var_zero) & self._usable & (index * BLOCK >= RATE_MIN_DATA)
         loss = loss / np.where(ok, self._var_zero, 1.0)[..., None]
         ok = ok & (np.min(loss, axis=-1) <= RATE_OUTLIER * np.maximum(moments[7], 1.0))
-        self._pred_loss = self.forget * self._pred_loss + loss * ok[..., None]
+        loss = loss * ok[..., None]
+        self._pred_loss = self.forget * self._pred_loss + loss
+        # Each rate's largest one-block saving over ρ = 0, with the same forgetting.
+        saving = loss[..., ZERO_RATE, None] - loss
+        self._pred_best = np.maximum(self.forget * self._pred_best, saving)
 
     def _join(self, *block: np.ndarray, index: int) -> None:
         """Add block ``index`` (moments, then seen ranges) to the reference, or hold it back."""
@@ -447,7 +456,8 @@ class TunedStatistic:
         self._var_zero = var_eff[..., ZERO_RATE]
         cost = self._pred_loss + (RATE_GRID / RATE_PRIOR_STD) ** 2
         best = np.argmin(cost, axis=-1)
-        gain = cost[..., ZERO_RATE] - np.min(cost, axis=-1)
+        # The gain without the rate's best block: one block's saving does not make a trend.
+        gain = _pick(cost[..., ZERO_RATE, None] - cost - self._pred_best, best, batch)
         choice = np.where(np.isfinite(self._var_zero) & (gain > RATE_EVIDENCE), best, ZERO_RATE)
         # While a detection may be in progress (as for the hold-back), no new rate is learnt.
         if self._rate_choices:
