@@ -177,6 +177,20 @@ def _residual_sum_of_squares(beta: np.ndarray, a: np.ndarray, b: np.ndarray,
                       + np.einsum('...i,...ij,...j->...', beta, a, beta), 0.0)
 
 
+def _block_moments(phi: np.ndarray, y: np.ndarray, weight: np.ndarray | None = None) -> tuple:
+    """
+    Return Σ w φφᵀ, Σ w φ y, Σ w y² and Σ w over a block's samples (the first axis).
+
+    ``phi`` is (samples, batch..., rates, N_REG), ``y`` and ``weight`` (samples, batch...);
+    w = 1 without ``weight``. As matrix products: on a batch, several times faster than einsum.
+    """
+    p = np.moveaxis(phi, 0, -2)                     # batch..., rates, samples, N_REG
+    w = np.ones_like(y) if weight is None else weight
+    pw = np.swapaxes(p * np.moveaxis(w, 0, -1)[..., None, :, None], -1, -2)
+    return (pw @ p, (pw @ np.moveaxis(y, 0, -1)[..., None, :, None])[..., 0],
+            np.sum(w * y * y, axis=0), np.sum(w, axis=0))
+
+
 def _pick(a: np.ndarray, index: np.ndarray, batch: int) -> np.ndarray:
     """Take, per batch element, the rate grid point ``index`` from the axis after the batch's."""
     index = np.reshape(index, np.shape(index) + (1,) * (np.ndim(a) - batch))
@@ -365,15 +379,8 @@ class TunedStatistic:
         scale = np.reshape(self._block_scale, (self.block_len,) + (1,) * len(self._shape)
                            + self._block_scale.shape[1:])
         phi = phi[..., None, :] * scale                 # per load rate
-        self._ring.append((np.einsum('k...i,k...j->...ij', phi, phi),
-                           np.einsum('k...i,k...->...i', phi, delta_y[..., None]),
-                           np.einsum('k...,k...->...', delta_y, delta_y),
-                           np.full(self._shape, float(self.block_len)),
-                           np.einsum('k...,k...i,k...j->...ij', used[..., None], phi, phi),
-                           np.einsum('k...,k...i,k...->...i', used[..., None], phi,
-                                     delta_y[..., None]),
-                           np.einsum('k...,k...,k...->...', used, delta_y, delta_y),
-                           used.sum(axis=0), block_range(used > 0, xbar, v)))
+        self._ring.append(_block_moments(phi, delta_y) + _block_moments(phi, delta_y, used)
+                          + (block_range(used > 0, xbar, v),))
         self._blk_n = 0
         self._pushed += 1
         if len(self._ring) <= self.delay_blocks:
