@@ -137,9 +137,9 @@ HOLD_TIME = 10.0
 #: (ρ / RATE_PRIOR_STD)². The rate of least cost is chosen when it saves more
 #: than RATE_EVIDENCE over ρ = 0 without the block it saved most on: one block's misfit is not
 #: a trend (random seed 151, condition 132, a 9.6 mm `ramps` flight: one block recorded 12 s
-#: before its fault saved 28 at -2 %/s, and that rate, in use at the fault, took the detection
-#: 2.3 -> 13.4 s; P2's and P3's condition 0 of seed 7, 1.0 -> 10.4 s, and seed 83's condition
-#: 204, 4.1 -> 12.6 s, the same way). Measured and not kept: ranked by the fit's own residual, the
+#: before its fault saved 28 at -2 %/s, and that rate, in use from 0.8 s after the fault, took
+#: the detection 2.3 -> 13.4 s; P2's and P3's condition 0 of seed 7, 1.0 -> 10.4 s, and seed
+#: 83's condition 204, 4.1 -> 12.6 s, the same way). Measured and not kept: ranked by the fit's own residual, the
 #: soft plant P1's model error was fitted as a fall of 2 %/s before the fault (its paper grid
 #: at 0.01 s lost a run within 10 s, 95 -> 94 of 108); prequential from the first usable fit,
 #: one block that a young fit mispredicted chose a fall of 2 %/s (P4, paper grid at 0.1 s, a

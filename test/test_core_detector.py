@@ -428,6 +428,26 @@ def test_a_falling_load_is_followed_and_a_constant_one_is_not():
             assert rates[fl.t >= 40.0][0] == 0.0 and np.all(rates >= RATE_GRID[-2])
 
 
+def test_one_block_does_not_make_a_load_trend():
+    """
+    Random seed 151, condition 132 (a 9.6 mm `ramps` flight at 0.01 s, SNR 21), a constant load.
+
+    One block recorded 12 s before the fault saved 28 at a fall of 2 %/s. Chosen on that
+    block alone, the rate came into use 0.8 s after the fault and took the detection from
+    2.3 s to 13.4 s; without its best block the saving is below the gate, and no rate is learnt.
+    """
+    s = random_scenarios(300, seed=151)[132]
+    fl = simulate_batch([s], A)[0]
+    xm = simulate_fault_model(A, fl.command, fl.t)
+    det = make_detector(A, 'tuned', sample_period=s.sample_period)
+    for tk, x, u, m in zip(fl.t, fl.position, fl.command, xm):
+        out = det.update(float(tk), x, u, m)
+        assert det._stat._rate == 0.0
+        if out.fault:
+            break
+    assert s.fault_time < tk <= s.fault_time + 10.0
+
+
 def test_seen_region_is_per_direction_widened_and_ignores_slow_samples():
     """Positions seen moving up do not count for moving down; 10 % margin; slow: always in."""
     region = SeenRegion((), blocks=2)
