@@ -293,7 +293,8 @@ class TunedStatistic:
         self._betas = np.zeros(shape + (len(RATE_GRID), N_REG))
         self._var_zero = np.full(shape, np.inf)[()]
         self._pred_loss = np.zeros(shape + (len(RATE_GRID),))
-        self._pred_best = np.zeros(shape + (len(RATE_GRID),))
+        self._pred_best = np.zeros(shape + (len(RATE_GRID),) * 2)
+        self._chosen = np.full(shape, ZERO_RATE)[()]
         self._cusum = zero
         self._drift = zero
 
@@ -408,8 +409,9 @@ class TunedStatistic:
         ok = ok & (np.min(loss, axis=-1) <= RATE_OUTLIER * np.maximum(moments[7], 1.0))
         loss = loss * ok[..., None]
         self._pred_loss = self.forget * self._pred_loss + loss
-        # Each rate's largest one-block saving over ρ = 0, with the same forgetting.
-        saving = loss[..., ZERO_RATE, None] - loss
+        # The largest one-block saving of each rate (row) over each other (column), with the
+        # same forgetting.
+        saving = loss[..., None, :] - loss[..., :, None]
         self._pred_best = np.maximum(self.forget * self._pred_best, saving)
 
     def _join(self, *block: np.ndarray, index: int) -> None:
@@ -462,13 +464,15 @@ class TunedStatistic:
         self._var_zero = var_eff[..., ZERO_RATE]
         cost = self._pred_loss + (RATE_GRID / RATE_PRIOR_STD) ** 2
         best = np.argmin(cost, axis=-1)
-        # The gain without the rate's best block: one block's saving does not make a trend.
-        gain = _pick(cost[..., ZERO_RATE, None] - cost - self._pred_best, best, batch)
-        choice = np.where(np.isfinite(self._var_zero) & (gain > RATE_EVIDENCE), best, ZERO_RATE)
-        # While a detection may be in progress (as for the hold-back), no new rate is learnt.
-        if self._rate_choices:
-            choice = np.where(self._detecting(), self._rate_choices[-1], choice)
-        self._rate_choices.append(choice)
+        # A switch from the rate chosen needs its gain without its best block over that rate: one
+        # block's saving does not make a trend, nor does evidence that fades make one end. While
+        # a detection may be in progress (as for the hold-back), no new rate is learnt.
+        chosen = self._chosen
+        gain = (_pick(cost, chosen, batch) - np.min(cost, axis=-1)
+                - _pick(_pick(self._pred_best, best, batch), chosen, batch))
+        switch = np.isfinite(self._var_zero) & (gain > RATE_EVIDENCE) & ~self._detecting()
+        self._chosen = np.where(switch, best, chosen)[()]
+        self._rate_choices.append(self._chosen)
         index = (self._rate_choices.pop(0) if len(self._rate_choices) > self.rate_delay_blocks
                  else np.full(self._shape, ZERO_RATE))
         self._rate = RATE_GRID[index][()]
