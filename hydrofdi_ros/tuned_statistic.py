@@ -134,19 +134,22 @@ HOLD_TIME = 10.0
 #: after RATE_MIN_DATA seconds of flight is, before it joins, predicted by each rate's last fit
 #: (3 s ahead, as the test predicts), and its residual over the samples away from rest, in units of
 #: the residual variance at ρ = 0, is summed with the reference's forgetting; plus
-#: (ρ / RATE_PRIOR_STD)². The rate of least cost is chosen when it saves more than RATE_EVIDENCE
-#: over ρ = 0 without the block it saved most on: one block's misfit is not a trend (random seed
-#: 151, condition 132, a 9.6 mm `ramps` flight: one block recorded 12 s before its fault saved 28
-#: at -2 %/s, and that rate, in use from 0.8 s after the fault, took the detection 2.3 -> 13.4 s;
-#: P2's and P3's condition 0 of seed 7, 1.0 -> 10.4 s, and seed 83's condition 204, 4.1 -> 12.6 s,
-#: the same way). Measured and not kept: ranked by the fit's own residual, the soft plant P1's
-#: model error was fitted as a fall of 2 %/s before the fault (its paper grid at 0.01 s lost a run
-#: within 10 s, 95 -> 94 of 108); prequential from the first usable fit, one block that a young fit
-#: mispredicted chose a fall of 2 %/s (P4, paper grid at 0.1 s, a run 9.8 -> 19.7 s; one run fewer
-#: within 10 s on seven plants' 0.1 s grids). A block that no rate predicts to within RATE_OUTLIER
-#: residual variances per sample is left out: a disconnection that joins the reference undetected
-#: is one (random seed 17, condition 255, a 7 mm `mixed` flight: one block 2.6 s after its fault
-#: chose a fall of 2 %/s, and its late detection went 16.5 -> 29.7 s).
+#: (ρ / RATE_PRIOR_STD)². The rate of least cost replaces the rate chosen (ρ = 0 at first) when it
+#: saves more than RATE_EVIDENCE over it without the block it saved most on. One block's misfit is
+#: not a trend (random seed 151, condition 132, a 9.6 mm `ramps` flight: one block recorded 12 s
+#: before its fault saved 28 at -2 %/s, and that rate, in use from 0.8 s after the fault, took the
+#: detection 2.3 -> 13.4 s; P2's and P3's condition 0 of seed 7, 1.0 -> 10.4 s, and seed 83's
+#: condition 204, 4.1 -> 12.6 s, the same way), and evidence that fades does not end one (random
+#: seed 163, condition 121, under a fall of 1 %/s: a rate chosen on two blocks went back to 0 as
+#: their saving aged while the load went on falling, and S stayed above the level for 6.8 s).
+#: Measured and not kept: ranked by the fit's own residual, the soft plant P1's model error was
+#: fitted as a fall of 2 %/s before the fault (its paper grid at 0.01 s lost a run within 10 s, 95
+#: -> 94 of 108); prequential from the first usable fit, one block that a young fit mispredicted
+#: chose a fall of 2 %/s (P4, paper grid at 0.1 s, a run 9.8 -> 19.7 s; one run fewer within 10 s
+#: on seven plants' 0.1 s grids). A block that no rate predicts to within RATE_OUTLIER residual
+#: variances per sample is left out: a disconnection that joins the reference undetected is one
+#: (random seed 17, condition 255, a 7 mm `mixed` flight: one block 2.6 s after its fault chose a
+#: fall of 2 %/s, and its late detection went 16.5 -> 29.7 s).
 #: Only falls: a load that rises is predicted too small at ρ = 0, which delays a detection but
 #: never raises a false alarm, while a rise fitted to model error could. The rate in use is the
 #: one chosen RATE_DELAY seconds before, and none is learnt while S is above HOLD_FRACTION of

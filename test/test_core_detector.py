@@ -448,6 +448,28 @@ def test_one_block_does_not_make_a_load_trend():
     assert s.fault_time < tk <= s.fault_time + 10.0
 
 
+def test_a_learnt_fall_stays_while_the_load_goes_on_falling():
+    """
+    Random seed 163, condition 121 (nominal, 0.01 s), the load falling 1 %/s.
+
+    A fall learnt on two blocks must not give way to ρ = 0 as their saving ages: counted
+    from ρ = 0, it did, and S stayed above the level for 6.8 s (1.40 times it at most).
+    """
+    s = random_scenarios(300, seed=163)[121].with_fault(-1.0)
+    fl = simulate_batch([s], A, PlantParameters(load_rate=-0.01))[0]
+    xm = simulate_fault_model(A, fl.command, fl.t)
+    det = make_detector(A, 'tuned', sample_period=s.sample_period)
+    rates, ratio = [], []
+    for tk, x, u, m in zip(fl.t, fl.position, fl.command, xm):
+        out = det.update(float(tk), x, u, m)
+        rates.append(float(det._stat._rate))
+        ratio.append(out.residual / out.level)
+    rates = np.asarray(rates)
+    learnt = np.flatnonzero(rates < 0.0)
+    assert learnt.size and np.all(rates[learnt[0]:] < 0.0)
+    assert np.nanmax(ratio) < 1.0
+
+
 def test_seen_region_is_per_direction_widened_and_ignores_slow_samples():
     """Positions seen moving up do not count for moving down; 10 % margin; slow: always in."""
     region = SeenRegion((), blocks=2)
