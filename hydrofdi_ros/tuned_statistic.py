@@ -179,18 +179,20 @@ def _residual_sum_of_squares(beta: np.ndarray, a: np.ndarray, b: np.ndarray,
                       + np.einsum('...i,...ij,...j->...', beta, a, beta), 0.0)
 
 
-def _block_moments(phi: np.ndarray, y: np.ndarray, weight: np.ndarray | None = None) -> tuple:
+def _block_moments(rows: np.ndarray, weight: np.ndarray | None = None) -> tuple:
     """
-    Return Σ w φφᵀ, Σ w φ y, Σ w y² and Σ w over a block's samples (the first axis).
+    Return Σ w φφᵀ, Σ w φ y and Σ w y² over a block's rows [φ, y] (samples on the first axis).
 
-    ``phi`` is (samples, batch..., rates, N_REG), ``y`` and ``weight`` (samples, batch...);
-    w = 1 without ``weight``. As matrix products: on a batch, several times faster than einsum.
+    ``rows`` is (samples, batch..., rates, N_REG + 1), ``weight`` (samples, batch...), w = 1
+    without it. The three are parts of one Gram matrix per batch element and rate, a matrix
+    product: on a batch, faster than einsum's loops (bench/detector_cost.py).
     """
-    p = np.moveaxis(phi, 0, -2)                     # batch..., rates, samples, N_REG
-    w = np.ones_like(y) if weight is None else weight
-    pw = np.swapaxes(p * np.moveaxis(w, 0, -1)[..., None, :, None], -1, -2)
-    return (pw @ p, (pw @ np.moveaxis(y, 0, -1)[..., None, :, None])[..., 0],
-            np.sum(w * y * y, axis=0), np.sum(w, axis=0))
+    p = np.moveaxis(rows, 0, -2)                    # batch..., rates, samples, N_REG + 1
+    pt = np.swapaxes(p, -1, -2)
+    if weight is not None:
+        pt = pt * np.moveaxis(weight, 0, -1)[..., None, None, :]
+    g = pt @ p
+    return g[..., :N_REG, :N_REG], g[..., :N_REG, N_REG], g[..., 0, N_REG, N_REG]
 
 
 def _pick(a: np.ndarray, index: np.ndarray, batch: int) -> np.ndarray:
@@ -239,10 +241,10 @@ class TunedStatistic:
         age = self.block_len * sample_period
         t = (np.arange(1 - self.block_len, 1) - (self.delay_blocks + 0.5) * self.block_len
              ) * sample_period
-        load = np.arange(N_REG) < N_LOAD
+        load = np.arange(N_REG + 1) < N_LOAD          # the regressors, then x - x_M
         self._block_scale = np.where(load, np.exp(np.multiply.outer(t, RATE_GRID))[..., None],
                                      1.0)
-        d = np.where(load, np.exp(-RATE_GRID * age)[:, None], 1.0)
+        d = np.where(load[:N_REG], np.exp(-RATE_GRID * age)[:, None], 1.0)
         self._age_scale = (d[:, :, None] * d[:, None, :], d, 1.0, 1.0) * 2   # per moment
         scale = 1.0 / (2.0 * a.piston_area * a.supply_pressure)
         #: Forcing of the filtered regressors per feature [|v|, x|v|, |x|v, v, |v|v, Δv].
@@ -381,9 +383,10 @@ class TunedStatistic:
         self._update_noise(delta_y - np.vecdot(phi, self._beta))
         scale = np.reshape(self._block_scale, (self.block_len,) + (1,) * len(self._shape)
                            + self._block_scale.shape[1:])
-        phi = phi[..., None, :] * scale                 # per load rate
-        self._ring.append(_block_moments(phi, delta_y) + _block_moments(phi, delta_y, used)
-                          + (block_range(used > 0, xbar, v),))
+        rows = self._buf[..., None, :N_REG + 1] * scale     # [φ, x - x_M] per load rate
+        self._ring.append((*_block_moments(rows), np.full(self._shape, float(self.block_len)),
+                           *_block_moments(rows, used), used.sum(axis=0),
+                           block_range(used > 0, xbar, v)))
         self._blk_n = 0
         self._pushed += 1
         if len(self._ring) <= self.delay_blocks:
