@@ -40,7 +40,8 @@ REMARK2_MARGIN = 0.5
 #: The smallest prescribed position change of the simulated Remark 2 flight, m.
 SMALLEST_CHANGE = 0.3e-3
 
-Flight = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # t, x, u, x_M
+#: t, x, u, x_M and, optionally, the dynamic pressure (the air data; None: none).
+Flight = tuple[np.ndarray | None, ...]
 
 
 def _residuals(flights: Iterable[Flight], actuator: ActuatorParameters, preset: str,
@@ -49,9 +50,9 @@ def _residuals(flights: Iterable[Flight], actuator: ActuatorParameters, preset: 
     # latched flag takes samples out of the monitored ones (0 would mean the built-in).
     never = 1e12 if preset == 'tuned' else sys.float_info.min
     outs = []
-    for t, x, u, x_m in flights:
+    for flight in flights:
         det = make_detector(actuator, preset, **{**params, 'threshold': never})
-        outs.append(run_detector(det, t, x, u, x_m))
+        outs.append(run_detector(det, *flight))
     return outs
 
 
@@ -82,9 +83,10 @@ def calibrate_threshold(flights: Sequence[Flight], actuator: ActuatorParameters,
 
 def simulated_flights(scenarios: Sequence[Scenario], actuator: ActuatorParameters,
                       plant: PlantParameters | None = None) -> Flight:
-    """Simulate ``scenarios`` (one sample period; ``plant``: ours by default): (t, x, u, x_M)."""
+    """Simulate ``scenarios`` (one sample period; ``plant``: ours by default): a Flight."""
     f = simulate_batch(scenarios, actuator, plant)
-    return f.t, f.position, f.command, simulate_fault_model(actuator, f.command, f.t)
+    return (f.t, f.position, f.command, simulate_fault_model(actuator, f.command, f.t),
+            f.dynamic_pressure)
 
 
 def calibration_scenarios(preset: str, sample_period: float, n: int = 60, seed: int = 9001

@@ -1,6 +1,6 @@
 """The ``hydrofdi`` command: campaigns, plots, calibration and bag evaluation."""
 #     hydrofdi campaign [--preset paper|tuned] [--grid paper|random --n N --seed S] [--json FILE]
-#                       [--png FILE]
+#                       [--png FILE] [--plant NAME=VALUE ...] [--bound] [--air-data]
 #     hydrofdi evaluate BAG [BAG ...] [--params FILE] [--json FILE] [--namespace NS] [--preset P]
 #     hydrofdi calibrate NOMINAL_BAG [...] [--params FILE] [--namespace NS] --out FILE
 #     hydrofdi calibrate --simulate [--plant NAME=VALUE ...] [--sample-period T] --out FILE
@@ -112,19 +112,21 @@ def _campaign(args: argparse.Namespace) -> int:
     plant = plant_overrides(args.plant)
     result = run_campaign(scenarios, ActuatorParameters(), presets=presets,
                           progress=Progress(f'campaign {args.grid}'), bound=args.bound,
-                          plant=replace(PlantParameters(), **plant))
+                          plant=replace(PlantParameters(), **plant),
+                          detector_params={'tuned': {'use_dynamic_pressure': args.air_data}})
     presets = tuple(result.scores)
     summary = result.summary()
     on = ', '.join(f'{k} = {v:g}' for k, v in plant.items())
     print(f'# Campaign: {args.grid} grid, {len(conditions)} conditions, {len(scenarios)} runs'
-          + (f', plant with {on}' if on else '') + '\n')
+          + (f', plant with {on}' if on else '')
+          + (', tuned with air data' if args.air_data else '') + '\n')
     print(markdown_table((p, summary[p]) for p in presets))
     for p in presets:
         print(f'\n## Detectability map: {p}\n')
         print(markdown_table((f"SNR {b['snr_bin']}", b) for b in summary[p]['snr_bins']))
     if args.json:
         Path(args.json).write_text(json.dumps(json_safe(
-            {'grid': args.grid, 'preset': args.preset, 'plant': plant,
+            {'grid': args.grid, 'preset': args.preset, 'plant': plant, 'air_data': args.air_data,
              'methods': summary, **summary,
              'runs': result.runs()}), indent=1))
         print(f'\nwrote {args.json}')
@@ -300,6 +302,9 @@ def build_parser() -> argparse.ArgumentParser:
     camp.add_argument('--bound', action='store_true',
                       help='also report the known-signature bound (an oracle test at the tuned'
                       ' threshold; doubles the simulation time)')
+    camp.add_argument('--air-data', action='store_true',
+                      help='give the tuned detector each flight\'s dynamic pressure'
+                      ' (use_dynamic_pressure; with --plant load_rate=R it changes)')
     camp.set_defaults(func=_campaign)
 
     ev = sub.add_parser('evaluate', help='run the detector over recorded bags and score it')

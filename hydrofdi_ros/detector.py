@@ -17,6 +17,9 @@ every method shares:
   period, :data:`DEFAULT_CONFIRMATION_TIMES`), and the statistic must confirm
   it (both always for ``paper`` and ``residual``), before the flag d (eq. 28)
   rises;
+* air data: with ``use_dynamic_pressure``, every sample comes with the dynamic
+  pressure q (Pa), which the statistic is given (``dynamic_pressure(q)``, the
+  tuned one scales the load by it; the others take none);
 * latching: a disconnection is permanent, so the confirmed flag stays up
   until :meth:`StreamingDetector.reset`.
 
@@ -83,10 +86,12 @@ class DetectorConfig:
     reference_min: float = 9.0
     tracking_threshold: float = -1.0
     confirmation_margin: float = -1.0
+    use_dynamic_pressure: bool = False
 
     def __post_init__(self) -> None:
         check_choice('preset', self.preset, PRESETS)
-        validate_fields(self, DETECTOR_PARAMETER_SPECS, integers=('prefilter_order',))
+        validate_fields(self, DETECTOR_PARAMETER_SPECS, integers=('prefilter_order',),
+                        booleans=DETECTOR_BOOLEANS)
 
     def to_mapping(self) -> dict[str, Any]:
         return asdict(self)
@@ -130,7 +135,12 @@ DETECTOR_PARAMETER_SPECS: dict[str, ParameterSpec] = {
     'confirmation_margin': ParameterSpec(-1.0, 100.0, 'multiple of the level S must reach to'
                                          ' confirm a raw alarm (tuned; -1: built-in for the'
                                          ' sample period)'),
+    'use_dynamic_pressure': ParameterSpec(0, 1, 'take the dynamic pressure (air data) with'
+                                          ' every sample: the load is scaled by it (tuned)'),
 }
+
+#: The detector parameters that are true or false (the others are numbers).
+DETECTOR_BOOLEANS = ('use_dynamic_pressure',)
 
 #: Preset defaults (the paper's filter and window for ``paper`` and ``residual``).
 PRESET_DEFAULTS: dict[str, dict[str, Any]] = {
@@ -277,19 +287,31 @@ class StreamingDetector:
         self._t_prev: float | None = None
         self._gaps_in_row = 0
         self._on_gap = getattr(self._stat, 'gap', None)
+        self._on_air = getattr(self._stat, 'dynamic_pressure', None)
 
-    def update(self, t: float, x: Any, u: Any, x_m: Any) -> DetectorOutput:
+    def update(self, t: float, x: Any, u: Any, x_m: Any,
+               dynamic_pressure: Any = None) -> DetectorOutput:
         """
         Take the paired sample of stamp ``t`` (s) and return the outputs at ``t``.
 
         Without a configured ``sample_period``, the first PERIOD_SPACINGS + 1
         samples are held (warming up) and the period is the median of their
         spacings, so that one early or late stamp does not skew it.
+        ``dynamic_pressure`` (Pa, at least 0) is needed with
+        ``use_dynamic_pressure`` and ignored without.
         """
         x, u, x_m = _floats(x), _floats(u), _floats(x_m)
+        q = None
+        if self.config.use_dynamic_pressure:
+            if dynamic_pressure is None:
+                raise ValueError('use_dynamic_pressure is set: every sample needs its'
+                                 ' dynamic pressure')
+            q = _floats(dynamic_pressure)
+            if not np.all(q >= 0.0):
+                raise ValueError(f'dynamic pressure must be finite and at least 0 Pa, got {q}')
         if self._stat is not None:
-            return self._step(t, x, u, x_m)
-        self._first.append((t, x, u, x_m))
+            return self._step(t, x, u, x_m, q)
+        self._first.append((t, x, u, x_m, q))
         if self._period is None:
             if len(self._first) <= PERIOD_SPACINGS:
                 return self._idle_output(x)
@@ -308,7 +330,8 @@ class StreamingDetector:
         return DetectorOutput(zero, zero, np.zeros(np.shape(x), dtype=bool),
                               np.full(np.shape(x), WARMING_UP), np.full(np.shape(x), np.nan))
 
-    def _step(self, t: float, x: np.ndarray, u: np.ndarray, x_m: np.ndarray) -> DetectorOutput:
+    def _step(self, t: float, x: np.ndarray, u: np.ndarray, x_m: np.ndarray,
+              q: np.ndarray | None) -> DetectorOutput:
         # A missing sample (a dropout, a rejected message): the statistic is told, so that it
         # does not differentiate across the gap.
         if self._t_prev is not None:
@@ -326,6 +349,8 @@ class StreamingDetector:
         active = self._since_motion <= self._motion_hold
         restart = active & np.logical_not(self._active)
         self._active = active
+        if q is not None and self._on_air is not None:
+            self._on_air(q)
         out = self._stat.update(x, u, x_m, restart)
         self._count = (self._count + out.counts) * (active & out.ready & out.alarm)
         # A new object each sample (never updated in place), so outputs need no copy.
@@ -336,14 +361,17 @@ class StreamingDetector:
 
 
 def run_detector(detector: StreamingDetector, t: np.ndarray, x: np.ndarray, u: np.ndarray,
-                 x_m: np.ndarray) -> dict[str, np.ndarray]:
+                 x_m: np.ndarray, dynamic_pressure: np.ndarray | None = None
+                 ) -> dict[str, np.ndarray]:
     """
     Run the detector in batch form: feed arrays (..., n) sample by sample.
 
-    Return the outputs stacked on the last axis.
+    ``dynamic_pressure`` (Pa, the shape of x) is the air data, used with the
+    detector's ``use_dynamic_pressure``. Return the outputs stacked on the last axis.
     """
+    signals = (x, u, x_m) if dynamic_pressure is None else (x, u, x_m, dynamic_pressure)
     # Iterating over the sample axis gives numpy scalars for 1-D input, views otherwise.
-    columns = (np.moveaxis(np.asarray(v), -1, 0) for v in (x, u, x_m))
+    columns = (np.moveaxis(np.asarray(v), -1, 0) for v in signals)
     outs = [detector.update(tk, *sample)
             for tk, *sample in zip(np.asarray(t, dtype=float).tolist(), *columns, strict=True)]
     if not outs:

@@ -95,9 +95,15 @@ def check_choice(name: str, value: str, choices: tuple[str, ...]) -> None:
 
 
 def validate_fields(obj: Any, specs: Mapping[str, ParameterSpec],
-                    integers: tuple[str, ...] = ()) -> None:
+                    integers: tuple[str, ...] = (), booleans: tuple[str, ...] = ()) -> None:
     """Check the fields of a frozen dataclass against ``specs``, storing them as numbers."""
+    for name in booleans:
+        if not isinstance(getattr(obj, name), (bool, np.bool_)):
+            raise ParameterError(f'{name} must be true or false, got {getattr(obj, name)!r}')
+        object.__setattr__(obj, name, bool(getattr(obj, name)))
     for name, spec in specs.items():
+        if name in booleans:
+            continue
         value = check_range(name, getattr(obj, name), spec)
         object.__setattr__(obj, name, int(value) if name in integers else value)
 

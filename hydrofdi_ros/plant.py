@@ -103,6 +103,11 @@ class PlantParameters:
             object.__setattr__(self, name, check_array_range(name, getattr(self, name), spec))
 
 
+def load_scale(plant: PlantParameters, t: float | np.ndarray) -> float | np.ndarray:
+    """Return the aerodynamic load's scale at time t (s): max(0, 1 + load_rate·t)."""
+    return np.maximum(0.0, 1.0 + plant.load_rate * np.asarray(t, dtype=float))[()]
+
+
 @dataclass(frozen=True)
 class PlantRun:
     """Noise-free samples of a plant simulation."""
@@ -257,7 +262,7 @@ def simulate_plant(actuator: ActuatorParameters, plant: PlantParameters, load: A
         uk = u[:, k]
         for j in range(n_sub):
             sys.connected = t[k] + j * h < fault_time
-            sys.load_scale = max(0.0, 1.0 + plant.load_rate * (t[k] + j * h))
+            sys.load_scale = load_scale(plant, t[k] + j * h)
             solve = _LinearSolve(sys.jacobian(z, uk), GAMMA * h)
             k1 = solve(sys.rhs(z, uk))
             f2 = sys.rhs(tuple(zi + h * ki for zi, ki in zip(z, k1)), uk)

@@ -16,7 +16,7 @@ from .aero_load import STIFFNESS_PER_DYNAMIC_PRESSURE, AeroLoad
 from .manoeuvres import MANOEUVRES, command_profile
 from .measurement import measure
 from .parameters import ActuatorParameters, ParameterSpec, check_choice, validate_fields
-from .plant import PER_FLIGHT_PARAMETER_SPECS, PlantParameters, simulate_plant
+from .plant import PER_FLIGHT_PARAMETER_SPECS, PlantParameters, load_scale, simulate_plant
 
 LOAD_FORMS = ('hinge', 'eq6')
 
@@ -101,11 +101,14 @@ class SampledFlight:
     true_position: np.ndarray  #: noise-free rod position, m
     disconnected: np.ndarray   #: ground truth per sample
     fault_time: np.ndarray     #: s, NaN where nominal
+    #: air data: the flight's dynamic pressure, Pa (the load scales with it)
+    dynamic_pressure: np.ndarray | None = None
 
     def __getitem__(self, i: int) -> 'SampledFlight':
         """Return the i-th flight of a batch."""
+        q = None if self.dynamic_pressure is None else self.dynamic_pressure[i]
         return SampledFlight(self.t, self.position[i], self.command[i], self.true_position[i],
-                             self.disconnected[i], self.fault_time[i])
+                             self.disconnected[i], self.fault_time[i], q)
 
 
 def simulate_batch(scenarios: Sequence[Scenario], actuator: ActuatorParameters,
@@ -141,7 +144,9 @@ def simulate_batch(scenarios: Sequence[Scenario], actuator: ActuatorParameters,
     return SampledFlight(t=t, position=y, command=u, true_position=run.position,
                          disconnected=run.disconnected,
                          fault_time=np.where(np.isfinite(fault) & (fault < t[-1] + ts), fault,
-                                             np.nan))
+                                             np.nan),
+                         dynamic_pressure=np.outer(col['dynamic_pressure'],
+                                                   load_scale(plant, t)))
 
 
 def simulate(scenario: Scenario, actuator: ActuatorParameters,

@@ -157,6 +157,14 @@ HOLD_TIME = 10.0
 #: the reference before it is flagged (a fall to zero, which the steepest rate fits best) must
 #: not be learnt as a fall. Measured: a load falling 1 %/s, random seed 7, 2 false alarms of
 #: 600 at ρ = 0, none now (paper grid at 0.01 s: 5 of 648, none now).
+#: With air data (:meth:`TunedStatistic.dynamic_pressure`) the load's change is measured, not
+#: learnt: the load terms are scaled by q / DYNAMIC_PRESSURE_REF sample by sample (the aerodynamic
+#: load is proportional to the dynamic pressure q), the rate stays 0, and their prior, on the load
+#: at the latest q, is scaled alike (at least MIN_LOAD_SCALE of it), so that a constant q gives
+#: the fit without air data (to rounding). Measured: a load falling 1.5 %/s, random seed 7, 6
+#: false alarms of 600 with the learnt rate, none with air data (docs/results.md).
+DYNAMIC_PRESSURE_REF = 1e4
+MIN_LOAD_SCALE = 0.01
 RATE_GRID = np.linspace(-0.02, 0.0, 5)
 RATE_PRIOR_STD = 0.01
 RATE_DELAY = 5.0
@@ -252,6 +260,7 @@ class TunedStatistic:
                                        -scale / VELOCITY_REF, LAG_REF / sample_period])
         self._energy = SlidingSum(max(1, int(round(config.window / sample_period))))
         self._shape: tuple[int, ...] | None = None
+        self._load_scale: np.ndarray | None = None
 
     def _init_state(self, shape: tuple[int, ...]) -> None:
         self._shape = shape
@@ -336,6 +345,15 @@ class TunedStatistic:
             self._motion = (x_m, 0.0 * x_m)
         self._prev = (u, x_m)
         return self._phi
+
+    def dynamic_pressure(self, q: np.ndarray) -> None:
+        """
+        Take the dynamic pressure q (Pa, air data) of the next sample.
+
+        From then on the load terms are scaled by q / DYNAMIC_PRESSURE_REF
+        and no load rate is learnt (see DYNAMIC_PRESSURE_REF).
+        """
+        self._load_scale = np.asarray(q / DYNAMIC_PRESSURE_REF, dtype=float)[()]
 
     def gap(self) -> None:
         """
@@ -424,7 +442,8 @@ class TunedStatistic:
         """Add block ``index`` (moments, then seen ranges) to the reference, or hold it back."""
         *moments, ranges = block
         self._ref = self._aged(self._ref)
-        self._score_rates(moments, index)
+        if self._load_scale is None:
+            self._score_rates(moments, index)
         moving = (ranges[2] > 0.0) | (ranges[5] > 0.0)      # its fastest up or down
         hold = (self._detecting() & moving
                 & (index >= self._zero_block) & (self._held_n < self.hold_blocks))
@@ -451,6 +470,10 @@ class TunedStatistic:
         # Posterior mean under the prior, noise variance at the sensor's σ; per load rate.
         noise_var = np.maximum(self._abs_d2 / MEAN_ABS_D2, 1e-9) ** 2
         prior = np.asarray(noise_var)[..., None, None] / PRIOR_STD ** 2
+        if self._load_scale is not None:
+            # The prior is on the load at the latest q (see DYNAMIC_PRESSURE_REF).
+            scale = np.maximum(self._load_scale, MIN_LOAD_SCALE)[..., None, None]
+            prior = prior * np.where(np.arange(N_REG) < N_LOAD, scale * scale, 1.0)
         cov = np.linalg.inv(ref_a + np.eye(N_REG) * prior[..., None, :])
         beta = np.einsum('...ij,...j->...i', cov, ref_b)
         # Residual variance: sensor noise plus what the signature model misses.
@@ -481,6 +504,8 @@ class TunedStatistic:
         self._rate_choices.append(self._chosen)
         index = (self._rate_choices.pop(0) if len(self._rate_choices) > self.rate_delay_blocks
                  else np.full(self._shape, ZERO_RATE))
+        if self._load_scale is not None:        # air data: the load's change is measured
+            index = np.full(self._shape, ZERO_RATE)
         self._rate = RATE_GRID[index][()]
         cov, beta, var_eff, ref_a = (_pick(a, index, batch) for a in (cov, beta, var_eff, ref_a))
         s2 = np.where(np.isfinite(var_eff), var_eff, 1.0)
@@ -509,6 +534,9 @@ class TunedStatistic:
         if self._shape is None:
             self._init_state(np.shape(x))
         phi = self._regressors(u, x_m)
+        if self._load_scale is not None:
+            phi = phi.copy()
+            phi[..., :N_LOAD] *= np.asarray(self._load_scale)[..., None]
         e_m = u - x_m
         # Near rest (|e_M| below ``tracking_threshold``) a sample adds no evidence: there the
         # rod sits in friction and the valve's null region, which the signature model lacks.

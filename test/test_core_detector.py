@@ -559,3 +559,58 @@ def test_confirmation_margin_built_in_per_sample_period(ts, built_in):
         det = make_detector(A, 'tuned', sample_period=ts, confirmation_margin=given)
         det.update(0.0, 0.0, 0.0, 0.0)
         assert det._stat.confirmation_margin == expected
+
+
+def test_air_data_at_a_constant_dynamic_pressure_changes_no_decision(flights):
+    """With q constant, the load scaled by q gives the fit without air data (to rounding)."""
+    f, xm = flights
+    rows = [0, 1, 2, 3, 4]
+    plain = run_detector(make_detector(A, 'tuned', sample_period=TS), f.t, f.position[rows],
+                         f.command[rows], xm[rows])
+    air = run_detector(make_detector(A, 'tuned', sample_period=TS, use_dynamic_pressure=True),
+                       f.t, f.position[rows], f.command[rows], xm[rows],
+                       f.dynamic_pressure[rows])
+    np.testing.assert_array_equal(air['fault'], plain['fault'])
+    assert plain['fault'][0].any()
+    np.testing.assert_allclose(air['residual'], plain['residual'], rtol=1e-6, atol=1e-6)
+
+
+def test_air_data_is_needed_with_use_dynamic_pressure_and_checked():
+    det = make_detector(A, 'tuned', sample_period=TS, use_dynamic_pressure=True)
+    with pytest.raises(ValueError, match='dynamic pressure'):
+        det.update(0.0, 0.0, 0.0, 0.0)
+    with pytest.raises(ValueError, match='at least 0 Pa'):
+        det.update(0.0, 0.0, 0.0, 0.0, -1.0)
+    with pytest.raises(ValueError, match='at least 0 Pa'):
+        det.update(0.0, 0.0, 0.0, 0.0, float('nan'))
+    # Without the switch the air data is ignored, even a bad one.
+    t = np.arange(50) * TS
+    u = 1e-3 * np.sin(t)
+    given = run_detector(make_detector(A, 'tuned', sample_period=TS), t, u, u, u,
+                         np.full(50, -1.0))
+    plain = run_detector(make_detector(A, 'tuned', sample_period=TS), t, u, u, u)
+    for name in ('residual', 'fault', 'state'):
+        np.testing.assert_array_equal(given[name], plain[name])
+
+
+def test_air_data_removes_the_false_alarm_of_a_falling_load():
+    """
+    Random seed 7, condition 99, the load falling 1.5 %/s (to 10 % of it at 60 s).
+
+    With the load's rate learnt from the rod, a false alarm at 38.3 s (docs/results.md);
+    with the dynamic pressure measured, none.
+    """
+    s = random_scenarios(300, seed=7)[99]
+    batch = [s, s.with_fault(-1.0)]
+    fl = simulate_batch(batch, A, PlantParameters(load_rate=-0.015))
+    xm = simulate_fault_model(A, fl.command, fl.t)
+    assert fl.dynamic_pressure[0, -1] < 0.15 * fl.dynamic_pressure[0, 0]
+    ends = np.array([sc.fault_time if sc.faulty else np.inf for sc in batch])
+    before = fl.t[None, :] < ends[:, None]
+    learnt = run_detector(make_detector(A, 'tuned', sample_period=s.sample_period), fl.t,
+                          fl.position, fl.command, xm)
+    air = run_detector(make_detector(A, 'tuned', sample_period=s.sample_period,
+                                     use_dynamic_pressure=True),
+                       fl.t, fl.position, fl.command, xm, fl.dynamic_pressure)
+    assert (learnt['fault'] & before).any()
+    assert not (air['fault'] & before).any()
