@@ -9,7 +9,9 @@ detector's decisions come from ``detector/decisions`` (this project's
 extension of INTERFACE.md v1: one message per fed sample, none dropped) when
 the bag holds any, else from ``detector/fault`` (older bags, bags of other
 tools; its latched depth-1 publisher may have replaced some decisions before
-the recorder took them). Recovery of
+the recorder took them). The air data ``air_data/dynamic_pressure`` (an
+extension too, optional) gives each paired sample the latest dynamic pressure
+stamped at or before it, as the detector node pairs it. Recovery of
 incomplete bags (killed recorder) is done by :mod:`hydrofdi_ros.bag_storage`
 and reported in ``FlightRecord.warnings``.
 """
@@ -22,7 +24,8 @@ from pathlib import Path
 import numpy as np
 
 from .bag_storage import BagError, RawBag, RawTopic, open_bag
-from .cdr import BOOL, JOINT_STATE, decode_bools, decode_joint_states
+from .cdr import (BOOL, FLUID_PRESSURE, JOINT_STATE, decode_bools, decode_fluid_pressures,
+                  decode_joint_states)
 
 __all__ = ['BagError', 'FlightRecord', 'read_flight', 'bag_namespaces', 'split_topic',
            'normalise_namespace', 'CONTRACT_TOPICS', 'DECISIONS']
@@ -33,6 +36,7 @@ FAULT_MODEL = 'fault_model/position'
 DISCONNECTED = 'plant/disconnected'
 FAULT = 'detector/fault'
 DECISIONS = 'detector/decisions'
+AIR_DATA = 'air_data/dynamic_pressure'
 
 CONTRACT_TOPICS: dict[str, str] = {
     POSITION: JOINT_STATE,
@@ -43,9 +47,10 @@ CONTRACT_TOPICS: dict[str, str] = {
     FAULT: BOOL,
     DECISIONS: BOOL,
     DISCONNECTED: BOOL,
+    AIR_DATA: FLUID_PRESSURE,
 }
-"""The namespaced topics of INTERFACE.md, and its extension ``detector/decisions``
-(relative name -> type)."""
+"""The namespaced topics of INTERFACE.md, and its extensions ``detector/decisions`` and
+``air_data/dynamic_pressure`` (relative name -> type)."""
 
 
 @dataclass
@@ -74,6 +79,9 @@ class FlightRecord:
     online_topic: str | None = None
     """Relative name of the topic ``online_fault`` was read from (``detector/decisions``
     or ``detector/fault``), None without either."""
+    dynamic_pressure: np.ndarray | None = None
+    """Pa, per paired sample: the latest air data stamped at or before it (NaN before the
+    first); None without ``air_data/dynamic_pressure``."""
 
 
 def split_topic(topic: str) -> tuple[str, str] | None:
@@ -157,18 +165,44 @@ def _match(stamps: np.ndarray, other: np.ndarray, values: np.ndarray) -> tuple[n
     return out, len(other) - int(hit.sum())
 
 
-def read_flight(bag_path: Path | str, namespace: str | None = None) -> FlightRecord:
-    """Read the flight of the actuator in ``namespace`` (or the bag's only one)."""
+def _air_data(bag: RawBag, name: str, topic: RawTopic, stamps: np.ndarray,
+              warnings: list[str]) -> np.ndarray:
+    """Return the latest finite, non-negative dynamic pressure stamped at or before each stamp."""
+    try:
+        q_stamps, q = decode_fluid_pressures(topic.data)
+    except Exception as exc:  # noqa: BLE001  (rosbags raises many kinds on bad CDR)
+        raise BagError(f'{bag.path}: topic {name} holds a message that is not a valid'
+                       f' FluidPressure ({type(exc).__name__})') from None
+    keep = np.isfinite(q) & (q >= 0.0)
+    if not keep.all():
+        warnings.append(f'{bag.path}: {int((~keep).sum())} {name} messages without a finite,'
+                        ' non-negative pressure (dropped)')
+    order = np.argsort(q_stamps[keep], kind='stable')
+    q_stamps, q = q_stamps[keep][order], q[keep][order]
+    at = np.searchsorted(q_stamps, stamps, side='right') - 1
+    return np.where(at >= 0, q[np.maximum(at, 0)] if len(q) else np.nan, np.nan)
+
+
+def read_flight(bag_path: Path | str, namespace: str | None = None,
+                air_data: bool = False) -> FlightRecord:
+    """
+    Read the flight of the actuator in ``namespace`` (or the bag's only one).
+
+    ``air_data``: the bag must hold the dynamic pressure, and the paired samples
+    before its first message are dropped (the detector node drops them with
+    ``use_dynamic_pressure``).
+    """
     with open_bag(bag_path) as bag:
         ns = _choose_namespace(bag, namespace)
-        read = (POSITION, COMMAND, FAULT_MODEL, DISCONNECTED, FAULT, DECISIONS)
+        read = (POSITION, COMMAND, FAULT_MODEL, DISCONNECTED, FAULT, DECISIONS, AIR_DATA)
         names = {rel: f'{ns}/{rel}' for rel in read}
         raw = bag.messages(names.values())
         topics = {rel: _topic(bag, raw, ns, rel) for rel in names}
         warnings = list(bag.warnings)
-    for rel in (POSITION, COMMAND):
+    for rel in (POSITION, COMMAND) + ((AIR_DATA,) if air_data else ()):
         if topics[rel] is None:
-            raise BagError(f'{bag.path}: the bag has no topic {names[rel]}')
+            raise BagError(f'{bag.path}: the bag has no topic {names[rel]}'
+                           + (' (use_dynamic_pressure is set)' if rel == AIR_DATA else ''))
     pos_stamps, pos = _samples(bag, names[POSITION], topics[POSITION], warnings)
     cmd_stamps, cmd = _samples(bag, names[COMMAND], topics[COMMAND], warnings)
     # The commands the Fault Model node integrates: in arrival order, each one stamped after
@@ -189,9 +223,19 @@ def read_flight(bag_path: Path | str, namespace: str | None = None) -> FlightRec
         if np.isnan(model).any():
             warnings.append(f'{bag.path}: {int(np.isnan(model).sum())} paired samples have no'
                             f' {names[FAULT_MODEL]} sample (NaN there)')
+    q = None
+    if topics[AIR_DATA] is not None:
+        q = _air_data(bag, names[AIR_DATA], topics[AIR_DATA], stamps, warnings)
+        if air_data and np.isnan(q).any():
+            known = ~np.isnan(q)
+            warnings.append(f'{bag.path}: {int((~known).sum())} paired samples before the'
+                            f' first {names[AIR_DATA]} message (dropped)')
+            stamps, ip, ic, q = stamps[known], ip[known], ic[known], q[known]
+            model = None if model is None else model[known]
     if not len(stamps):
         raise BagError(f'{bag.path}: no {names[POSITION]} sample has the stamp of a'
-                       f' {names[COMMAND]} sample')
+                       f' {names[COMMAND]} sample' + (' and air data before it' if air_data
+                                                      else ''))
     for rel, count in unpaired.items():
         if count:
             warnings.append(f'{bag.path}: {count} {names[rel]} samples unpaired')
@@ -219,4 +263,4 @@ def read_flight(bag_path: Path | str, namespace: str | None = None) -> FlightRec
         fault_model_position=model, ground_truth_time=truth_time,
         has_ground_truth=topics[DISCONNECTED] is not None,
         online_fault_t=fault_t, online_fault=fault, unpaired=unpaired, warnings=warnings,
-        online_topic=online)
+        online_topic=online, dynamic_pressure=q)

@@ -2,7 +2,9 @@
 Vectorised CDR decoding of the few contract messages the offline tools read.
 
 Only what the evaluator needs is decoded: the stamp and first position of a
-``sensor_msgs/msg/JointState``, and the value of a ``std_msgs/msg/Bool``.
+``sensor_msgs/msg/JointState``, the value of a ``std_msgs/msg/Bool``, and the
+stamp and pressure of a ``sensor_msgs/msg/FluidPressure`` (the air data, few
+messages: through rosbags).
 Messages of one byte length and one layout (frame id, joint names) are decoded
 together with numpy; any other message (big-endian, other layout) goes through
 ``rosbags``' own deserialiser, so the result is always what rosbags gives.
@@ -18,6 +20,7 @@ from rosbags.typesys import Stores, get_typestore
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 JOINT_STATE = 'sensor_msgs/msg/JointState'
 BOOL = 'std_msgs/msg/Bool'
+FLUID_PRESSURE = 'sensor_msgs/msg/FluidPressure'
 _LITTLE_ENDIAN = b'\x00\x01'
 _U32 = struct.Struct('<I')
 
@@ -99,3 +102,11 @@ def decode_joint_states(raws: Sequence[bytes]) -> tuple[np.ndarray, np.ndarray]:
 def decode_bools(raws: Sequence[bytes]) -> np.ndarray:
     """Decode ``data`` of each ``std_msgs/msg/Bool`` (one byte after the CDR header)."""
     return np.fromiter((raw[4] != 0 for raw in raws), bool, len(raws))
+
+
+def decode_fluid_pressures(raws: Sequence[bytes]) -> tuple[np.ndarray, np.ndarray]:
+    """(header.stamp in ns as int64, fluid_pressure in Pa as float64) per message."""
+    msgs = [TYPESTORE.deserialize_cdr(raw, FLUID_PRESSURE) for raw in raws]
+    return (np.array([m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in msgs],
+                     np.int64),
+            np.array([m.fluid_pressure for m in msgs], np.float64))

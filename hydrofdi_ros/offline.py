@@ -101,12 +101,16 @@ def run_flight(flight: FlightRecord, params: ToolParameters,
     """Run the Fault Model and the streaming detector over ``flight``, sample by sample."""
     x_m = fault_model_positions(flight, params)
     detector = params.make_detector()
+    air = detector.config.use_dynamic_pressure
+    if air and flight.dynamic_pressure is None:
+        raise BagError(f'{flight.name}: use_dynamic_pressure is set but the bag has no air data')
     n = len(flight.t)
     chunks = []
     for start in range(0, n, CHUNK):
         part = slice(start, start + CHUNK)
         chunks.append(run_detector(detector, flight.t[part], flight.position[part],
-                                   flight.command[part], x_m[part]))
+                                   flight.command[part], x_m[part],
+                                   flight.dynamic_pressure[part] if air else None))
         if progress:
             progress(min(start + CHUNK, n), n)
     outputs = {k: np.concatenate([c[k] for c in chunks]) for k in chunks[0]}
@@ -210,7 +214,7 @@ def evaluate_bag(path: Path | str, params: ToolParameters, namespace: str | None
                  progress: Progress | None = None) -> BagEvaluation:
     """Read, replay and score one bag."""
     path = Path(path)
-    flight = read_flight(path, namespace)
+    flight = read_flight(path, namespace, params.air_data)
     run = run_flight(flight, params, progress)
     fault = run.outputs['fault']
     return BagEvaluation(path=path, flight=flight, run=run, score=score_flight(flight, fault),
@@ -238,12 +242,12 @@ def sample_period_of(flight: FlightRecord) -> float:
 def nominal_flight(path: Path | str, params: ToolParameters,
                    namespace: str | None = None) -> tuple[FlightRecord, Flight]:
     """Read a nominal bag as a calibration flight (t, x, u, x_M); refuse a faulty one."""
-    flight = read_flight(path, namespace)
+    flight = read_flight(path, namespace, params.air_data)
     if flight.ground_truth_time is not None:
         raise BagError(f'{path}: the ground truth says the surface disconnects at'
                        f' {flight.ground_truth_time:.3f} s; calibrate takes nominal flights only')
     return flight, (flight.t, flight.position, flight.command,
-                    fault_model_positions(flight, params))
+                    fault_model_positions(flight, params), flight.dynamic_pressure)
 
 
 def calibrate_bags(paths: Sequence[Path | str], params: ToolParameters,

@@ -22,7 +22,8 @@ from typing import Any, Iterator, Mapping
 
 import yaml
 
-from .detector import DETECTOR_PARAMETER_SPECS, PRESETS, DetectorConfig, StreamingDetector
+from .detector import (DETECTOR_BOOLEANS, DETECTOR_PARAMETER_SPECS, PRESETS, DetectorConfig,
+                       StreamingDetector)
 from .detector import make_detector
 from .parameters import ACTUATOR_PARAMETER_SPECS, ActuatorParameters, ParameterError
 
@@ -48,6 +49,11 @@ class ToolParameters:
         given = {} if sample_period is None else {'sample_period': sample_period}
         return make_detector(self.actuator, self.preset, **{**self.detector, **given})
 
+    @property
+    def air_data(self) -> bool:
+        """Whether the detector takes the dynamic pressure (``use_dynamic_pressure``)."""
+        return bool(self.detector.get('use_dynamic_pressure', False))
+
     def with_preset(self, preset: str | None) -> 'ToolParameters':
         """Return the same parameters with another preset (None: unchanged)."""
         if preset is None:
@@ -63,7 +69,7 @@ class ToolParameters:
         """Check and split flat parameters; ``source`` prefixes error messages."""
         try:
             for name in (*ACTUATOR_PARAMETER_SPECS, *DETECTOR_PARAMETER_SPECS):
-                if isinstance(values.get(name), bool):
+                if isinstance(values.get(name), bool) and name not in DETECTOR_BOOLEANS:
                     raise ParameterError(f'{name} must be a number, got {values[name]!r}')
             preset = values.get('preset', 'tuned')
             if preset not in PRESETS:

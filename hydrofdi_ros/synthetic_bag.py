@@ -12,11 +12,8 @@ from pathlib import Path
 
 import numpy as np
 from rosbags.rosbag2 import StoragePlugin, Writer
-from rosbags.typesys import Stores, get_typestore
 
-TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
-JOINT_STATE = 'sensor_msgs/msg/JointState'
-BOOL = 'std_msgs/msg/Bool'
+from .cdr import BOOL, FLUID_PRESSURE, JOINT_STATE, TYPESTORE
 
 
 @dataclass(frozen=True)
@@ -58,6 +55,16 @@ def joint_state(stamp_ns: int, name: str, position: float) -> bytes:
     return bytes(TYPESTORE.serialize_cdr(msg, JOINT_STATE))
 
 
+def fluid_pressure(stamp_ns: int, pressure: float) -> bytes:
+    """CDR bytes of a ``sensor_msgs/msg/FluidPressure`` (the air data), Pa."""
+    t = TYPESTORE.types
+    msg = t[FLUID_PRESSURE](
+        header=t['std_msgs/msg/Header'](
+            stamp=t['builtin_interfaces/msg/Time'](*divmod(stamp_ns, 10**9)), frame_id=''),
+        fluid_pressure=float(pressure), variance=0.0)
+    return bytes(TYPESTORE.serialize_cdr(msg, FLUID_PRESSURE))
+
+
 def boolean(value: bool) -> bytes:
     """CDR bytes of a ``std_msgs/msg/Bool``."""
     return bytes(TYPESTORE.serialize_cdr(TYPESTORE.types[BOOL](data=value), BOOL))
@@ -81,6 +88,9 @@ class BagSignals:
     """The online detector's flag per sample on ``detector/decisions``, this project's
     extension of INTERFACE.md v1 (None: no such topic, as in a bag of another tool); when
     shorter than the samples, those of the last samples (a recorder subscribed late)."""
+    dynamic_pressure: np.ndarray | None = None
+    """The air data per sample on ``air_data/dynamic_pressure``, Pa, another extension
+    (None: no such topic; NaN: no message at that sample)."""
 
 
 def write_bag(path: Path | str, signals: BagSignals, actuator: str = 'left_aileron',
@@ -101,8 +111,11 @@ def write_bag(path: Path | str, signals: BagSignals, actuator: str = 'left_ailer
             truth = conn('plant/disconnected', BOOL, s.disconnected)
             fault = conn('detector/fault', BOOL, s.online_fault)
             decisions = conn('detector/decisions', BOOL, s.decisions)
+            air = conn('air_data/dynamic_pressure', FLUID_PRESSURE, s.dynamic_pressure)
             missed = 0 if s.decisions is None else len(stamps) - len(s.decisions)
             for k, stamp in enumerate(stamps):
+                if air is not None and not np.isnan(s.dynamic_pressure[k]):
+                    writer.write(air, stamp, fluid_pressure(stamp, s.dynamic_pressure[k]))
                 writer.write(command, stamp, joint_state(stamp, actuator, s.command[k]))
                 writer.write(position, stamp, joint_state(stamp, actuator, s.position[k]))
                 if model is not None:

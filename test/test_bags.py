@@ -253,6 +253,39 @@ def test_bag_of_another_tool(tmp_path: Path) -> None:
     assert_decoding_matches_rosbags(bag)
 
 
+def test_air_data_is_the_latest_at_or_before_each_sample(tmp_path: Path) -> None:
+    """Air data at a third of the rate, with one bad message; dropped before the first."""
+    flight = SyntheticFlight(duration=0.3)
+    stamps = flight.stamps_ns()
+    u, x = flight.signals()
+    q = np.full(len(stamps), np.nan)
+    q[2::3] = 5e3 + 100.0 * np.arange(len(q[2::3]))
+    q[8] = -1.0                                          # bad: dropped, the one before holds
+    bag = write_bag(tmp_path / 'air', BagSignals(stamps, u, x, dynamic_pressure=q))
+    held = np.array([np.nan, np.nan] + [5e3] * 3 + [5.1e3] * 6 + [5.3e3] * 3
+                    + [5.4e3] * 3 + [5.5e3] * 3 + [5.6e3] * 3 + [5.7e3] * 3 + [5.8e3] * 3
+                    + [5.9e3] * 1)
+    record = read_flight(bag)
+    np.testing.assert_array_equal(record.dynamic_pressure, held[:len(stamps)])
+    assert any('1 /air_data/dynamic_pressure messages without a finite, non-negative'
+               in w for w in record.warnings)
+    air = read_flight(bag, air_data=True)
+    assert len(air.t) == len(stamps) - 2 and np.array_equal(air.t, record.t[2:])
+    np.testing.assert_array_equal(air.dynamic_pressure, held[2:len(stamps)])
+    assert any('2 paired samples before the first' in w for w in air.warnings)
+    # The second library reads the topic with its type.
+    with open(next(bag.glob('*.mcap')), 'rb') as f:
+        summary = make_reader(f).get_summary()
+    air_channel = next(c for c in summary.channels.values()
+                       if c.topic == '/air_data/dynamic_pressure')
+    assert summary.schemas[air_channel.schema_id].name == 'sensor_msgs/msg/FluidPressure'
+    plain = write_synthetic_flight(tmp_path / 'plain', SyntheticFlight(duration=0.3))
+    assert read_flight(plain).dynamic_pressure is None
+    with pytest.raises(BagError, match=r'no topic /air_data/dynamic_pressure '
+                                       r'\(use_dynamic_pressure is set\)'):
+        read_flight(plain, air_data=True)
+
+
 def test_online_decisions_preferred_to_the_latched_state(tmp_path: Path) -> None:
     flight = SyntheticFlight(duration=2.0)
     stamps = flight.stamps_ns()

@@ -5,12 +5,13 @@ import numpy as np
 import pytest
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Bool, Float64
 
 from hydrofdi_ros.detector import make_detector, run_detector
 from hydrofdi_ros.fault_model import simulate_fault_model
-from hydrofdi_ros.nodes.common import LATCHED_QOS, SIGNAL_QOS, joint_state, sec_to_ns
+from hydrofdi_ros.nodes.common import (LATCHED_QOS, SIGNAL_QOS, joint_state, ns_to_stamp,
+                                       sec_to_ns)
 from hydrofdi_ros.parameters import ActuatorParameters
 from hydrofdi_ros.scenario import Scenario, simulate
 
@@ -188,3 +189,48 @@ def test_bad_input_is_counted_reported_and_harmless(start_node, probe, nominal_f
     assert detector.proc.poll() is None
     assert detector.stop() == 0
     assert 'Traceback' not in detector.output()
+
+
+def air_data(stamp: int, q: float) -> FluidPressure:
+    msg = FluidPressure(fluid_pressure=q)
+    msg.header.stamp = ns_to_stamp(stamp)
+    return msg
+
+
+def test_air_data_goes_with_each_sample(start_node, probe, flight):
+    """
+    With use_dynamic_pressure: each sample gets the latest q stamped at or before it.
+
+    Air data comes at a fifth of the rate and falls; the samples before its first
+    message are dropped as unpaired, and a bad one is counted and left out.
+    """
+    detector = start_node('detector', '-p', 'use_dynamic_pressure:=true')
+    feeder = Feeder(probe)
+    air = probe.create_publisher(FluidPressure, 'air_data/dynamic_pressure', SIGNAL_QOS)
+    assert spin_until(probe, lambda: air.get_subscription_count(), 20)
+    n = len(flight['t'])
+    given = np.full(n, np.nan)
+    given[3::5] = 9e3 - 10.0 * np.arange(len(given[3::5]))
+    given[-1] = 5e3
+    for k in range(n):
+        if k == 100:
+            air.publish(air_data(flight['stamp'][k], float('nan')))
+        if not np.isnan(given[k]):
+            air.publish(air_data(flight['stamp'][k], given[k]))
+        for index, key in enumerate(('x', 'u', 'x_m')):
+            feeder.send(index, joint_state(flight['stamp'][k], ACTUATOR_ID, flight[key][k]))
+        if k % 20 == 0:
+            rclpy.spin_once(probe, timeout_sec=0.0)
+    assert spin_until(probe, lambda: len(feeder.decisions) >= n - 3, 30), len(feeder.decisions)
+    held = np.maximum.accumulate(np.where(np.isnan(given), -1, np.arange(n)))
+    q = given[held[3:]]
+    expected = run_detector(make_detector(ActuatorParameters(), use_dynamic_pressure=True),
+                            flight['t'][3:], flight['x'][3:], flight['u'][3:],
+                            flight['x_m'][3:], q)
+    np.testing.assert_array_equal(feeder.residual, expected['residual'])
+    np.testing.assert_array_equal(feeder.decisions, expected['fault'])
+    assert expected['fault'].any()
+    status = wait_status(probe, feeder, lambda s: counters(s)['bad messages'] == '1'
+                         and counters(s)['unpaired samples dropped'] == '3')
+    assert counters(status)['samples'] == str(n - 3)
+    assert detector.stop() == 0

@@ -17,6 +17,7 @@ from hydrofdi_ros.cli import main, plant_overrides
 from hydrofdi_ros.detector import PRESETS, default_threshold, make_detector, run_detector
 from hydrofdi_ros.fault_model import simulate_fault_model
 from hydrofdi_ros.flight_conditions import random_scenarios
+from hydrofdi_ros.bag_reader import BagError
 from hydrofdi_ros.offline import evaluate_bag
 from hydrofdi_ros.parameters import ActuatorParameters, ParameterError
 from hydrofdi_ros.params_file import ToolParameters, load_tool_parameters
@@ -45,13 +46,13 @@ def offline_reference(scenario: Scenario) -> tuple[np.ndarray, dict[str, np.ndar
 
 def write_scenario_bag(path: Path, scenario: Scenario, truth: bool = True,
                        online: bool = False, flip_online_at: int | None = None,
-                       decisions: bool = False) -> Path:
+                       decisions: bool = False, air: bool = False) -> Path:
     """
     Bag a simulated flight; ``online`` adds x_M and the online flags as the nodes publish.
 
     The flags go on ``detector/fault`` (``flip_online_at`` flips one there), as
     INTERFACE.md v1 has them; ``decisions`` adds them, unflipped, on
-    ``detector/decisions`` too.
+    ``detector/decisions`` too; ``air`` adds the air data.
     """
     x_m, out, f = offline_reference(scenario)
     stamps = START_NS + np.round(f.t * 1e9).astype(np.int64)
@@ -62,7 +63,8 @@ def write_scenario_bag(path: Path, scenario: Scenario, truth: bool = True,
                                       fault_model=x_m if online else None,
                                       disconnected=f.disconnected if truth else None,
                                       online_fault=flags if online else None,
-                                      decisions=out['fault'] if decisions else None))
+                                      decisions=out['fault'] if decisions else None,
+                                      dynamic_pressure=f.dynamic_pressure if air else None))
 
 
 @pytest.fixture(scope='module')
@@ -123,6 +125,23 @@ def test_offline_decisions_equal_run_detector(bags: Path) -> None:
         np.testing.assert_array_equal(evaluation.run.outputs[name], reference[name])
     np.testing.assert_allclose(evaluation.run.outputs['residual'], reference['residual'],
                                rtol=1e-9, atol=1e-12)
+
+
+def test_offline_air_data_decisions_equal_run_detector(tmp_path: Path) -> None:
+    """With ``use_dynamic_pressure`` the bag's air data goes to the detector, sample by sample."""
+    bag = write_scenario_bag(tmp_path / 'air', FAULTY, air=True)
+    params = ToolParameters.from_flat({'use_dynamic_pressure': True})
+    assert params.air_data
+    evaluation = evaluate_bag(bag, params)
+    f = simulate(FAULTY, ACTUATOR)
+    x_m = simulate_fault_model(ACTUATOR, f.command, f.t)
+    reference = run_detector(make_detector(ACTUATOR, use_dynamic_pressure=True), f.t,
+                             f.position, f.command, x_m, f.dynamic_pressure)
+    for name in ('fault', 'state'):
+        np.testing.assert_array_equal(evaluation.run.outputs[name], reference[name])
+    assert evaluation.score.detected
+    with pytest.raises(BagError, match='use_dynamic_pressure is set'):
+        evaluate_bag(write_scenario_bag(tmp_path / 'plain', FAULTY), params)
 
 
 def test_online_agreement(bags: Path, tmp_path: Path) -> None:

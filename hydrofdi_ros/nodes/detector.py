@@ -18,6 +18,12 @@ v1) is keep-all and volatile like the sampled signals: every decision reaches
 every matched subscriber (a slow one holds the detector back), for recorders
 and offline comparison; a late subscriber gets only the decisions after it.
 
+With ``use_dynamic_pressure`` the node also takes the air data
+``air_data/dynamic_pressure`` (FluidPressure, Pa; an extension of INTERFACE.md
+v1): each sample waits until air data stamped at or after it has come, and is
+fed with the latest stamped at or before it; a sample with none before it is
+dropped and counted as unpaired.
+
 Bad input never reaches the detector: non-finite or malformed samples, another
 actuator's joint, duplicate or out-of-order stamps are counted and reported. A
 sample whose partners cannot come any more (a later stamp of the missing topic
@@ -27,12 +33,14 @@ jump back by more than a second (a bag restarted) reset the detector.
 from __future__ import annotations
 
 import heapq
+import math
+from collections import deque
 from dataclasses import dataclass
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Bool, Float64
 
 from ..detector import (DETECTOR_PARAMETER_SPECS, PRESETS, STATE_NAMES, DetectorOutput,
@@ -45,6 +53,8 @@ from .status import Level, StatusReporter
 
 #: The three inputs, in the order of a paired sample (x, u, x_M).
 INPUTS = ('actuator/position', 'actuator/command', 'fault_model/position')
+#: The air data, taken with ``use_dynamic_pressure``.
+AIR_DATA = 'air_data/dynamic_pressure'
 NODE_PARAMETER_SPECS = {
     'preset': ChoiceSpec(0, 0, 'detector preset: defaults of the detector parameters', PRESETS),
     'actuator_id': ACTUATOR_ID_SPEC,
@@ -90,6 +100,7 @@ class DetectorNode(Node):
         self._pending: dict[int, list[float | None]] = {}
         self._order: list[int] = []        # heap of the pending stamps
         self._latest = [-1] * len(INPUTS)  # newest stamp seen on each input
+        self._air: deque[tuple[int, float]] = deque()   # (stamp, q), stamps ascending
         self._last_fed: int | None = None
         self._output: DetectorOutput | None = None
         self._problem = ''
@@ -111,6 +122,8 @@ class DetectorNode(Node):
                                                  lambda msg, i=index: self._on_input(i, msg),
                                                  SIGNAL_QOS, **self._status.subscription_events())
                         for index, topic in enumerate(INPUTS)]
+        self._air_input = self.create_subscription(FluidPressure, AIR_DATA, self._on_air,
+                                                   SIGNAL_QOS)
 
     # Parameters --------------------------------------------------------------
 
@@ -161,6 +174,28 @@ class DetectorNode(Node):
         self._latest[index] = max(self._latest[index], stamp)
         self._flush(now)
 
+    def _on_air(self, msg: FluidPressure) -> None:
+        """Keep the air data (with ``use_dynamic_pressure``) for the samples it stamps."""
+        if not self._params['use_dynamic_pressure']:
+            return
+        now = self._steady.now().nanoseconds
+        stamp, q = stamp_to_ns(msg.header.stamp), float(msg.fluid_pressure)
+        if not (math.isfinite(q) and q >= 0.0):
+            self._reject('bad', f'{AIR_DATA}: pressure is {q}', now)
+            return
+        if self._air and stamp <= self._air[-1][0]:
+            self._reject('out_of_order', f'{AIR_DATA}: stamp {stamp / NS_PER_S:.9f} s already'
+                         ' passed', now)
+            return
+        self._air.append((stamp, q))
+        self._flush(now)
+
+    def _air_at(self, stamp: int) -> float | None:
+        """Return the latest dynamic pressure stamped at or before ``stamp`` (None: none came)."""
+        while len(self._air) > 1 and self._air[1][0] <= stamp:
+            self._air.popleft()
+        return self._air[0][1] if self._air and self._air[0][0] <= stamp else None
+
     def _reject(self, counter: str, why: str, now: int) -> None:
         setattr(self._counters, counter, getattr(self._counters, counter) + 1)
         self._problem, self._problem_ns = why, now
@@ -178,32 +213,40 @@ class DetectorNode(Node):
         self._pending.clear()
         self._order.clear()
         self._latest = [-1] * len(INPUTS)
+        self._air.clear()
         self._last_fed = None
         self._output = None
 
     def _flush(self, now: int) -> None:
         """Feed the complete samples in stamp order; drop those that cannot complete."""
+        air = self._params['use_dynamic_pressure']
         while self._order:
             stamp = self._order[0]
             slot = self._pending[stamp]
-            if None in slot:
-                missing = [i for i, v in enumerate(slot) if v is None]
+            # With air data, a sample waits for air data stamped at or after it.
+            waiting = air and not (self._air and self._air[-1][0] >= stamp)
+            q = self._air_at(stamp) if air and not waiting else None
+            if None in slot or waiting or (air and q is None):
+                missing = [INPUTS[i] for i, v in enumerate(slot) if v is None]
                 if (len(self._order) <= self._queue_limit
-                        and all(self._latest[i] < stamp for i in missing)):
+                        and all(self._latest[INPUTS.index(m)] < stamp for m in missing)
+                        and (missing or waiting)):
                     return
+                if waiting or (air and q is None):
+                    missing.append(AIR_DATA + (' after it' if waiting else ' at or before it'))
                 self._counters.unpaired += 1
                 self._problem = (f'sample {stamp / NS_PER_S:.9f} s dropped: no '
-                                 + ', '.join(INPUTS[i] for i in missing))
+                                 + ', '.join(missing))
                 self._problem_ns = now
                 self.get_logger().warn(self._problem, throttle_duration_sec=1.0)
             else:
-                self._feed(stamp, *slot)
+                self._feed(stamp, *slot, q)
             heapq.heappop(self._order)
             del self._pending[stamp]
 
-    def _feed(self, stamp: int, x: float, u: float, x_m: float) -> None:
+    def _feed(self, stamp: int, x: float, u: float, x_m: float, q: float | None) -> None:
         was_fault = self._output is not None and self._output.fault
-        self._output = out = self._detector.update(stamp / NS_PER_S, x, u, x_m)
+        self._output = out = self._detector.update(stamp / NS_PER_S, x, u, x_m, q)
         if bool(out.fault) != was_fault:
             self.get_logger().info(f'fault flag {"up" if out.fault else "down"}'
                                    f' at {stamp / NS_PER_S:.3f} s')

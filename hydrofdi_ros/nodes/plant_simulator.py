@@ -21,7 +21,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.topic_endpoint_info import TopicEndpointInfo
 from rosgraph_msgs.msg import Clock as ClockMsg
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Bool
 
 from ..parameters import ACTUATOR_PARAMETER_SPECS, ActuatorParameters, ParameterSpec
@@ -98,7 +98,12 @@ def pipeline_present(ends: Mapping[str, Ends], detectors: Iterable[str]) -> bool
 
 
 class PlantSimulator(FinishingNode):
-    """Publish ``actuator/position``, ``actuator/command`` and ``plant/disconnected``."""
+    """
+    Publish ``actuator/position``, ``actuator/command`` and ``plant/disconnected``.
+
+    And the air data ``air_data/dynamic_pressure`` (the scenario's dynamic
+    pressure, an extension of INTERFACE.md v1).
+    """
 
     node_name = 'plant_simulator'
 
@@ -120,6 +125,8 @@ class PlantSimulator(FinishingNode):
         self._position_pub = self.create_publisher(JointState, 'actuator/position', SIGNAL_QOS)
         self._command_pub = self.create_publisher(JointState, 'actuator/command', SIGNAL_QOS)
         self._truth_pub = self.create_publisher(Bool, 'plant/disconnected', LATCHED_QOS)
+        self._air_pub = self.create_publisher(FluidPressure, 'air_data/dynamic_pressure',
+                                              SIGNAL_QOS)
         self._clock_pub = (self.create_publisher(ClockMsg, '/clock', 10)
                            if self._publish_clock else None)
 
@@ -225,6 +232,10 @@ class PlantSimulator(FinishingNode):
         if disconnected != self._disconnected:
             self._truth_pub.publish(Bool(data=disconnected))
             self._disconnected = disconnected
+        # The air data first: a detector that takes it feeds a sample once it has come.
+        air = FluidPressure(fluid_pressure=float(flight.dynamic_pressure[k]))
+        air.header.stamp = ns_to_stamp(stamp_ns)
+        self._air_pub.publish(air)
         self._command_pub.publish(joint_state(stamp_ns, self._actuator_id, flight.command[k]))
         self._position_pub.publish(joint_state(stamp_ns, self._actuator_id, flight.position[k]))
 
