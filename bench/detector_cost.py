@@ -5,7 +5,8 @@ batch of 324."""
 # * scalar: the node's use, one actuator, ``StreamingDetector.update`` with
 #   Python floats, one call per sample;
 # * batch: one call per sample on arrays of ``--batch`` actuators (the campaign's use);
-#   reported per call and per actuator.
+#   reported per call and per actuator;
+# * ``tuned, air data``: the tuned preset with ``use_dynamic_pressure`` (10 kPa each sample).
 #
 # Inputs: a mixed manoeuvre (0.1 s), the Fault Model from the command, the
 # 'measurement' x = x_M + a small load-like offset + 50 µm noise. Each figure is
@@ -34,18 +35,29 @@ def _inputs(n: int, batch: int, ts: float, actuator: ActuatorParameters):
     return t, x, u, xm
 
 
-def _scalar(actuator, preset, ts, t, x, u, xm) -> float:
-    det = make_detector(actuator, preset, sample_period=ts)
+#: The dynamic pressure given with every sample to ``tuned, air data``, Pa.
+AIR_DATA = 1e4
+#: What is timed: label -> (preset, use_dynamic_pressure).
+METHODS = {**{p: (p, False) for p in PRESETS}, 'tuned, air data': ('tuned', True)}
+
+
+def _scalar(actuator, method, ts, t, x, u, xm) -> float:
+    preset, air = METHODS[method]
+    det = make_detector(actuator, preset, sample_period=ts, use_dynamic_pressure=air)
     tl, xl, ul, ml = t.tolist(), x.tolist(), u.tolist(), xm.tolist()
+    q = AIR_DATA if air else None
     t0 = time.perf_counter()
     for k in range(len(tl)):
-        det.update(tl[k], xl[k], ul[k], ml[k])
+        det.update(tl[k], xl[k], ul[k], ml[k], q)
     return (time.perf_counter() - t0) / len(tl)
 
 
-def _batch(actuator, preset, ts, t, x, u, xm) -> float:
-    det = make_detector(actuator, preset, sample_period=ts)
-    cols = [(float(t[k]), x[:, k].copy(), u[:, k].copy(), xm[:, k].copy()) for k in range(t.size)]
+def _batch(actuator, method, ts, t, x, u, xm) -> float:
+    preset, air = METHODS[method]
+    det = make_detector(actuator, preset, sample_period=ts, use_dynamic_pressure=air)
+    q = np.full(x.shape[0], AIR_DATA) if air else None
+    cols = [(float(t[k]), x[:, k].copy(), u[:, k].copy(), xm[:, k].copy(), q)
+            for k in range(t.size)]
     t0 = time.perf_counter()
     for c in cols:
         det.update(*c)
@@ -62,14 +74,14 @@ def main() -> None:
     a, ts = ActuatorParameters(), args.sample_period
     t, x, u, xm = _inputs(args.samples, args.batch, ts, a)
     rows = {}
-    for preset in PRESETS:
-        sc = statistics.median(_scalar(a, preset, ts, t, x[0], u[0], xm[0])
+    for method in METHODS:
+        sc = statistics.median(_scalar(a, method, ts, t, x[0], u[0], xm[0])
                                for _ in range(args.repeats))
-        bt = statistics.median(_batch(a, preset, ts, t, x, u, xm) for _ in range(args.repeats))
-        rows[preset] = (sc, bt)
+        bt = statistics.median(_batch(a, method, ts, t, x, u, xm) for _ in range(args.repeats))
+        rows[method] = (sc, bt)
     print(f'streaming detector cost, {args.samples} samples at {ts:g} s, median of {args.repeats}'
           f' repeats (µs per sample)\n')
-    print(f'| preset | scalar (1 actuator) | batch of {args.batch}, per call |'
+    print(f'| method | scalar (1 actuator) | batch of {args.batch}, per call |'
           f' batch, per actuator | batch call / scalar | scalar / batch per actuator |')
     print('|---|---|---|---|---|---|')
     for preset, (sc, bt) in rows.items():
