@@ -5,3 +5,4 @@
     preset: tuned            # paper | tuned
     staleness_timeout: 2.0   # s (wall clock) without an input before it is stale
     pairing_queue: 1000      # samples waiting for their partners, at most
+    use_dynamic_pressure: false  # take air_data/dynamic_pressure (tuned: load scaled by it)

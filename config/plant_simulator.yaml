@@ -22,3 +22,4 @@
     publish_clock: false      # publish /clock (simulated time)
     wait_for_pipeline: false  # start once a fault model and a detector are up
     keep_alive: false         # stay up after the flight
+    load_rate: 0.0            # 1/s, the load (and air data) scaled by 1 + load_rate t

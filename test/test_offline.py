@@ -272,6 +272,7 @@ def test_params_file(tmp_path: Path) -> None:
     ('/**:\n  ros__parameters:\n    window: fast\n', 'window'),
     ('/**:\n  ros__parameters:\n    motion_hold: true\n', 'motion_hold'),
     ('/**:\n  ros__parameters:\n    preset: best\n', 'preset'),
+    ('/**:\n  ros__parameters:\n    use_dynamic_pressure: 1\n', 'use_dynamic_pressure'),
     ('piston_area: 0.003\n', 'ros__parameters'),
 ])
 def test_params_file_bad_value_named(tmp_path: Path, text: str, named: str) -> None:

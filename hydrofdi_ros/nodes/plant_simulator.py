@@ -26,6 +26,7 @@ from std_msgs.msg import Bool
 
 from ..parameters import ACTUATOR_PARAMETER_SPECS, ActuatorParameters, ParameterSpec
 from ..manoeuvres import MANOEUVRES
+from ..plant import PLANT_PARAMETER_SPECS, PlantParameters
 from ..scenario import LOAD_FORMS, SCENARIO_PARAMETER_SPECS, Scenario, simulate
 from .common import (ACTUATOR_ID_SPEC, DEFAULT_ACTUATOR_ID, LATCHED_QOS, NS_PER_S, SIGNAL_QOS,
                      ChoiceSpec, FinishingNode, declare_parameters, joint_state, ns_to_stamp,
@@ -47,9 +48,10 @@ NODE_PARAMETER_SPECS = {
                                        ' are up and every link of the pipeline is matched'
                                        ' both ways'),
     'keep_alive': ParameterSpec(0, 1, 'stay up when the flight is over'),
+    'load_rate': PLANT_PARAMETER_SPECS['load_rate'],
 }
 NODE_DEFAULTS = {'actuator_id': DEFAULT_ACTUATOR_ID, 'time_scale': 1.0, 'publish_clock': False,
-                 'wait_for_pipeline': False, 'keep_alive': False}
+                 'wait_for_pipeline': False, 'keep_alive': False, 'load_rate': 0.0}
 
 #: Samples published per timer tick when running as fast as possible.
 BATCH = 50
@@ -102,7 +104,8 @@ class PlantSimulator(FinishingNode):
     Publish ``actuator/position``, ``actuator/command`` and ``plant/disconnected``.
 
     And the air data ``air_data/dynamic_pressure`` (the scenario's dynamic
-    pressure, an extension of INTERFACE.md v1).
+    pressure, scaled by max(0, 1 + ``load_rate``·t) with the whole load: a
+    flight that decelerates; an extension of INTERFACE.md v1).
     """
 
     node_name = 'plant_simulator'
@@ -115,7 +118,8 @@ class PlantSimulator(FinishingNode):
                                       dataclasses.asdict(Scenario()))
         options = declare_parameters(self, NODE_PARAMETER_SPECS, NODE_DEFAULTS)
         self._flight = simulate(Scenario.from_mapping(scenario),
-                                ActuatorParameters.from_mapping(actuator))
+                                ActuatorParameters.from_mapping(actuator),
+                                PlantParameters(load_rate=options['load_rate']))
         self._actuator_id: str = options['actuator_id']
         self._time_scale: float = options['time_scale']
         self._publish_clock: bool = options['publish_clock']
