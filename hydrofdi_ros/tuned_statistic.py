@@ -409,8 +409,10 @@ class TunedStatistic:
         self._pushed += 1
         if len(self._ring) <= self.delay_blocks:
             return
-        self._join(*self._ring.pop(0), index=self._pushed - 1 - self.delay_blocks)
-        self._fit()
+        detecting = self._detecting()
+        self._join(*self._ring.pop(0), index=self._pushed - 1 - self.delay_blocks,
+                   detecting=detecting)
+        self._fit(detecting)
 
     def _detecting(self) -> np.ndarray:
         """Whether a detection may be in progress: S above HOLD_FRACTION of the level."""
@@ -423,12 +425,14 @@ class TunedStatistic:
 
     def _score_rates(self, moments: list, index: int) -> None:
         """Add block ``index``'s prequential loss per load rate (see RATE_GRID)."""
+        if index * BLOCK < RATE_MIN_DATA:       # the scores stay 0 until then
+            return
         # Each rate's last fit, its origin moved on by a block (load terms times e^{ρ·block}),
         # predicts the block's samples away from rest.
         beta = self._betas / self._age_scale[1]
         a_blk, b_blk, yy_blk = moments[4], moments[5], moments[6]
         loss = _residual_sum_of_squares(beta, a_blk, b_blk, yy_blk[..., None])
-        ok = np.isfinite(self._var_zero) & self._usable & (index * BLOCK >= RATE_MIN_DATA)
+        ok = np.isfinite(self._var_zero) & self._usable
         loss = loss / np.where(ok, self._var_zero, 1.0)[..., None]
         ok = ok & (np.min(loss, axis=-1) <= RATE_OUTLIER * np.maximum(moments[7], 1.0))
         loss = loss * ok[..., None]
@@ -438,14 +442,18 @@ class TunedStatistic:
         saving = loss[..., None, :] - loss[..., :, None]
         self._pred_best = np.maximum(self.forget * self._pred_best, saving)
 
-    def _join(self, *block: np.ndarray, index: int) -> None:
-        """Add block ``index`` (moments, then seen ranges) to the reference, or hold it back."""
+    def _join(self, *block: np.ndarray, index: int, detecting: np.ndarray) -> None:
+        """
+        Add block ``index`` (moments, then seen ranges) to the reference, or hold it back.
+
+        ``detecting``: whether a detection may be in progress (see HOLD_FRACTION).
+        """
         *moments, ranges = block
         self._ref = self._aged(self._ref)
         if self._load_scale is None:
             self._score_rates(moments, index)
         moving = (ranges[2] > 0.0) | (ranges[5] > 0.0)      # its fastest up or down
-        hold = (self._detecting() & moving
+        hold = (detecting & moving
                 & (index >= self._zero_block) & (self._held_n < self.hold_blocks))
         if not (hold.any() or self._held_n.any()):      # the common case: nothing waits
             self._ref = tuple(self.forget * r + m for r, m in zip(self._ref, moments))
@@ -463,7 +471,7 @@ class TunedStatistic:
         self._held_ranges = tuple(np.where(join, e, r) for r, e in zip(ranges, EMPTY))
         self._held_n = np.where(join, 0.0, self._held_n + 1.0)
 
-    def _fit(self) -> None:
+    def _fit(self, detecting: np.ndarray) -> None:
         """Refit the reference from its moments: ρ̂, β̂, its covariance, σ_eff², usability."""
         ref_a, ref_b, ref_yy, ref_n, used_a, used_b, used_yy, used_n = self._ref
         batch = len(self._shape)
@@ -499,7 +507,7 @@ class TunedStatistic:
         chosen = self._chosen
         gain = (_pick(cost, chosen, batch) - np.min(cost, axis=-1)
                 - _pick(_pick(self._pred_best, best, batch), chosen, batch))
-        switch = np.isfinite(self._var_zero) & (gain > RATE_EVIDENCE) & ~self._detecting()
+        switch = np.isfinite(self._var_zero) & (gain > RATE_EVIDENCE) & ~detecting
         self._chosen = np.where(switch, best, chosen)[()]
         self._rate_choices.append(self._chosen)
         index = (self._rate_choices.pop(0) if len(self._rate_choices) > self.rate_delay_blocks
