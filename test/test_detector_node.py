@@ -202,9 +202,11 @@ def test_air_data_goes_with_each_sample(start_node, probe, flight):
     With use_dynamic_pressure: each sample gets the latest q stamped at or before it.
 
     Air data comes at a fifth of the rate and falls; the samples before its first
-    message are dropped as unpaired, and a bad one is counted and left out.
+    message are dropped as unpaired, and a bad one is counted and left out. Silent air
+    data is a stale input.
     """
-    detector = start_node('detector', '-p', 'use_dynamic_pressure:=true')
+    detector = start_node('detector', '-p', 'use_dynamic_pressure:=true',
+                          '-p', 'staleness_timeout:=1.0')
     feeder = Feeder(probe)
     air = probe.create_publisher(FluidPressure, 'air_data/dynamic_pressure', SIGNAL_QOS)
     assert spin_until(probe, lambda: air.get_subscription_count(), 20)
@@ -233,4 +235,15 @@ def test_air_data_goes_with_each_sample(start_node, probe, flight):
     status = wait_status(probe, feeder, lambda s: counters(s)['bad messages'] == '1'
                          and counters(s)['unpaired samples dropped'] == '3')
     assert counters(status)['samples'] == str(n - 3)
+    assert counters(status)['dynamic pressure'] == '5000 Pa'
+
+    # The flight again (the detector restarts, its flag down) without air data: the
+    # samples wait, and the silent air data is a stale input.
+    for k in range(15):
+        for index, key in enumerate(('x', 'u', 'x_m')):
+            feeder.send(index, joint_state(flight['stamp'][k], ACTUATOR_ID, flight[key][k]))
+        spin_until(probe, lambda: False, 0.1)
+    status = wait_status(probe, feeder, lambda s: 'air_data/dynamic_pressure' in s.message)
+    assert status.level == DiagnosticStatus.WARN and 'stale input' in status.message
+    assert counters(status)['restarts'] == '1' and len(feeder.decisions) == n - 3
     assert detector.stop() == 0

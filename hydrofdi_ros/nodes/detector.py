@@ -108,6 +108,7 @@ class DetectorNode(Node):
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         start = self._steady.now().nanoseconds
         self._heard_ns = [start] * len(INPUTS)
+        self._air_heard_ns = start
 
         self._energy_pub = self.create_publisher(Float64, 'detector/energy_difference',
                                                  SIGNAL_QOS)
@@ -178,7 +179,7 @@ class DetectorNode(Node):
         """Keep the air data (with ``use_dynamic_pressure``) for the samples it stamps."""
         if not self._params['use_dynamic_pressure']:
             return
-        now = self._steady.now().nanoseconds
+        now = self._air_heard_ns = self._steady.now().nanoseconds
         stamp, q = stamp_to_ns(msg.header.stamp), float(msg.fluid_pressure)
         if not (math.isfinite(q) and q >= 0.0):
             self._reject('bad', f'{AIR_DATA}: pressure is {q}', now)
@@ -278,6 +279,8 @@ class DetectorNode(Node):
         if len(stale) == len(INPUTS):
             return DiagnosticStatus.STALE, 'no input for %.1f s' % ((now - max(self._heard_ns))
                                                                     / NS_PER_S)
+        if self._params['use_dynamic_pressure'] and now - self._air_heard_ns > self._timeout_ns:
+            stale.append(AIR_DATA)
         if stale:
             return DiagnosticStatus.WARN, 'stale input: ' + ', '.join(stale)
         if self._problem and now - self._problem_ns <= self._timeout_ns:
@@ -297,6 +300,8 @@ class DetectorNode(Node):
             'out-of-order stamps': str(c.out_of_order),
             'unpaired samples dropped': str(c.unpaired),
             'restarts': str(c.restarts),
+            'dynamic pressure': (f'{self._air[-1][1]:.6g} Pa' if self._air else 'none yet')
+            if self._params['use_dynamic_pressure'] else 'not used',
             'last problem': self._problem or 'none',
         }
 
