@@ -10,8 +10,9 @@ extension of INTERFACE.md v1: one message per fed sample, none dropped) when
 the bag holds any, else from ``detector/fault`` (older bags, bags of other
 tools; its latched depth-1 publisher may have replaced some decisions before
 the recorder took them). The air data ``air_data/dynamic_pressure`` (an
-extension too, optional) gives each paired sample the latest dynamic pressure
-stamped at or before it, as the detector node pairs it. Recovery of
+extension too, optional, read only for a detector that takes it) gives each
+paired sample the latest dynamic pressure stamped at or before it, as the
+detector node pairs it. Recovery of
 incomplete bags (killed recorder) is done by :mod:`hydrofdi_ros.bag_storage`
 and reported in ``FlightRecord.warnings``.
 """
@@ -51,6 +52,8 @@ CONTRACT_TOPICS: dict[str, str] = {
 }
 """The namespaced topics of INTERFACE.md, and its extensions ``detector/decisions`` and
 ``air_data/dynamic_pressure`` (relative name -> type)."""
+OPTIONAL_TOPICS = frozenset({AIR_DATA})
+"""Contract topics a setup may well lack (an actuator rig without air data)."""
 
 
 @dataclass
@@ -80,8 +83,8 @@ class FlightRecord:
     """Relative name of the topic ``online_fault`` was read from (``detector/decisions``
     or ``detector/fault``), None without either."""
     dynamic_pressure: np.ndarray | None = None
-    """Pa, per paired sample: the latest air data stamped at or before it (NaN before the
-    first); None without ``air_data/dynamic_pressure``."""
+    """Pa, per paired sample: the latest air data stamped at or before it; None unless read
+    (``read_flight``'s ``air_data``)."""
 
 
 def split_topic(topic: str) -> tuple[str, str] | None:
@@ -93,8 +96,13 @@ def split_topic(topic: str) -> tuple[str, str] | None:
 
 
 def bag_namespaces(topics: Iterable[str]) -> list[str]:
-    """Namespaces ('' for the root) under which contract topics appear, sorted."""
-    return sorted({parts[0] for parts in map(split_topic, topics) if parts is not None})
+    """
+    Namespaces ('' for the root) of the actuators' contract topics, sorted.
+
+    Not the air data's: it may be one source for the aircraft, at the root.
+    """
+    return sorted({parts[0] for parts in map(split_topic, topics)
+                   if parts is not None and parts[1] != AIR_DATA})
 
 
 def normalise_namespace(namespace: str) -> str:
@@ -117,8 +125,7 @@ def _choose_namespace(bag: RawBag, namespace: str | None) -> str:
     return found[0] if found else ''
 
 
-def _topic(bag: RawBag, raw: dict[str, RawTopic], ns: str, rel: str) -> RawTopic | None:
-    name = f'{ns}/{rel}'
+def _topic(bag: RawBag, raw: dict[str, RawTopic], name: str, rel: str) -> RawTopic | None:
     if name not in raw:
         return None
     if raw[name].msgtype not in ('', CONTRACT_TOPICS[rel]):
@@ -165,22 +172,40 @@ def _match(stamps: np.ndarray, other: np.ndarray, values: np.ndarray) -> tuple[n
     return out, len(other) - int(hit.sum())
 
 
+def _later_than_all_before(stamps: np.ndarray) -> np.ndarray:
+    """Whether each stamp (in arrival order) is later than every one before it."""
+    later = np.ones(len(stamps), bool)
+    later[1:] = stamps[1:] > np.maximum.accumulate(stamps)[:-1]
+    return later
+
+
 def _air_data(bag: RawBag, name: str, topic: RawTopic, stamps: np.ndarray,
-              warnings: list[str]) -> np.ndarray:
-    """Return the latest finite, non-negative dynamic pressure stamped at or before each stamp."""
+              warnings: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Return, per stamp, the latest dynamic pressure stamped at or before it, and whether any came.
+
+    "Any" means any stamped at or after it: the detector node feeds a sample only then. As
+    there, in arrival order, a pressure that is not finite and non-negative, or one stamped no
+    later than one before it, is left out.
+    """
     try:
         q_stamps, q = decode_fluid_pressures(topic.data)
     except Exception as exc:  # noqa: BLE001  (rosbags raises many kinds on bad CDR)
         raise BagError(f'{bag.path}: topic {name} holds a message that is not a valid'
                        f' FluidPressure ({type(exc).__name__})') from None
-    keep = np.isfinite(q) & (q >= 0.0)
-    if not keep.all():
-        warnings.append(f'{bag.path}: {int((~keep).sum())} {name} messages without a finite,'
-                        ' non-negative pressure (dropped)')
-    order = np.argsort(q_stamps[keep], kind='stable')
-    q_stamps, q = q_stamps[keep][order], q[keep][order]
+    valid = np.isfinite(q) & (q >= 0.0)
+    if not valid.all():
+        warnings.append(f'{bag.path}: {int((~valid).sum())} {name} messages without a finite,'
+                        ' non-negative pressure (left out)')
+    q_stamps, q = q_stamps[valid], q[valid]
+    later = _later_than_all_before(q_stamps)
+    if not later.all():
+        warnings.append(f'{bag.path}: {int((~later).sum())} {name} messages stamped no later'
+                        ' than one before them (left out)')
+    q_stamps, q = q_stamps[later], q[later]
     at = np.searchsorted(q_stamps, stamps, side='right') - 1
-    return np.where(at >= 0, q[np.maximum(at, 0)] if len(q) else np.nan, np.nan)
+    held = np.where(at >= 0, q[np.maximum(at, 0)] if len(q) else np.nan, np.nan)
+    return held, stamps <= (q_stamps[-1] if len(q_stamps) else np.iinfo(np.int64).min)
 
 
 def read_flight(bag_path: Path | str, namespace: str | None = None,
@@ -188,28 +213,32 @@ def read_flight(bag_path: Path | str, namespace: str | None = None,
     """
     Read the flight of the actuator in ``namespace`` (or the bag's only one).
 
-    ``air_data``: the bag must hold the dynamic pressure, and the paired samples
-    before its first message are dropped (the detector node drops them with
-    ``use_dynamic_pressure``).
+    ``air_data`` (the detector's ``use_dynamic_pressure``): the bag must hold the
+    dynamic pressure, under the namespace or else at the root (one source for the
+    aircraft), and the paired samples the detector node would not feed are dropped:
+    those with no air data stamped at or before them, or none at or after them.
+    Without it the air data is not read.
     """
     with open_bag(bag_path) as bag:
         ns = _choose_namespace(bag, namespace)
-        read = (POSITION, COMMAND, FAULT_MODEL, DISCONNECTED, FAULT, DECISIONS, AIR_DATA)
-        names = {rel: f'{ns}/{rel}' for rel in read}
+        read = (POSITION, COMMAND, FAULT_MODEL, DISCONNECTED, FAULT, DECISIONS)
+        names = {rel: f'{ns}/{rel}' for rel in read + ((AIR_DATA,) if air_data else ())}
+        if air_data and names[AIR_DATA] not in bag.topics and f'/{AIR_DATA}' in bag.topics:
+            names[AIR_DATA] = f'/{AIR_DATA}'
         raw = bag.messages(names.values())
-        topics = {rel: _topic(bag, raw, ns, rel) for rel in names}
+        topics = {rel: _topic(bag, raw, name, rel) for rel, name in names.items()}
         warnings = list(bag.warnings)
-    for rel in (POSITION, COMMAND) + ((AIR_DATA,) if air_data else ()):
+    for rel in (POSITION, COMMAND):
         if topics[rel] is None:
-            raise BagError(f'{bag.path}: the bag has no topic {names[rel]}'
-                           + (' (use_dynamic_pressure is set)' if rel == AIR_DATA else ''))
+            raise BagError(f'{bag.path}: the bag has no topic {names[rel]}')
+    if air_data and topics[AIR_DATA] is None:
+        raise BagError(f'{bag.path}: the bag has no topic {names[AIR_DATA]} nor /{AIR_DATA}'
+                       ' (use_dynamic_pressure is set)')
     pos_stamps, pos = _samples(bag, names[POSITION], topics[POSITION], warnings)
     cmd_stamps, cmd = _samples(bag, names[COMMAND], topics[COMMAND], warnings)
     # The commands the Fault Model node integrates: in arrival order, each one stamped after
     # every one before it (it skips a duplicate or an out-of-order stamp).
-    later = np.ones(len(cmd_stamps), bool)
-    later[1:] = cmd_stamps[1:] > np.maximum.accumulate(cmd_stamps)[:-1]
-    every = np.flatnonzero(later)
+    every = np.flatnonzero(_later_than_all_before(cmd_stamps))
     every_stamp = cmd_stamps[every]
     # Common stamps, ascending, with the index of the first sample of each in both topics.
     stamps, ip, ic = np.intersect1d(pos_stamps, every_stamp, return_indices=True)
@@ -223,19 +252,24 @@ def read_flight(bag_path: Path | str, namespace: str | None = None,
         if np.isnan(model).any():
             warnings.append(f'{bag.path}: {int(np.isnan(model).sum())} paired samples have no'
                             f' {names[FAULT_MODEL]} sample (NaN there)')
-    q = None
-    if topics[AIR_DATA] is not None:
-        q = _air_data(bag, names[AIR_DATA], topics[AIR_DATA], stamps, warnings)
-        if air_data and np.isnan(q).any():
-            known = ~np.isnan(q)
-            warnings.append(f'{bag.path}: {int((~known).sum())} paired samples before the'
-                            f' first {names[AIR_DATA]} message (dropped)')
-            stamps, ip, ic, q = stamps[known], ip[known], ic[known], q[known]
-            model = None if model is None else model[known]
     if not len(stamps):
         raise BagError(f'{bag.path}: no {names[POSITION]} sample has the stamp of a'
-                       f' {names[COMMAND]} sample' + (' and air data before it' if air_data
-                                                      else ''))
+                       f' {names[COMMAND]} sample')
+    q = None
+    if air_data:
+        q, answered = _air_data(bag, names[AIR_DATA], topics[AIR_DATA], stamps, warnings)
+        before = np.isnan(q)
+        keep = ~before & answered
+        if not keep.any():
+            raise BagError(f'{bag.path}: no paired sample has valid {names[AIR_DATA]} data'
+                           ' stamped at or before it')
+        if not keep.all():
+            warnings.append(f'{bag.path}: paired samples dropped, as the detector node drops'
+                            f' them: {int(before.sum())} before the first valid'
+                            f' {names[AIR_DATA]} message, {int((~answered).sum())} after'
+                            ' the last')
+            stamps, ip, ic, q = stamps[keep], ip[keep], ic[keep], q[keep]
+            model = None if model is None else model[keep]
     for rel, count in unpaired.items():
         if count:
             warnings.append(f'{bag.path}: {count} {names[rel]} samples unpaired')

@@ -40,7 +40,8 @@ from typing import Any, Callable, Mapping, NamedTuple
 import numpy as np
 
 from .paper_statistic import PaperStatistic
-from .parameters import ActuatorParameters, ParameterSpec, check_choice, validate_fields
+from .parameters import (ActuatorParameters, ParameterError, ParameterSpec, check_choice,
+                         validate_fields)
 from .residual_baseline import ResidualStatistic
 from .statistic import DecisionStatistic
 from .tuned_statistic import TunedStatistic
@@ -92,6 +93,9 @@ class DetectorConfig:
         check_choice('preset', self.preset, PRESETS)
         validate_fields(self, DETECTOR_PARAMETER_SPECS, integers=('prefilter_order',),
                         booleans=DETECTOR_BOOLEANS)
+        if self.use_dynamic_pressure and self.preset != 'tuned':
+            raise ParameterError(f'use_dynamic_pressure needs the tuned preset (the {self.preset}'
+                                 ' preset takes no air data)')
 
     def to_mapping(self) -> dict[str, Any]:
         return asdict(self)
@@ -307,7 +311,7 @@ class StreamingDetector:
                 raise ValueError('use_dynamic_pressure is set: every sample needs its'
                                  ' dynamic pressure')
             q = _floats(dynamic_pressure)
-            if not np.all(q >= 0.0):
+            if not np.all(np.isfinite(q) & (q >= 0.0)):
                 raise ValueError(f'dynamic pressure must be finite and at least 0 Pa, got {q}')
         if self._stat is not None:
             return self._step(t, x, u, x_m, q)

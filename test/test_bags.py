@@ -21,9 +21,11 @@ from rosbags.rosbag2 import Reader, StoragePlugin, Writer  # noqa: E402
 from hydrofdi_ros.bag_reader import BagError, read_flight  # noqa: E402
 from hydrofdi_ros.bag_storage import open_bag  # noqa: E402
 from hydrofdi_ros.bag_writer import SplitWriter  # noqa: E402
-from hydrofdi_ros.cdr import BOOL, JOINT_STATE, TYPESTORE, decode_bools  # noqa: E402
+from hydrofdi_ros.cdr import BOOL, FLUID_PRESSURE, JOINT_STATE, TYPESTORE  # noqa: E402
+from hydrofdi_ros.cdr import decode_bools  # noqa: E402
 from hydrofdi_ros.cdr import decode_joint_states  # noqa: E402
-from hydrofdi_ros.synthetic_bag import BagSignals, SyntheticFlight, joint_state  # noqa: E402
+from hydrofdi_ros.synthetic_bag import BagSignals, SyntheticFlight, fluid_pressure  # noqa: E402
+from hydrofdi_ros.synthetic_bag import joint_state  # noqa: E402
 from hydrofdi_ros.synthetic_bag import write_bag, write_synthetic_flight  # noqa: E402
 
 HERE = Path(__file__).parent
@@ -253,36 +255,49 @@ def test_bag_of_another_tool(tmp_path: Path) -> None:
     assert_decoding_matches_rosbags(bag)
 
 
-def test_air_data_is_the_latest_at_or_before_each_sample(tmp_path: Path) -> None:
-    """Air data at a third of the rate, with one bad message; dropped before the first."""
-    flight = SyntheticFlight(duration=0.3)
-    stamps = flight.stamps_ns()
-    u, x = flight.signals()
-    q = np.full(len(stamps), np.nan)
-    q[2::3] = 5e3 + 100.0 * np.arange(len(q[2::3]))
-    q[8] = -1.0                                          # bad: dropped, the one before holds
-    bag = write_bag(tmp_path / 'air', BagSignals(stamps, u, x, dynamic_pressure=q))
-    held = np.array([np.nan, np.nan] + [5e3] * 3 + [5.1e3] * 6 + [5.3e3] * 3
-                    + [5.4e3] * 3 + [5.5e3] * 3 + [5.6e3] * 3 + [5.7e3] * 3 + [5.8e3] * 3
-                    + [5.9e3] * 1)
+def test_air_data_pairs_as_the_detector_node_does(tmp_path: Path) -> None:
+    """
+    Each sample gets the latest valid air data stamped at or before it, in arrival order.
+
+    A bad pressure and a stamp no later than one before it are left out; with
+    ``air_data`` the samples before the first and after the last are dropped (the node
+    never feeds them). The air data may sit at the root, one source for the aircraft.
+    """
+    ts, start = 10**7, 10**18
+    stamps = start + ts * np.arange(12)
+    # (stamp index, pressure) in arrival order.
+    arrivals = [(2, 5e3), (5, -1.0), (5, 5.1e3), (5, 9e3), (4, 8e3), (8, 5.2e3), (9, 5.3e3)]
+    bag = tmp_path / 'air'
+    with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        pos, cmd = (writer.add_connection(f'/left_aileron/actuator/{t}', JOINT_STATE,
+                                          typestore=TYPESTORE) for t in ('position', 'command'))
+        air = writer.add_connection('/air_data/dynamic_pressure', FLUID_PRESSURE,
+                                    typestore=TYPESTORE)
+        for k, stamp in enumerate(stamps.tolist()):
+            writer.write(cmd, stamp, joint_state(stamp, 'a', 1e-3 * k))
+            writer.write(pos, stamp, joint_state(stamp, 'a', 1e-3 * k))
+        for n, (at, q) in enumerate(arrivals):        # log times in arrival order
+            latest = max(a for a, _ in arrivals[:n + 1])
+            writer.write(air, int(stamps[latest]) + n, fluid_pressure(int(stamps[at]), q))
     record = read_flight(bag)
-    np.testing.assert_array_equal(record.dynamic_pressure, held[:len(stamps)])
-    assert any('1 /air_data/dynamic_pressure messages without a finite, non-negative'
-               in w for w in record.warnings)
-    air = read_flight(bag, air_data=True)
-    assert len(air.t) == len(stamps) - 2 and np.array_equal(air.t, record.t[2:])
-    np.testing.assert_array_equal(air.dynamic_pressure, held[2:len(stamps)])
-    assert any('2 paired samples before the first' in w for w in air.warnings)
+    assert record.namespace == '/left_aileron' and record.dynamic_pressure is None
+    flight = read_flight(bag, air_data=True)
+    np.testing.assert_array_equal(flight.t, (stamps[2:10] - start) / 1e9)
+    np.testing.assert_array_equal(flight.dynamic_pressure,
+                                  [5e3, 5e3, 5e3, 5.1e3, 5.1e3, 5.1e3, 5.2e3, 5.3e3])
+    text = ' '.join(flight.warnings)
+    assert '1 /air_data/dynamic_pressure messages without a finite, non-negative' in text
+    assert '2 /air_data/dynamic_pressure messages stamped no later than one before' in text
+    assert '2 before the first valid /air_data/dynamic_pressure message, 2 after the last' in text
     # The second library reads the topic with its type.
     with open(next(bag.glob('*.mcap')), 'rb') as f:
         summary = make_reader(f).get_summary()
     air_channel = next(c for c in summary.channels.values()
                        if c.topic == '/air_data/dynamic_pressure')
-    assert summary.schemas[air_channel.schema_id].name == 'sensor_msgs/msg/FluidPressure'
+    assert summary.schemas[air_channel.schema_id].name == FLUID_PRESSURE
     plain = write_synthetic_flight(tmp_path / 'plain', SyntheticFlight(duration=0.3))
-    assert read_flight(plain).dynamic_pressure is None
-    with pytest.raises(BagError, match=r'no topic /air_data/dynamic_pressure '
-                                       r'\(use_dynamic_pressure is set\)'):
+    with pytest.raises(BagError, match=r'no topic /air_data/dynamic_pressure nor '
+                                       r'/air_data/dynamic_pressure \(use_dynamic_pressure'):
         read_flight(plain, air_data=True)
 
 

@@ -17,7 +17,7 @@ from hydrofdi_ros.detector import (FAULT, IDLE, MONITORING, PERIOD_SPACINGS, PRE
 from hydrofdi_ros.fault_model import simulate_fault_model
 from hydrofdi_ros.flight_conditions import paper_grid, random_scenarios
 from hydrofdi_ros.manoeuvres import command_profile
-from hydrofdi_ros.parameters import ActuatorParameters
+from hydrofdi_ros.parameters import ActuatorParameters, ParameterError
 from hydrofdi_ros.plant import PlantParameters
 from hydrofdi_ros.scenario import Scenario, simulate_batch
 from hydrofdi_ros.seen_region import SeenRegion, block_range
@@ -581,8 +581,11 @@ def test_air_data_is_needed_with_use_dynamic_pressure_and_checked():
         det.update(0.0, 0.0, 0.0, 0.0)
     with pytest.raises(ValueError, match='at least 0 Pa'):
         det.update(0.0, 0.0, 0.0, 0.0, -1.0)
-    with pytest.raises(ValueError, match='at least 0 Pa'):
-        det.update(0.0, 0.0, 0.0, 0.0, float('nan'))
+    for bad in (float('nan'), float('inf')):
+        with pytest.raises(ValueError, match='finite and at least 0 Pa'):
+            det.update(0.0, 0.0, 0.0, 0.0, bad)
+    with pytest.raises(ParameterError, match='use_dynamic_pressure needs the tuned preset'):
+        make_detector(A, 'paper', use_dynamic_pressure=True)
     # Without the switch the air data is ignored, even a bad one.
     t = np.arange(50) * TS
     u = 1e-3 * np.sin(t)
@@ -614,3 +617,4 @@ def test_air_data_removes_the_false_alarm_of_a_falling_load():
                        fl.t, fl.position, fl.command, xm, fl.dynamic_pressure)
     assert (learnt['fault'] & before).any()
     assert not (air['fault'] & before).any()
+    assert air['fault'][0].any()                            # the faulty flight is flagged

@@ -202,8 +202,8 @@ def test_air_data_goes_with_each_sample(start_node, probe, flight):
     With use_dynamic_pressure: each sample gets the latest q stamped at or before it.
 
     Air data comes at a fifth of the rate and falls; the samples before its first
-    message are dropped as unpaired, and a bad one is counted and left out. Silent air
-    data is a stale input.
+    message are dropped as unpaired, and bad ones (not finite, a stamp again) are counted
+    and left out. Silent air data is a stale input.
     """
     detector = start_node('detector', '-p', 'use_dynamic_pressure:=true',
                           '-p', 'staleness_timeout:=1.0')
@@ -216,9 +216,12 @@ def test_air_data_goes_with_each_sample(start_node, probe, flight):
     given[-1] = 5e3
     for k in range(n):
         if k == 100:
-            air.publish(air_data(flight['stamp'][k], float('nan')))
+            for bad in (float('nan'), float('inf')):
+                air.publish(air_data(flight['stamp'][k], bad))
         if not np.isnan(given[k]):
             air.publish(air_data(flight['stamp'][k], given[k]))
+        if k == 103:                                           # the same stamp again
+            air.publish(air_data(flight['stamp'][k], 1.0))
         for index, key in enumerate(('x', 'u', 'x_m')):
             feeder.send(index, joint_state(flight['stamp'][k], ACTUATOR_ID, flight[key][k]))
         if k % 20 == 0:
@@ -232,7 +235,8 @@ def test_air_data_goes_with_each_sample(start_node, probe, flight):
     np.testing.assert_array_equal(feeder.residual, expected['residual'])
     np.testing.assert_array_equal(feeder.decisions, expected['fault'])
     assert expected['fault'].any()
-    status = wait_status(probe, feeder, lambda s: counters(s)['bad messages'] == '1'
+    status = wait_status(probe, feeder, lambda s: counters(s)['bad messages'] == '2'
+                         and counters(s)['out-of-order stamps'] == '1'
                          and counters(s)['unpaired samples dropped'] == '3')
     assert counters(status)['samples'] == str(n - 3)
     assert counters(status)['dynamic pressure'] == '5000 Pa'

@@ -46,13 +46,13 @@ def offline_reference(scenario: Scenario) -> tuple[np.ndarray, dict[str, np.ndar
 
 def write_scenario_bag(path: Path, scenario: Scenario, truth: bool = True,
                        online: bool = False, flip_online_at: int | None = None,
-                       decisions: bool = False, air: bool = False) -> Path:
+                       decisions: bool = False, air: np.ndarray | None = None) -> Path:
     """
     Bag a simulated flight; ``online`` adds x_M and the online flags as the nodes publish.
 
     The flags go on ``detector/fault`` (``flip_online_at`` flips one there), as
     INTERFACE.md v1 has them; ``decisions`` adds them, unflipped, on
-    ``detector/decisions`` too; ``air`` adds the air data.
+    ``detector/decisions`` too; ``air`` (per sample, NaN: none) adds the air data.
     """
     x_m, out, f = offline_reference(scenario)
     stamps = START_NS + np.round(f.t * 1e9).astype(np.int64)
@@ -64,7 +64,7 @@ def write_scenario_bag(path: Path, scenario: Scenario, truth: bool = True,
                                       disconnected=f.disconnected if truth else None,
                                       online_fault=flags if online else None,
                                       decisions=out['fault'] if decisions else None,
-                                      dynamic_pressure=f.dynamic_pressure if air else None))
+                                      dynamic_pressure=air))
 
 
 @pytest.fixture(scope='module')
@@ -128,15 +128,26 @@ def test_offline_decisions_equal_run_detector(bags: Path) -> None:
 
 
 def test_offline_air_data_decisions_equal_run_detector(tmp_path: Path) -> None:
-    """With ``use_dynamic_pressure`` the bag's air data goes to the detector, sample by sample."""
-    bag = write_scenario_bag(tmp_path / 'air', FAULTY, air=True)
+    """
+    With ``use_dynamic_pressure`` the bag's air data goes to the detector, held per sample.
+
+    It comes every fourth sample from the second one (and at the last): the first sample
+    has none and is dropped, the others get the latest stamped at or before them.
+    """
+    f = simulate(FAULTY, ACTUATOR)
+    n = len(f.t)
+    air = np.full(n, np.nan)
+    air[1::4] = 9e3 - 0.5 * np.arange(len(air[1::4]))
+    air[-1] = 8e3
+    bag = write_scenario_bag(tmp_path / 'air', FAULTY, air=air)
     params = ToolParameters.from_flat({'use_dynamic_pressure': True})
     assert params.air_data
     evaluation = evaluate_bag(bag, params)
-    f = simulate(FAULTY, ACTUATOR)
+    held = air[np.maximum.accumulate(np.where(np.isnan(air), 0, np.arange(n)))][1:]
     x_m = simulate_fault_model(ACTUATOR, f.command, f.t)
-    reference = run_detector(make_detector(ACTUATOR, use_dynamic_pressure=True), f.t,
-                             f.position, f.command, x_m, f.dynamic_pressure)
+    reference = run_detector(make_detector(ACTUATOR, use_dynamic_pressure=True), f.t[1:],
+                             f.position[1:], f.command[1:], x_m[1:], held)
+    assert len(evaluation.flight.t) == n - 1
     for name in ('fault', 'state'):
         np.testing.assert_array_equal(evaluation.run.outputs[name], reference[name])
     assert evaluation.score.detected

@@ -137,6 +137,8 @@ class DetectorNode(Node):
         self._build()
 
     def _on_detector(self, values: dict) -> None:
+        if values['use_dynamic_pressure'] != self._params['use_dynamic_pressure']:
+            self._air.clear()           # air data kept before a switch is not the latest
         self._params = values
         self._build()
 
@@ -185,9 +187,11 @@ class DetectorNode(Node):
             self._reject('bad', f'{AIR_DATA}: pressure is {q}', now)
             return
         if self._air and stamp <= self._air[-1][0]:
-            self._reject('out_of_order', f'{AIR_DATA}: stamp {stamp / NS_PER_S:.9f} s already'
-                         ' passed', now)
-            return
+            if stamp >= self._air[-1][0] - RESTART_JUMP_NS:
+                self._reject('out_of_order', f'{AIR_DATA}: stamp {stamp / NS_PER_S:.9f} s'
+                             ' already passed', now)
+                return
+            self._air.clear()           # a new stream (a bag replayed again), as in _restart
         self._air.append((stamp, q))
         self._flush(now)
 
@@ -214,7 +218,8 @@ class DetectorNode(Node):
         self._pending.clear()
         self._order.clear()
         self._latest = [-1] * len(INPUTS)
-        self._air.clear()
+        # Air data of the new stream may have come first (it is published first).
+        self._air = deque(a for a in self._air if a[0] < self._last_fed - RESTART_JUMP_NS)
         self._last_fed = None
         self._output = None
 
@@ -234,7 +239,8 @@ class DetectorNode(Node):
                         and (missing or waiting)):
                     return
                 if waiting or (air and q is None):
-                    missing.append(AIR_DATA + (' after it' if waiting else ' at or before it'))
+                    missing.append(AIR_DATA + (' stamped at or after it (queue full)' if waiting
+                                               else ' stamped at or before it'))
                 self._counters.unpaired += 1
                 self._problem = (f'sample {stamp / NS_PER_S:.9f} s dropped: no '
                                  + ', '.join(missing))

@@ -4,8 +4,8 @@ Recorder: the contract topics, as received (raw CDR), to a rosbag2/MCAP director
     ros2 run hydrofdi_ros recorder --ros-args -r __ns:=/left_aileron -p output:=runs/flight1
 
 Parameters: ``topics`` (default: every INTERFACE.md topic of the node's
-namespace and the extension ``detector/decisions``, plus ``/diagnostics`` and
-``/clock``), ``output`` (bag directory,
+namespace and the extensions ``detector/decisions`` and
+``air_data/dynamic_pressure``, plus ``/diagnostics`` and ``/clock``), ``output`` (bag directory,
 must not exist; default ``rosbag2_<date>-<time>``), ``split_duration`` (s of log
 time per MCAP file), ``flush_period`` (s, steady clock), ``wait_timeout`` (s).
 
@@ -13,7 +13,8 @@ The contract topics are subscribed at start-up (their types are known), so a
 publisher that waits for its subscribers (the plant simulator, the test rigs)
 sees the recorder before its first sample; other topics are subscribed as soon
 as they appear in the graph. Topics still without a publisher after
-``wait_timeout`` are logged, and again at the end with the count per topic.
+``wait_timeout`` are logged (but the air data, which a rig may lack), and
+again at the end with the count per topic.
 
 Status: ``/diagnostics`` carries the recorder's status (:mod:`.status`): the
 bag's path, the messages recorded per topic and its matched links, so that the
@@ -45,7 +46,7 @@ from rosbags.interfaces import Connection, Qos, QosDurability, QosHistory, QosLi
 from rosbags.interfaces import QosReliability, QosTime
 from rosbags.rosbag2.errors import WriterError
 
-from ..bag_reader import CONTRACT_TOPICS
+from ..bag_reader import CONTRACT_TOPICS, OPTIONAL_TOPICS, split_topic
 from ..bag_writer import SplitWriter
 from ..cdr import TYPESTORE
 from ..parameters import ParameterError, ParameterSpec
@@ -62,6 +63,11 @@ SPECS = {
     'wait_timeout': ParameterSpec(0.0, 3600.0, 'time to wait for every topic to be matched, s'),
 }
 DEFAULTS = {'output': '', 'split_duration': 60.0, 'flush_period': 0.25, 'wait_timeout': 10.0}
+
+
+def _expected(names: list[str]) -> list[str]:
+    """``names`` but the optional contract topics (a rig may lack them: no warning)."""
+    return [n for n in names if (split_topic(n) or ('', ''))[1] not in OPTIONAL_TOPICS]
 
 
 def rosbags_qos(profile: QoSProfile) -> Qos:
@@ -124,7 +130,7 @@ class Recorder(Node):
                 self.matched.add(name)
         if self.deadline is not None and time.monotonic() >= self.deadline:
             self.deadline = None
-            never = sorted(set(self.counts) - self.matched) + sorted(self.pending)
+            never = _expected(sorted(set(self.counts) - self.matched) + sorted(self.pending))
             if never:
                 self.unmatched = never
                 self.get_logger().warning(f'no publisher matched yet: {", ".join(never)}')
@@ -175,10 +181,10 @@ class Recorder(Node):
             # The context may be shut down (SIGINT): log without the node's rosout publisher.
             logger = rclpy.logging.get_logger(f'{self.get_name()}.bag')
             logger.info(f'closed {self.writer.path}; messages recorded: {recorded}')
-            never = sorted(t for t in self.counts if t not in self.matched)
-            if never or self.pending:
-                logger.warning(
-                    f'never matched: {", ".join(never + sorted(self.pending))}')
+            never = _expected(sorted(t for t in self.counts if t not in self.matched)
+                              + sorted(self.pending))
+            if never:
+                logger.warning(f'never matched: {", ".join(never)}')
         super().destroy_node()
 
 
