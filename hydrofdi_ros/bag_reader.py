@@ -232,8 +232,8 @@ def read_flight(bag_path: Path | str, namespace: str | None = None,
         if topics[rel] is None:
             raise BagError(f'{bag.path}: the bag has no topic {names[rel]}')
     if air_data and topics[AIR_DATA] is None:
-        raise BagError(f'{bag.path}: the bag has no topic {names[AIR_DATA]} nor /{AIR_DATA}'
-                       ' (use_dynamic_pressure is set)')
+        where = names[AIR_DATA] + (f' nor /{AIR_DATA}' if ns else '')
+        raise BagError(f'{bag.path}: the bag has no topic {where} (use_dynamic_pressure is set)')
     pos_stamps, pos = _samples(bag, names[POSITION], topics[POSITION], warnings)
     cmd_stamps, cmd = _samples(bag, names[COMMAND], topics[COMMAND], warnings)
     # The commands the Fault Model node integrates: in arrival order, each one stamped after

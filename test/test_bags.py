@@ -296,9 +296,14 @@ def test_air_data_pairs_as_the_detector_node_does(tmp_path: Path) -> None:
                        if c.topic == '/air_data/dynamic_pressure')
     assert summary.schemas[air_channel.schema_id].name == FLUID_PRESSURE
     plain = write_synthetic_flight(tmp_path / 'plain', SyntheticFlight(duration=0.3))
-    with pytest.raises(BagError, match=r'no topic /air_data/dynamic_pressure nor '
-                                       r'/air_data/dynamic_pressure \(use_dynamic_pressure'):
+    with pytest.raises(BagError, match=r'plain: the bag has no topic /air_data/dynamic_pressure'
+                                       r' \(use_dynamic_pressure is set\)$'):
         read_flight(plain, air_data=True)
+    inside = write_synthetic_flight(tmp_path / 'inside', SyntheticFlight(duration=0.3),
+                                    namespaces=('/left_aileron',))
+    with pytest.raises(BagError, match=r'no topic /left_aileron/air_data/dynamic_pressure nor'
+                                       r' /air_data/dynamic_pressure \('):
+        read_flight(inside, air_data=True)
 
 
 def test_online_decisions_preferred_to_the_latched_state(tmp_path: Path) -> None:
