@@ -53,19 +53,22 @@ class Feeder:
         self.fault: list[bool] = []
         self.decisions: list[bool] = []
         self.status: list[DiagnosticStatus] = []
-        probe.create_subscription(Float64, 'detector/energy_difference',
-                                  lambda m: self.energy.append(m.data), SIGNAL_QOS)
-        probe.create_subscription(Float64, 'detector/residual',
-                                  lambda m: self.residual.append(m.data), SIGNAL_QOS)
-        probe.create_subscription(Bool, 'detector/fault',
-                                  lambda m: self.fault.append(m.data), SIGNAL_QOS)
-        probe.create_subscription(Bool, 'detector/decisions',
-                                  lambda m: self.decisions.append(m.data), SIGNAL_QOS)
+        outputs = [
+            probe.create_subscription(Float64, 'detector/energy_difference',
+                                      lambda m: self.energy.append(m.data), SIGNAL_QOS),
+            probe.create_subscription(Float64, 'detector/residual',
+                                      lambda m: self.residual.append(m.data), SIGNAL_QOS),
+            probe.create_subscription(Bool, 'detector/fault',
+                                      lambda m: self.fault.append(m.data), SIGNAL_QOS),
+            probe.create_subscription(Bool, 'detector/decisions',
+                                      lambda m: self.decisions.append(m.data), SIGNAL_QOS)]
         probe.create_subscription(DiagnosticArray, '/diagnostics',
                                   lambda m: self.status.extend(m.status), 100)
+        # Every link matched (volatile outputs lose what is sent before), with time for the
+        # other side of each to match too.
         assert spin_until(probe, lambda: all(p.get_subscription_count() for p in self.pubs)
-                          and probe.count_publishers('detector/residual')
-                          and probe.count_publishers('detector/decisions'), 20)
+                          and all(s.get_publisher_count() for s in outputs), 20)
+        spin_until(probe, lambda: False, 0.5)
 
     def send(self, index: int, msg: JointState) -> None:
         self.pubs[index].publish(msg)
@@ -226,7 +229,8 @@ def test_air_data_goes_with_each_sample(start_node, probe, flight):
             feeder.send(index, joint_state(flight['stamp'][k], ACTUATOR_ID, flight[key][k]))
         if k % 20 == 0:
             rclpy.spin_once(probe, timeout_sec=0.0)
-    assert spin_until(probe, lambda: len(feeder.decisions) >= n - 3, 30), len(feeder.decisions)
+    assert spin_until(probe, lambda: min(len(feeder.residual), len(feeder.decisions)) >= n - 3,
+                      30), (len(feeder.residual), len(feeder.decisions))
     held = np.maximum.accumulate(np.where(np.isnan(given), -1, np.arange(n)))
     q = given[held[3:]]
     expected = run_detector(make_detector(ActuatorParameters(), use_dynamic_pressure=True),

@@ -5,6 +5,9 @@ import signal
 import time
 
 import pytest
+import rclpy
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
 
 NODES = ('plant_simulator', 'fault_model', 'detector')
 #: Keeps the plant simulator up (a short flight, then it stays).
@@ -36,3 +39,24 @@ def test_signal_stops_the_node_cleanly(start_node, probe, name, sig):
         time.sleep(0.1)
     assert process.stop(sig) == 0
     assert 'Traceback' not in process.output()
+
+
+def test_air_data_is_refused_for_a_preset_that_takes_none(start_node, probe):
+    """use_dynamic_pressure with the paper preset: no start-up, and no set at run time."""
+    process = start_node('detector', '-p', 'preset:=paper', '-p', 'use_dynamic_pressure:=true')
+    assert process.wait(60) == 2
+    assert 'use_dynamic_pressure needs the tuned preset' in process.output()
+    assert 'Traceback' not in process.output()
+
+    process = start_node('detector', '-p', 'preset:=paper')
+    client = AsyncParameterClient(probe, 'detector')
+    assert client.wait_for_services(30)
+    future = client.set_parameters([Parameter('use_dynamic_pressure', value=True)])
+    rclpy.spin_until_future_complete(probe, future, timeout_sec=30)
+    result = future.result().results[0]
+    assert not result.successful and 'needs the tuned preset' in result.reason
+    future = client.set_parameters([Parameter('use_dynamic_pressure', value=False)])
+    rclpy.spin_until_future_complete(probe, future, timeout_sec=30)
+    assert future.result().results[0].successful
+    assert process.proc.poll() is None
+    assert process.stop() == 0

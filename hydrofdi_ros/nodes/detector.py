@@ -38,8 +38,10 @@ from collections import deque
 from dataclasses import dataclass
 
 from diagnostic_msgs.msg import DiagnosticStatus
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Bool, Float64
 
@@ -95,6 +97,7 @@ class DetectorNode(Node):
         self._params = declare_parameters(self, DETECTOR_PARAMETER_SPECS,
                                           detector_defaults(self._preset), self._on_detector)
         self._build()
+        self.add_on_set_parameters_callback(self._check_air_data)
 
         self._counters = Counters()
         self._pending: dict[int, list[float | None]] = {}
@@ -135,6 +138,15 @@ class DetectorNode(Node):
     def _on_actuator(self, values: dict) -> None:
         self._actuator = values
         self._build()
+
+    def _check_air_data(self, parameters: list[Parameter]) -> SetParametersResult:
+        """Refuse air data at run time for a preset that takes none (as at start-up)."""
+        if self._preset != 'tuned' and any(p.name == 'use_dynamic_pressure' and p.value is True
+                                           for p in parameters):
+            return SetParametersResult(successful=False, reason='use_dynamic_pressure needs the'
+                                       f' tuned preset (the {self._preset} preset takes no air'
+                                       ' data)')
+        return SetParametersResult(successful=True)
 
     def _on_detector(self, values: dict) -> None:
         if values['use_dynamic_pressure'] != self._params['use_dynamic_pressure']:
