@@ -40,8 +40,7 @@ from typing import Any, Callable, Mapping, NamedTuple
 import numpy as np
 
 from .paper_statistic import PaperStatistic
-from .parameters import (ActuatorParameters, ParameterError, ParameterSpec, check_choice,
-                         validate_fields)
+from .parameters import ActuatorParameters, ParameterSpec, check_choice, validate_fields
 from .residual_baseline import ResidualStatistic
 from .statistic import DecisionStatistic
 from .tuned_statistic import TunedStatistic
@@ -93,9 +92,6 @@ class DetectorConfig:
         check_choice('preset', self.preset, PRESETS)
         validate_fields(self, DETECTOR_PARAMETER_SPECS, integers=('prefilter_order',),
                         booleans=DETECTOR_BOOLEANS)
-        if self.use_dynamic_pressure and self.preset != 'tuned':
-            raise ParameterError(f'use_dynamic_pressure needs the tuned preset (the {self.preset}'
-                                 ' preset takes no air data)')
 
     def to_mapping(self) -> dict[str, Any]:
         return asdict(self)

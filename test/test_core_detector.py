@@ -17,7 +17,7 @@ from hydrofdi_ros.detector import (FAULT, IDLE, MONITORING, PERIOD_SPACINGS, PRE
 from hydrofdi_ros.fault_model import simulate_fault_model
 from hydrofdi_ros.flight_conditions import paper_grid, random_scenarios
 from hydrofdi_ros.manoeuvres import command_profile
-from hydrofdi_ros.parameters import ActuatorParameters, ParameterError
+from hydrofdi_ros.parameters import ActuatorParameters
 from hydrofdi_ros.plant import PlantParameters
 from hydrofdi_ros.scenario import Scenario, simulate_batch
 from hydrofdi_ros.seen_region import SeenRegion, block_range
@@ -584,16 +584,17 @@ def test_air_data_is_needed_with_use_dynamic_pressure_and_checked():
     for bad in (float('nan'), float('inf')):
         with pytest.raises(ValueError, match='finite and at least 0 Pa'):
             det.update(0.0, 0.0, 0.0, 0.0, bad)
-    with pytest.raises(ParameterError, match='use_dynamic_pressure needs the tuned preset'):
-        make_detector(A, 'paper', use_dynamic_pressure=True)
-    # Without the switch the air data is ignored, even a bad one.
+    # Without the switch the air data is ignored, even a bad one; the other presets take none.
     t = np.arange(50) * TS
     u = 1e-3 * np.sin(t)
-    given = run_detector(make_detector(A, 'tuned', sample_period=TS), t, u, u, u,
-                         np.full(50, -1.0))
-    plain = run_detector(make_detector(A, 'tuned', sample_period=TS), t, u, u, u)
-    for name in ('residual', 'fault', 'state'):
-        np.testing.assert_array_equal(given[name], plain[name])
+    x = u + 1e-5 * np.cos(3.0 * t)
+    for preset, switch, q in (('tuned', False, -1.0), ('paper', True, 1e4)):
+        given = run_detector(make_detector(A, preset, sample_period=TS,
+                                           use_dynamic_pressure=switch), t, x, u, u,
+                             np.full(50, q))
+        plain = run_detector(make_detector(A, preset, sample_period=TS), t, x, u, u)
+        for name in ('residual', 'fault', 'state'):
+            np.testing.assert_array_equal(given[name], plain[name])
 
 
 def test_air_data_removes_the_false_alarm_of_a_falling_load():

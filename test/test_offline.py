@@ -155,6 +155,21 @@ def test_offline_air_data_decisions_equal_run_detector(tmp_path: Path) -> None:
         evaluate_bag(write_scenario_bag(tmp_path / 'plain', FAULTY), params)
 
 
+def test_calibrate_with_air_data(tmp_path: Path) -> None:
+    """A parameter file with use_dynamic_pressure calibrates on the bag's air data, and keeps it."""
+    f = simulate(NOMINAL, ACTUATOR)
+    bag = write_scenario_bag(tmp_path / 'nominal_air', NOMINAL, air=f.dynamic_pressure)
+    params = tmp_path / 'air.yaml'
+    params.write_text('/**:\n  ros__parameters:\n    use_dynamic_pressure: true\n')
+    cal = tmp_path / 'calibrated.yaml'
+    assert run_cli('calibrate', bag, '--params', params, '--out', cal) == 0
+    calibrated = load_tool_parameters(cal)
+    assert calibrated.air_data
+    assert calibrated.detector['tuned_threshold'] >= default_threshold('tuned', 0.01)
+    assert run_cli('calibrate', write_scenario_bag(tmp_path / 'plain', NOMINAL),
+                   '--params', params, '--out', tmp_path / 'no.yaml') == 2
+
+
 def test_online_agreement(bags: Path, tmp_path: Path) -> None:
     agree = evaluate_bag(bags / 'faulty', ToolParameters()).online
     assert agree.topic == 'detector/fault'      # a v1 bag: no detector/decisions

@@ -47,7 +47,8 @@ from std_msgs.msg import Bool, Float64
 
 from ..detector import (DETECTOR_PARAMETER_SPECS, PRESETS, STATE_NAMES, DetectorOutput,
                         detector_defaults, make_detector)
-from ..parameters import ACTUATOR_PARAMETER_SPECS, ActuatorParameters, ParameterSpec
+from ..parameters import (ACTUATOR_PARAMETER_SPECS, ActuatorParameters, ParameterError,
+                          ParameterSpec)
 from .common import (ACTUATOR_ID_SPEC, DEFAULT_ACTUATOR_ID, LATCHED_QOS, NS_PER_S,
                      RESTART_JUMP_NS, SIGNAL_QOS, ChoiceSpec, declare_parameters, joint_value,
                      log_at_exit, run_node, stamp_to_ns)
@@ -66,6 +67,11 @@ NODE_PARAMETER_SPECS = {
 }
 NODE_DEFAULTS = {'preset': 'tuned', 'actuator_id': DEFAULT_ACTUATOR_ID,
                  'staleness_timeout': 2.0, 'pairing_queue': 1000}
+
+
+def _no_air_data(preset: str) -> str:
+    """Why ``use_dynamic_pressure`` is refused with ``preset``: samples would wait for nothing."""
+    return f'use_dynamic_pressure needs the tuned preset (the {preset} preset takes no air data)'
 
 
 @dataclass
@@ -96,6 +102,8 @@ class DetectorNode(Node):
         self._preset: str = options['preset']
         self._params = declare_parameters(self, DETECTOR_PARAMETER_SPECS,
                                           detector_defaults(self._preset), self._on_detector)
+        if self._params['use_dynamic_pressure'] and self._preset != 'tuned':
+            raise ParameterError(_no_air_data(self._preset))
         self._build()
         self.add_on_set_parameters_callback(self._check_air_data)
 
@@ -143,9 +151,7 @@ class DetectorNode(Node):
         """Refuse air data at run time for a preset that takes none (as at start-up)."""
         if self._preset != 'tuned' and any(p.name == 'use_dynamic_pressure' and p.value is True
                                            for p in parameters):
-            return SetParametersResult(successful=False, reason='use_dynamic_pressure needs the'
-                                       f' tuned preset (the {self._preset} preset takes no air'
-                                       ' data)')
+            return SetParametersResult(successful=False, reason=_no_air_data(self._preset))
         return SetParametersResult(successful=True)
 
     def _on_detector(self, values: dict) -> None:
