@@ -156,7 +156,7 @@ def test_offline_air_data_decisions_equal_run_detector(tmp_path: Path) -> None:
 
 
 def test_calibrate_with_air_data(tmp_path: Path) -> None:
-    """A parameter file with use_dynamic_pressure calibrates on the bag's air data, and keeps it."""
+    """A parameter file with use_dynamic_pressure calibrates on the bag's air data and keeps it."""
     f = simulate(NOMINAL, ACTUATOR)
     bag = write_scenario_bag(tmp_path / 'nominal_air', NOMINAL, air=f.dynamic_pressure)
     params = tmp_path / 'air.yaml'
