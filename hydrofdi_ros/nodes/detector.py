@@ -256,7 +256,7 @@ class DetectorNode(Node):
                         and all(self._latest[INPUTS.index(m)] < stamp for m in missing)
                         and (missing or waiting)):
                     return
-                if waiting or (air and q is None):
+                if not missing:                 # complete but for the air data
                     missing.append(AIR_DATA + (' stamped at or after it (queue full)' if waiting
                                                else ' stamped at or before it'))
                 self._counters.unpaired += 1
