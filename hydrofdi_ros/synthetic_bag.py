@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 from rosbags.rosbag2 import StoragePlugin, Writer
 
+from .bag_reader import AIR_DATA
 from .cdr import BOOL, FLUID_PRESSURE, JOINT_STATE, TYPESTORE
 
 
@@ -43,25 +44,25 @@ class SyntheticFlight:
         return u, x
 
 
+def _header(stamp_ns: int) -> object:
+    """Return a ``std_msgs/msg/Header`` stamped ``stamp_ns``, without a frame."""
+    t = TYPESTORE.types
+    return t['std_msgs/msg/Header'](
+        stamp=t['builtin_interfaces/msg/Time'](*divmod(stamp_ns, 10**9)), frame_id='')
+
+
 def joint_state(stamp_ns: int, name: str, position: float) -> bytes:
     """CDR bytes of a one-joint ``sensor_msgs/msg/JointState``."""
-    t = TYPESTORE.types
-    msg = t[JOINT_STATE](
-        header=t['std_msgs/msg/Header'](
-            stamp=t['builtin_interfaces/msg/Time'](*divmod(stamp_ns, 10**9)),
-            frame_id=''),
-        name=[name], position=np.array([position], dtype=np.float64),
+    msg = TYPESTORE.types[JOINT_STATE](
+        header=_header(stamp_ns), name=[name], position=np.array([position], dtype=np.float64),
         velocity=np.empty(0), effort=np.empty(0))
     return bytes(TYPESTORE.serialize_cdr(msg, JOINT_STATE))
 
 
 def fluid_pressure(stamp_ns: int, pressure: float) -> bytes:
     """CDR bytes of a ``sensor_msgs/msg/FluidPressure`` (the air data), Pa."""
-    t = TYPESTORE.types
-    msg = t[FLUID_PRESSURE](
-        header=t['std_msgs/msg/Header'](
-            stamp=t['builtin_interfaces/msg/Time'](*divmod(stamp_ns, 10**9)), frame_id=''),
-        fluid_pressure=float(pressure), variance=0.0)
+    msg = TYPESTORE.types[FLUID_PRESSURE](header=_header(stamp_ns),
+                                          fluid_pressure=float(pressure), variance=0.0)
     return bytes(TYPESTORE.serialize_cdr(msg, FLUID_PRESSURE))
 
 
@@ -111,7 +112,7 @@ def write_bag(path: Path | str, signals: BagSignals, actuator: str = 'left_ailer
             truth = conn('plant/disconnected', BOOL, s.disconnected)
             fault = conn('detector/fault', BOOL, s.online_fault)
             decisions = conn('detector/decisions', BOOL, s.decisions)
-            air = conn('air_data/dynamic_pressure', FLUID_PRESSURE, s.dynamic_pressure)
+            air = conn(AIR_DATA, FLUID_PRESSURE, s.dynamic_pressure)
             missed = 0 if s.decisions is None else len(stamps) - len(s.decisions)
             for k, stamp in enumerate(stamps):
                 if air is not None and not np.isnan(s.dynamic_pressure[k]):

@@ -71,6 +71,8 @@ from .window import SlidingSum
 #: all but the constant are loop-filtered (columns 1-6, see _regressors).
 N_LOAD = 4
 N_REG = 7
+#: Which of the regressors are load terms.
+LOAD_COLUMNS = np.arange(N_REG) < N_LOAD
 F0 = 1
 FLOW = 4
 #: Regressor scales: forces in N, stiffness terms at 10 mm, viscous term at 50 mm/s.
@@ -249,10 +251,10 @@ class TunedStatistic:
         age = self.block_len * sample_period
         t = (np.arange(1 - self.block_len, 1) - (self.delay_blocks + 0.5) * self.block_len
              ) * sample_period
-        load = np.arange(N_REG + 1) < N_LOAD          # the regressors, then x - x_M
+        load = np.append(LOAD_COLUMNS, False)        # the regressors, then x - x_M
         self._block_scale = np.where(load, np.exp(np.multiply.outer(t, RATE_GRID))[..., None],
                                      1.0)
-        d = np.where(load[:N_REG], np.exp(-RATE_GRID * age)[:, None], 1.0)
+        d = np.where(LOAD_COLUMNS, np.exp(-RATE_GRID * age)[:, None], 1.0)
         self._age_scale = (d[:, :, None] * d[:, None, :], d, 1.0, 1.0) * 2   # per moment
         scale = 1.0 / (2.0 * a.piston_area * a.supply_pressure)
         #: Forcing of the filtered regressors per feature [|v|, x|v|, |x|v, v, |v|v, Δv].
@@ -481,7 +483,7 @@ class TunedStatistic:
         if self._load_scale is not None:
             # The prior is on the load at the latest q (see DYNAMIC_PRESSURE_REF).
             scale = np.maximum(self._load_scale, MIN_LOAD_SCALE)[..., None, None]
-            prior = prior * np.where(np.arange(N_REG) < N_LOAD, scale * scale, 1.0)
+            prior = prior * np.where(LOAD_COLUMNS, scale * scale, 1.0)
         cov = np.linalg.inv(ref_a + np.eye(N_REG) * prior[..., None, :])
         beta = np.einsum('...ij,...j->...i', cov, ref_b)
         # Residual variance: sensor noise plus what the signature model misses.
@@ -544,7 +546,7 @@ class TunedStatistic:
         phi = self._regressors(u, x_m)
         if self._load_scale is not None:
             phi = phi.copy()
-            phi[..., :N_LOAD] *= np.asarray(self._load_scale)[..., None]
+            phi[..., :N_LOAD] *= self._load_scale[..., None]
         e_m = u - x_m
         # Near rest (|e_M| below ``tracking_threshold``) a sample adds no evidence: there the
         # rod sits in friction and the valve's null region, which the signature model lacks.

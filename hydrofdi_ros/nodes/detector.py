@@ -45,6 +45,7 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Bool, Float64
 
+from ..bag_reader import AIR_DATA
 from ..detector import (DETECTOR_PARAMETER_SPECS, PRESETS, STATE_NAMES, DetectorOutput,
                         detector_defaults, make_detector)
 from ..parameters import (ACTUATOR_PARAMETER_SPECS, ActuatorParameters, ParameterError,
@@ -56,8 +57,6 @@ from .status import Level, StatusReporter
 
 #: The three inputs, in the order of a paired sample (x, u, x_M).
 INPUTS = ('actuator/position', 'actuator/command', 'fault_model/position')
-#: The air data, taken with ``use_dynamic_pressure``.
-AIR_DATA = 'air_data/dynamic_pressure'
 NODE_PARAMETER_SPECS = {
     'preset': ChoiceSpec(0, 0, 'detector preset: defaults of the detector parameters', PRESETS),
     'actuator_id': ACTUATOR_ID_SPEC,

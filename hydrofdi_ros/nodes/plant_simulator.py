@@ -24,6 +24,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Bool
 
+from ..bag_reader import AIR_DATA
 from ..parameters import ACTUATOR_PARAMETER_SPECS, ActuatorParameters, ParameterSpec
 from ..manoeuvres import MANOEUVRES
 from ..plant import PLANT_PARAMETER_SPECS, PlantParameters
@@ -129,8 +130,7 @@ class PlantSimulator(FinishingNode):
         self._position_pub = self.create_publisher(JointState, 'actuator/position', SIGNAL_QOS)
         self._command_pub = self.create_publisher(JointState, 'actuator/command', SIGNAL_QOS)
         self._truth_pub = self.create_publisher(Bool, 'plant/disconnected', LATCHED_QOS)
-        self._air_pub = self.create_publisher(FluidPressure, 'air_data/dynamic_pressure',
-                                              SIGNAL_QOS)
+        self._air_pub = self.create_publisher(FluidPressure, AIR_DATA, SIGNAL_QOS)
         self._clock_pub = (self.create_publisher(ClockMsg, '/clock', 10)
                            if self._publish_clock else None)
 
