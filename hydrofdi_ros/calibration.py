@@ -25,7 +25,7 @@ from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from .detector import MONITORING, make_detector, run_detector
+from .detector import MONITORING, default_threshold, make_detector, run_detector
 from .fault_model import simulate_fault_model
 from .flight_conditions import random_scenarios
 from .parameters import ActuatorParameters
@@ -79,6 +79,29 @@ def calibrate_threshold(flights: Sequence[Flight], actuator: ActuatorParameters,
         raise ValueError('the nominal flights never put the actuator in motion: '
                          'no Remark 2 residual')
     return REMARK2_MARGIN * float(np.median(monitored))
+
+
+def built_in_level_warning(threshold: float, sample_period: float) -> str | None:
+    """
+    Say when a calibrated tuned ``threshold`` shows the built-in level unsafe, else None.
+
+    The built-in level is TUNED_MARGIN times the largest S of our plant's nominal
+    flights. A calibration above the Wald floor saw a peak of threshold / TUNED_MARGIN;
+    when that peak is above the built-in level / TUNED_MARGIN, the built-in level keeps
+    less margin on these flights than the calibration promises (at or above the level
+    itself, the raw alarm would rise on a connected surface).
+    """
+    built_in = default_threshold('tuned', sample_period)
+    if threshold <= max(arl_floor(sample_period), built_in):
+        return None
+    peak = threshold / TUNED_MARGIN
+    ratio = peak / built_in
+    how = ('crosses it' if ratio >= 1.0 else
+           f'less than the margin of {TUNED_MARGIN:g} it keeps on the simulated plant')
+    return (f'warning: the tuned statistic reaches {peak:.3g} on these nominal flights,'
+            f' {ratio:.2f} times the built-in level {built_in:.3g} at {sample_period:g} s'
+            f' ({how}): the built-in level is not safe here; run the detector with this'
+            ' file')
 
 
 def simulated_flights(scenarios: Sequence[Scenario], actuator: ActuatorParameters,

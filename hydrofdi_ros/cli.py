@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any, Callable, Sequence
 
 from .bag_reader import BagError
+from .calibration import built_in_level_warning
 from .campaign import run_campaign, with_twins
 from .detector import PRESETS
 from .evaluation import markdown_table
@@ -250,6 +251,9 @@ def _calibrate(args: argparse.Namespace) -> int:
     write_parameters(args.out, values, comment=f'hydrofdi calibrate: thresholds from {source}')
     thresholds = ', '.join(f'{k} = {v:.6g}' for k, v in values.items() if k.endswith('threshold'))
     print(f"sample_period = {values['sample_period']:g} s: {thresholds}")
+    warning = built_in_level_warning(values['tuned_threshold'], values['sample_period'])
+    if warning:
+        print(warning)
     print(f'wrote {args.out}')
     return 0
 

@@ -11,9 +11,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from hydrofdi_ros.calibration import REMARK2_MARGIN, TUNED_MARGIN, arl_floor, calibrate_threshold
+from hydrofdi_ros.calibration import (REMARK2_MARGIN, TUNED_MARGIN, arl_floor,
+                                      built_in_level_warning, calibrate_threshold)
 from hydrofdi_ros.detector import (FAULT, IDLE, MONITORING, PERIOD_SPACINGS, PRESETS, WARMING_UP,
-                                   make_detector, run_detector)
+                                   default_threshold, make_detector, run_detector)
 from hydrofdi_ros.fault_model import simulate_fault_model
 from hydrofdi_ros.flight_conditions import paper_grid, random_scenarios
 from hydrofdi_ros.manoeuvres import command_profile
@@ -248,6 +249,18 @@ def test_calibrate_tuned_threshold_above_nominal_maximum(flights):
     assert th > peak
     assert th == pytest.approx(max(TUNED_MARGIN * peak, arl_floor(TS)))
     print(f'tuned calibration: nominal peak {peak:.3g}, threshold {th:.3g}')
+
+
+def test_built_in_level_warning_when_a_plant_needs_more():
+    built_in = default_threshold('tuned', 0.01)
+    # At or below the built-in level (the Wald floor included): nothing to say.
+    for threshold in (arl_floor(0.01), built_in):
+        assert built_in_level_warning(threshold, 0.01) is None
+    # A peak between half the level and the level: less margin than the built-in keeps.
+    text = built_in_level_warning(1.5 * built_in, 0.01)
+    assert '0.75 times the built-in level 22' in text and 'margin of 2' in text
+    # A peak above the level: the statistic would cross it.
+    assert 'crosses it' in built_in_level_warning(5.2 * built_in, 0.01)
 
 
 @pytest.mark.parametrize('preset', ['paper', 'residual'])

@@ -338,6 +338,7 @@ def test_calibrate_simulated_is_the_built_in_calibration_on_a_plant(
     # Our plant at 0.1 s: the built-in thresholds (DEFAULT_THRESHOLDS), every preset.
     ours = tmp_path / 'ours.yaml'
     assert run_cli('calibrate', '--simulate', '--sample-period', '0.1', '--out', ours) == 0
+    ours_out = capsys.readouterr().out
     params = load_tool_parameters(ours)
     for preset in PRESETS:
         assert params.detector[f'{preset}_threshold'] == pytest.approx(
@@ -349,7 +350,13 @@ def test_calibrate_simulated_is_the_built_in_calibration_on_a_plant(
                    *(f'--plant={kv}' for kv in SOFT_PLANT)) == 0
     threshold = load_tool_parameters(soft).detector['tuned_threshold']
     assert threshold > 4 * default_threshold('tuned', 0.01)
-    assert f'tuned_threshold = {threshold:.6g}' in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert f'tuned_threshold = {threshold:.6g}' in out
+    # ... and says that the built-in level is not safe there; on our plant it says nothing.
+    assert (f'reaches {threshold / 2:.3g} on these nominal flights, '
+            f"{threshold / 2 / default_threshold('tuned', 0.01):.2f} times the built-in level"
+            in out and 'crosses it' in out)
+    assert 'warning' not in ours_out
     # The limit it answers (docs/results.md): a nominal flight of that plant (random seed
     # 97, condition 11) false-alarms at the built-in level, and not at the plant's own.
     nominal = random_scenarios(300, seed=97)[11].with_fault(-1.0)
