@@ -246,15 +246,18 @@ class TunedStatistic:
         self.seen_blocks = int(np.ceil(SEEN_MEMORIES * config.reference_memory / BLOCK))
         self.hold_blocks = int(round(HOLD_TIME / BLOCK))
         self.rate_delay_blocks = int(round(RATE_DELAY / BLOCK))
+        # The load rates fitted: with air data only ρ = 0 (the load's change is measured).
+        self.rate_grid = RATE_GRID[ZERO_RATE:] if config.use_dynamic_pressure else RATE_GRID
+        self.zero_rate = len(self.rate_grid) - 1
         # Load scaling e^{ρ t} per rate and regressor: over a block's samples (t from the middle
         # of the block tested when it joins), and the ageing of the reference by one block.
         age = self.block_len * sample_period
         t = (np.arange(1 - self.block_len, 1) - (self.delay_blocks + 0.5) * self.block_len
              ) * sample_period
         load = np.append(LOAD_COLUMNS, False)        # the regressors, then x - x_M
-        self._block_scale = np.where(load, np.exp(np.multiply.outer(t, RATE_GRID))[..., None],
-                                     1.0)
-        d = np.where(LOAD_COLUMNS, np.exp(-RATE_GRID * age)[:, None], 1.0)
+        self._block_scale = np.where(
+            load, np.exp(np.multiply.outer(t, self.rate_grid))[..., None], 1.0)
+        d = np.where(LOAD_COLUMNS, np.exp(-self.rate_grid * age)[:, None], 1.0)
         self._age_scale = (d[:, :, None] * d[:, None, :], d, 1.0, 1.0) * 2   # per moment
         scale = 1.0 / (2.0 * a.piston_area * a.supply_pressure)
         #: Forcing of the filtered regressors per feature [|v|, x|v|, |x|v, v, |v|v, Δv].
@@ -280,7 +283,7 @@ class TunedStatistic:
         self._ring: list[tuple[np.ndarray, ...]] = []
         # Regression moments (A, b, yy, n) over all samples, then over the samples the test uses;
         # A and b per load rate (the axis after the batch's).
-        rates = (len(RATE_GRID),)
+        rates = (len(self.rate_grid),)
         self._ref = tuple(np.zeros(shape + s)
                           for s in (rates + (N_REG, N_REG), rates + (N_REG,), (), ()) * 2)
         self._seen = SeenRegion(shape, self.seen_blocks)
@@ -306,11 +309,11 @@ class TunedStatistic:
         self._usable = np.zeros(shape, dtype=bool)[()]
         self._rate = zero
         self._rate_choices: list[np.ndarray] = []
-        self._betas = np.zeros(shape + (len(RATE_GRID), N_REG))
+        self._betas = np.zeros(shape + rates + (N_REG,))
         self._var_zero = np.full(shape, np.inf)[()]
-        self._pred_loss = np.zeros(shape + (len(RATE_GRID),))
-        self._pred_best = np.zeros(shape + (len(RATE_GRID),) * 2)
-        self._chosen = np.full(shape, ZERO_RATE)[()]
+        self._pred_loss = np.zeros(shape + rates)
+        self._pred_best = np.zeros(shape + rates * 2)
+        self._chosen = np.full(shape, self.zero_rate)[()]
         self._cusum = zero
         self._drift = zero
 
@@ -452,7 +455,7 @@ class TunedStatistic:
         """
         *moments, ranges = block
         self._ref = self._aged(self._ref)
-        if self._load_scale is None:
+        if len(self.rate_grid) > 1:
             self._score_rates(moments, index)
         moving = (ranges[2] > 0.0) | (ranges[5] > 0.0)      # its fastest up or down
         hold = (detecting & moving
@@ -500,8 +503,8 @@ class TunedStatistic:
                                                rss_used / np.maximum(used_dof, 1.0), 0.0))
         # The load rate of least cost (see RATE_GRID); ρ = 0 until there is a fit.
         self._betas = beta
-        self._var_zero = var_eff[..., ZERO_RATE]
-        cost = self._pred_loss + (RATE_GRID / RATE_PRIOR_STD) ** 2
+        self._var_zero = var_eff[..., self.zero_rate]
+        cost = self._pred_loss + (self.rate_grid / RATE_PRIOR_STD) ** 2
         best = np.argmin(cost, axis=-1)
         # A switch from the rate chosen needs its gain without its best block over that rate: one
         # block's saving does not make a trend, nor does evidence that fades make one end. While
@@ -513,10 +516,8 @@ class TunedStatistic:
         self._chosen = np.where(switch, best, chosen)[()]
         self._rate_choices.append(self._chosen)
         index = (self._rate_choices.pop(0) if len(self._rate_choices) > self.rate_delay_blocks
-                 else np.full(self._shape, ZERO_RATE))
-        if self._load_scale is not None:        # air data: the load's change is measured
-            index = np.full(self._shape, ZERO_RATE)
-        self._rate = RATE_GRID[index][()]
+                 else np.full(self._shape, self.zero_rate))
+        self._rate = self.rate_grid[index][()]
         cov, beta, var_eff, ref_a = (_pick(a, index, batch) for a in (cov, beta, var_eff, ref_a))
         s2 = np.where(np.isfinite(var_eff), var_eff, 1.0)
         self._var_terms = ((4.0 * s2)[()], (2.0 * s2 * s2)[()])
