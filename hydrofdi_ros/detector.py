@@ -21,7 +21,19 @@ every method shares:
   pressure q (Pa), which the statistic is given (``dynamic_pressure(q)``, the
   tuned one scales the load by it; the others take none);
 * latching: a disconnection is permanent, so the confirmed flag stays up
-  until :meth:`StreamingDetector.reset`.
+  until :meth:`StreamingDetector.reset`;
+* gaps: a sample more than GAP_FACTOR periods after the previous one follows a
+  gap, which the statistic is told of (``gap()``). The missing sample may have
+  been a lost command, which the Fault Model then missed: it held the command
+  before over the gap, and is off by up to the command's change across it
+  times 1 - e^{-K·(gap - period)} (7.8 mm for a lost 10 mm step at 0.1 s, 1.4 mm at
+  0.01 s), an error that decays with the loop. Until that bound is below
+  SETTLED_ERROR the samples settle: no decision is taken, and a statistic with
+  ``settle()`` (the tuned one) is fed each of them as not to be trusted (its
+  regressors run on, it adds no evidence and learns nothing), one without is
+  not fed. One lost command of the example roll at 0.1 s raised the flag 0.4 s
+  later, on a connected surface, before the samples settled. With the command
+  still across a gap (a position sample lost at rest) nothing settles.
 
 Statistics (``preset``): ``paper`` (eqs. 26-27, :mod:`.paper_statistic`),
 ``tuned`` (:mod:`.tuned_statistic`, the default everywhere) and ``residual``
@@ -39,6 +51,7 @@ from typing import Any, Callable, Mapping, NamedTuple
 
 import numpy as np
 
+from .fault_model import loop_gain
 from .paper_statistic import PaperStatistic
 from .parameters import ActuatorParameters, ParameterSpec, check_choice, validate_fields
 from .residual_baseline import ResidualStatistic
@@ -51,6 +64,11 @@ GAP_FACTOR = 1.5
 #: A missing sample is reported to the statistic only within this many such
 #: spacings in a row: more in a row means the sample period is wrong, not dropouts.
 MAX_GAPS_IN_ROW = 3
+#: Fault Model error (m) below which the samples after a gap count again (see
+#: StreamingDetector._settling_time): the smallest sensor noise of the class. An error
+#: below σ, decaying with the loop, adds at most about 2 to the tuned CUSUM at 0.01 s
+#: (a² / 2 per sample, a < 1, over its decay) and 0.5 at 0.1 s, against levels of 20.
+SETTLED_ERROR = 20e-6
 #: Stamp spacings whose median gives the sample period when it is not configured.
 PERIOD_SPACINGS = 10
 #: Decimals (of a second) of a period derived from stamps: absolute float stamps carry
@@ -286,7 +304,12 @@ class StreamingDetector:
         self._motion_hold = c.motion_hold
         self._t_prev: float | None = None
         self._gaps_in_row = 0
+        self._settled_at = -math.inf
+        self._u_prev = np.nan
+        self._skipped = False
+        self._last: DetectorOutput | None = None
         self._on_gap = getattr(self._stat, 'gap', None)
+        self._on_settle = getattr(self._stat, 'settle', None)
         self._on_air = getattr(self._stat, 'dynamic_pressure', None)
 
     def update(self, t: float, x: Any, u: Any, x_m: Any,
@@ -330,16 +353,41 @@ class StreamingDetector:
         return DetectorOutput(zero, zero, np.zeros(np.shape(x), dtype=bool),
                               np.full(np.shape(x), WARMING_UP), np.full(np.shape(x), np.nan))
 
+    def _settling_time(self, u: np.ndarray, x_m: np.ndarray, spacing: float) -> float:
+        """
+        Seconds after a gap of ``spacing`` until the Fault Model is within SETTLED_ERROR.
+
+        Bound of its error from commands lost in the gap, each taken to lie between
+        the commands on either side: E = |Δu| (1 - e^{-K₀ (spacing - period)}) (K₀ the
+        small-error loop gain, the fastest). Two Fault Model trajectories approach
+        each other at dv/de = K(e)³ / K₀² (eq. 18), at least K(e_sat)³ / K₀² outside
+        saturation, where the one after the gap may first stay for t_sat:
+        t = t_sat + ln(E / SETTLED_ERROR) / (K(e_sat)³ / K₀²).
+        """
+        a = self.actuator
+        k0 = a.loop_gain
+        error = float(np.max(abs(u - self._u_prev))) * -math.expm1(
+            -k0 * max(spacing - self._period, 0.0))
+        if not error > SETTLED_ERROR:
+            return 0.0
+        saturated = max(float(np.max(abs(u - x_m))) - a.saturation_error, 0.0)
+        slowest = float(loop_gain(a, a.saturation_error)) ** 3 / k0 ** 2
+        return saturated / a.saturation_speed + math.log(error / SETTLED_ERROR) / slowest
+
     def _step(self, t: float, x: np.ndarray, u: np.ndarray, x_m: np.ndarray,
               q: np.ndarray | None) -> DetectorOutput:
-        # A missing sample (a dropout, a rejected message): the statistic is told, so that it
-        # does not differentiate across the gap.
+        # A missing sample (a dropout, a rejected message, a lost command): the statistic is
+        # told, so that it does not differentiate across the gap, and the samples settle.
         if self._t_prev is not None:
             gap = t - self._t_prev > GAP_FACTOR * self._period
             self._gaps_in_row = self._gaps_in_row + 1 if gap else 0
-            if gap and self._on_gap is not None and self._gaps_in_row <= MAX_GAPS_IN_ROW:
-                self._on_gap()
+            if gap and self._gaps_in_row <= MAX_GAPS_IN_ROW:
+                self._settled_at = max(self._settled_at,
+                                       t + self._settling_time(u, x_m, t - self._t_prev))
+                if self._on_gap is not None and not self._skipped:
+                    self._on_gap()
         self._t_prev = t
+        self._u_prev = u
         # Selections by multiplying with booleans: exact, and cheap on numpy scalars (np.where
         # and Python-int arithmetic on numpy bools cost ~0.5-1 µs each on them).
         if self._xm_prev is not None:
@@ -347,17 +395,32 @@ class StreamingDetector:
             self._since_motion = (self._since_motion + self._period) * np.logical_not(moving)
         self._xm_prev = x_m
         active = self._since_motion <= self._motion_hold
+        settling = t < self._settled_at
+        if settling and self._on_settle is None:
+            # A statistic that cannot settle is not fed: it is told of the gap when it resumes.
+            self._skipped = True
+            self._count = self._count * 0
+            return self._last._replace(state=_STATE_CODES[_FOUR * self._latched + active])
+        if self._skipped and self._on_gap is not None:
+            self._on_gap()
+        self._skipped = False
         restart = active & np.logical_not(self._active)
         self._active = active
         if q is not None and self._on_air is not None:
             self._on_air(q)
+        if settling:
+            self._on_settle()
         out = self._stat.update(x, u, x_m, restart)
-        self._count = (self._count + out.counts) * (active & out.ready & out.alarm)
+        # While settling no sample confirms: the count restarts after it.
+        counting = not settling
+        self._count = (self._count + out.counts) * (active & out.ready & out.alarm) * counting
         # A new object each sample (never updated in place), so outputs need no copy.
         self._latched = self._latched | ((self._count >= self._n_confirm) & out.confirms)
-        state = _STATE_CODES[_FOUR * self._latched + _TWO * out.ready + active]
-        return DetectorOutput(out.energy_difference, out.residual, self._latched, state,
-                              out.level)
+        ready = out.ready & counting
+        state = _STATE_CODES[_FOUR * self._latched + _TWO * ready + active]
+        self._last = DetectorOutput(out.energy_difference, out.residual, self._latched, state,
+                                    out.level)
+        return self._last
 
 
 def run_detector(detector: StreamingDetector, t: np.ndarray, x: np.ndarray, u: np.ndarray,

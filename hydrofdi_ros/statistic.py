@@ -26,7 +26,10 @@ class DecisionStatistic(Protocol):
     A decision rule behind :class:`StreamingDetector`.
 
     It may also have a method ``gap()``, called before a sample whose
-    predecessor is missing (stamps more than 1.5 sample periods apart).
+    predecessor is missing (stamps more than 1.5 sample periods apart), and
+    ``settle()``, called before each sample of the settling time after a gap
+    (detector.GAP_SETTLING): a sample that must add no evidence and join no
+    reference, since the Fault Model may be off after a lost command.
     """
 
     def update(self, x: np.ndarray, u: np.ndarray, x_m: np.ndarray,

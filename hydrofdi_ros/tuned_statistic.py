@@ -276,6 +276,7 @@ class TunedStatistic:
         self._features = np.zeros(shape + (N_REG - 1,))
         self._v_prev = zero
         self._after_gap = False
+        self._settling = False
         # Per sample: regressors, x - x_M, away from rest (|e_M| > tracking_threshold: the
         # samples the σ_eff floor is taken over), position and speed of x_M.
         self._buf = np.zeros((self.block_len,) + shape + (N_REG + 4,))
@@ -370,6 +371,16 @@ class TunedStatistic:
         """
         self._prev = None
         self._after_gap = True
+
+    def settle(self) -> None:
+        """
+        Take note that the next sample settles after a gap (see detector.GAP_SETTLING).
+
+        Its regressors are computed, so that their filters are current when
+        the samples count again; it adds no evidence, and it joins neither the
+        reference nor the noise estimate.
+        """
+        self._settling = True
 
     def _update_noise(self, residual: np.ndarray) -> None:
         """
@@ -552,16 +563,21 @@ class TunedStatistic:
         # Near rest (|e_M| below ``tracking_threshold``) a sample adds no evidence: there the
         # rod sits in friction and the valve's null region, which the signature model lacks.
         tracking = abs(e_m) > self.tracking_threshold
-        row = self._buf[self._blk_n]
-        row[..., :N_REG] = phi
-        row[..., N_REG] = x - x_m
-        row[..., N_REG + 1] = tracking
-        row[..., N_REG + 2], row[..., N_REG + 3] = self._motion
-        # ... nor where the reference has not seen the motion (see .seen_region).
-        tracking = tracking & self._seen.contains(*self._motion)
-        self._blk_n += 1
-        if self._blk_n == self.block_len:
-            self._push_block()
+        # ... nor where the reference has not seen the motion (see .seen_region), nor while the
+        # samples settle after a gap (see settle()), which the reference does not take either.
+        if self._settling:
+            self._settling = False
+            tracking = tracking & False
+        else:
+            row = self._buf[self._blk_n]
+            row[..., :N_REG] = phi
+            row[..., N_REG] = x - x_m
+            row[..., N_REG + 1] = tracking
+            row[..., N_REG + 2], row[..., N_REG + 3] = self._motion
+            tracking = tracking & self._seen.contains(*self._motion)
+            self._blk_n += 1
+            if self._blk_n == self.block_len:
+                self._push_block()
         # The energy test: z against its expectation connected (μ0) and disconnected (μ1).
         e_m2 = e_m * e_m
         power, scale = power_difference(self.a, u - x, e_m)

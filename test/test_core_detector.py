@@ -13,8 +13,9 @@ import pytest
 
 from hydrofdi_ros.calibration import (REMARK2_MARGIN, TUNED_MARGIN, arl_floor,
                                       built_in_level_warning, calibrate_threshold)
-from hydrofdi_ros.detector import (FAULT, IDLE, MONITORING, PERIOD_SPACINGS, PRESETS, WARMING_UP,
-                                   default_threshold, make_detector, run_detector)
+from hydrofdi_ros.detector import (FAULT, IDLE, MONITORING, PERIOD_SPACINGS, PRESETS,
+                                   SETTLED_ERROR, WARMING_UP, default_threshold, make_detector,
+                                   run_detector)
 from hydrofdi_ros.fault_model import simulate_fault_model
 from hydrofdi_ros.flight_conditions import paper_grid, random_scenarios
 from hydrofdi_ros.manoeuvres import command_profile
@@ -296,7 +297,12 @@ def test_manoeuvre_commands_respect_the_rate_limit():
 
 
 def test_missing_samples_change_nothing_but_themselves(flights):
-    """Dropped samples during motion (x_M from every command): detection within 0.5 s, no alarm."""
+    """
+    Dropped samples during motion (x_M from every command): no alarm, and detected within 1 s.
+
+    The three lost at the fault (15.0-15.2 s) could have been commands: the samples settle
+    for 0.4 s after them, then the confirmation starts again (0.6 s later than without).
+    """
     f, xm = flights
     keep = np.ones(f.t.size, bool)
     keep[[40, 41, 97, 150, 151, 152, 200, 233]] = False
@@ -307,9 +313,36 @@ def test_missing_samples_change_nothing_but_themselves(flights):
         first_full, first_holes = _first_flag(f.t, full['fault']), _first_flag(
             f.t[keep], holes['fault'])
         if i == I_HIGH[0]:
-            assert first_holes is not None and abs(first_holes - first_full) <= 0.5
+            assert first_holes is not None and abs(first_holes - first_full) <= 1.0
         else:
             assert first_full is None and first_holes is None
+
+
+@pytest.mark.parametrize('lost_at', [21.5, 5.0])
+def test_a_lost_command_raises_no_flag_and_costs_no_detection(lost_at):
+    """
+    The example roll at 0.1 s with one command lost: no flag, the detection unchanged.
+
+    The Fault Model holds the command before over the gap, off by up to 0.6 mm, and
+    the samples settle meanwhile. Before they did, the loss at 21.5 s raised the flag
+    at 21.9 s, before the fault, and the loss at 5 s delayed the detection by 3.3 s.
+    """
+    s = Scenario()                   # the plant simulator's flight: a roll, fault at 22 s
+    fl = simulate_batch([s], A)[0]
+    keep = fl.t != fl.t[int(round(lost_at / TS))]
+    t, x, u = fl.t[keep], fl.position[keep], fl.command[keep]
+    x_m = simulate_fault_model(A, u, t)
+    off = np.abs(x_m - simulate_fault_model(A, fl.command, fl.t)[keep])
+    assert off.max() > 4e-4          # the Fault Model misses the command by over 0.4 mm
+    det = make_detector(A, 'tuned', sample_period=TS)
+    outs = [det.update(float(tk), xk, uk, mk) for tk, xk, uk, mk in zip(t, x, u, x_m)]
+    settling = np.array([o.state != MONITORING for o in outs]) & (t > lost_at) & (t < s.fault_time)
+    # Every sample the Fault Model is off by more than SETTLED_ERROR settles: no decision there.
+    assert np.all(settling[(off > SETTLED_ERROR) & (t > lost_at)])
+    flags = np.array([bool(o.fault) for o in outs])
+    intact = run_detector(make_detector(A, 'tuned', sample_period=TS), fl.t, fl.position,
+                          fl.command, simulate_fault_model(A, fl.command, fl.t))
+    assert _first_flag(t, flags) == _first_flag(fl.t, intact['fault']) >= s.fault_time
 
 
 def test_the_tuned_regressors_do_not_differentiate_across_a_gap(flights):
