@@ -112,6 +112,13 @@ def _read_with_rosbags(reader: Reader, topics: list[str]) -> dict[str, RawTopic]
     for connection, stamp, raw in reader.messages(connections=connections):
         log[connection.topic].append(stamp)
         data[connection.topic].append(raw)
+    # rosbags pairs the files' channels with metadata.yaml's topics by their QoS as well, and
+    # yields nothing for a channel whose QoS differs (other writers): then read linearly.
+    for topic in topics:
+        listed = sum(c.msgcount for c in connections if c.topic == topic)
+        if len(log[topic]) < listed:
+            raise ValueError(f'{topic}: {len(log[topic])} of the {listed} messages metadata.yaml'
+                             ' lists')
     return {t: RawTopic(types[t], np.asarray(log[t], np.int64), data[t]) for t in topics}
 
 

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import os
 import random
+import shutil
 import signal
 import subprocess
 import sys
@@ -253,6 +254,27 @@ def test_bag_of_another_tool(tmp_path: Path) -> None:
     assert not record.has_ground_truth and record.ground_truth_time is None
     assert record.warnings == []
     assert_decoding_matches_rosbags(bag)
+
+
+def test_metadata_qos_other_than_the_files_is_read_linearly(tmp_path: Path) -> None:
+    """
+    A channel whose QoS differs from metadata.yaml's is read linearly, to the same samples.
+
+    The rosbags reader yields nothing for it (bags of writers other than rosbag2).
+    """
+    bag = Path(shutil.copytree(Path(__file__).parents[1] / 'bags' / 'nominal_roll',
+                               tmp_path / 'qos'))
+    expected = read_flight(bag)
+    metadata = bag / 'metadata.yaml'
+    text = metadata.read_text()
+    assert text.index('reliability: reliable') > text.index('name: /actuator/position')
+    metadata.write_text(text.replace('reliability: reliable', 'reliability: best_effort', 1))
+    record = read_flight(bag)
+    assert any('/actuator/position: 0 of the 600 messages metadata.yaml lists' in w
+               and 'read linearly' in w for w in record.warnings), record.warnings
+    assert np.array_equal(record.t, expected.t)
+    assert np.array_equal(record.position, expected.position)
+    assert np.array_equal(record.command, expected.command)
 
 
 def test_air_data_pairs_as_the_detector_node_does(tmp_path: Path) -> None:
