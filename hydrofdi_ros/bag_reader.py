@@ -97,12 +97,16 @@ def split_topic(topic: str) -> tuple[str, str] | None:
 
 def bag_namespaces(topics: Iterable[str]) -> list[str]:
     """
-    Namespaces ('' for the root) of the actuators' contract topics, sorted.
+    Namespaces ('' for the root) of the actuators in a bag, sorted.
 
-    Not the air data's: it may be one source for the aircraft, at the root.
+    Those with an ``actuator/position`` topic, the one every evaluation needs, so
+    that another system's topics that end in a contract name (``/vision/detector/
+    residual``) count for none; in a bag without any, those of every contract topic
+    (to name what is missing). Never the air data's: it may be one source for the
+    aircraft, at the root.
     """
-    return sorted({parts[0] for parts in map(split_topic, topics)
-                   if parts is not None and parts[1] != AIR_DATA})
+    parts = [p for p in map(split_topic, topics) if p is not None and p[1] != AIR_DATA]
+    return sorted({ns for ns, rel in parts if rel == POSITION} or {ns for ns, _ in parts})
 
 
 def normalise_namespace(namespace: str) -> str:
@@ -121,7 +125,7 @@ def _choose_namespace(bag: RawBag, namespace: str | None) -> str:
         return ns
     if len(found) > 1:
         raise BagError(f'{bag.path}: several actuator namespaces ({listing});'
-                       ' name one with namespace')
+                       ' name one (--namespace)')
     return found[0] if found else ''
 
 

@@ -240,6 +240,27 @@ def test_namespaces(tmp_path: Path) -> None:
     assert_decoding_matches_rosbags(both)
 
 
+def test_other_systems_topics_named_like_the_contract_make_no_namespace(tmp_path: Path) -> None:
+    """A camera's ``detector/fault`` (another type) is not a second actuator's."""
+    bag = tmp_path / 'aircraft'
+    string = TYPESTORE.types['std_msgs/msg/String']
+    with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        pos = writer.add_connection('/left_aileron/actuator/position', JOINT_STATE,
+                                    typestore=TYPESTORE)
+        cmd = writer.add_connection('/left_aileron/actuator/command', JOINT_STATE,
+                                    typestore=TYPESTORE)
+        other = writer.add_connection('/camera/detector/fault', 'std_msgs/msg/String',
+                                      typestore=TYPESTORE)
+        for k in range(20):
+            stamp = 10**18 + k * 10**7
+            writer.write(pos, stamp, joint_state(stamp, 'a', float(k)))
+            writer.write(cmd, stamp, joint_state(stamp, 'a', float(-k)))
+            text = TYPESTORE.serialize_cdr(string(data='person'), 'std_msgs/msg/String')
+            writer.write(other, stamp, text)
+    record = read_flight(bag)
+    assert record.namespace == '/left_aileron' and len(record.t) == 20
+
+
 def test_bag_of_another_tool(tmp_path: Path) -> None:
     flight = SyntheticFlight(duration=3.0, fault_model=False, ground_truth=False)
     bag = write_synthetic_flight(tmp_path / 'rig', flight)

@@ -29,7 +29,7 @@ from rclpy.duration import Duration
 from rclpy.publisher import Publisher
 from rosgraph_msgs.msg import Clock
 
-from ..bag_reader import BagError, bag_namespaces, normalise_namespace, split_topic
+from ..bag_reader import AIR_DATA, BagError, bag_namespaces, normalise_namespace, split_topic
 from ..bag_storage import RawBag, open_bag
 from ..parameters import ParameterError, ParameterSpec
 from .bag_topics import message_class, topic_profile
@@ -94,8 +94,10 @@ class BagPlayer(FinishingNode):
             if self.topics and name not in self.topics and (parts is None
                                                             or parts[1] not in self.topics):
                 continue
-            out = name if parts is None or not target else (
-                f'{normalise_namespace(target)}/{parts[1]}')
+            # The actuator's contract topics and the air data move; another system's do not.
+            moves = (parts is not None and bool(target)
+                     and (parts[0] in namespaces or parts[1] == AIR_DATA))
+            out = f'{normalise_namespace(target)}/{parts[1]}' if moves else name
             try:
                 cls = message_class(topic.msgtype)
             except (ImportError, AttributeError, ValueError):
