@@ -139,9 +139,9 @@ def _topic(bag: RawBag, raw: dict[str, RawTopic], name: str, rel: str) -> RawTop
 
 
 def _samples(bag: RawBag, name: str, topic: RawTopic,
-             warnings: list[str]) -> tuple[np.ndarray, np.ndarray]:
+             warnings: list[str]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """
-    Return (stamps ns, first positions) of a JointState topic.
+    Return (stamps ns, first positions, log times ns) of a JointState topic.
 
     Samples without a finite position are dropped, as the detector node rejects them.
     """
@@ -154,7 +154,30 @@ def _samples(bag: RawBag, name: str, topic: RawTopic,
     if not keep.all():
         warnings.append(f'{bag.path}: {int((~keep).sum())} {name} samples without a finite'
                         ' position (dropped)')
-    return stamps[keep], values[keep]
+    return stamps[keep], values[keep], topic.log_ns[keep]
+
+
+#: Largest difference (ns) between the log times and the stamps of the samples that is taken
+#: for receipt latency; beyond it they are two clocks (a rig's from 0, a recorder's epoch).
+CLOCK_TOLERANCE_NS = 1_000_000_000
+
+
+def _clock_shift(bag: RawBag, name: str, stamps: np.ndarray, log: np.ndarray,
+                 warnings: list[str]) -> int:
+    """
+    Offset (ns) that puts the samples' stamps on the log times' clock: 0 for one clock.
+
+    The unstamped topics (ground truth, decisions) are placed by their log times; when
+    the stamps run on another clock, the median of log time - stamp maps them.
+    """
+    # The median in integers: as floats, epoch nanoseconds lose 256 ns.
+    offset = int(np.sort(log - stamps)[len(stamps) // 2]) if len(stamps) else 0
+    if abs(offset) <= CLOCK_TOLERANCE_NS:
+        return 0
+    warnings.append(f'{bag.path}: the {name} stamps and log times differ by {offset / 1e9:.6g}'
+                    ' s (two clocks); the samples are placed on the log times\' clock, with the'
+                    ' ground truth and the decisions')
+    return offset
 
 
 def _events(bag: RawBag, name: str, topic: RawTopic) -> tuple[np.ndarray, np.ndarray]:
@@ -238,8 +261,9 @@ def read_flight(bag_path: Path | str, namespace: str | None = None,
     if air_data and topics[AIR_DATA] is None:
         where = names[AIR_DATA] + (f' nor /{AIR_DATA}' if ns else '')
         raise BagError(f'{bag.path}: the bag has no topic {where} (use_dynamic_pressure is set)')
-    pos_stamps, pos = _samples(bag, names[POSITION], topics[POSITION], warnings)
-    cmd_stamps, cmd = _samples(bag, names[COMMAND], topics[COMMAND], warnings)
+    pos_stamps, pos, pos_log = _samples(bag, names[POSITION], topics[POSITION], warnings)
+    shift = _clock_shift(bag, names[POSITION], pos_stamps, pos_log, warnings)
+    cmd_stamps, cmd, _ = _samples(bag, names[COMMAND], topics[COMMAND], warnings)
     # The commands the Fault Model node integrates: in arrival order, each one stamped after
     # every one before it (it skips a duplicate or an out-of-order stamp).
     every = np.flatnonzero(_later_than_all_before(cmd_stamps))
@@ -250,7 +274,7 @@ def read_flight(bag_path: Path | str, namespace: str | None = None,
     unpaired = {POSITION: len(pos_stamps) - len(stamps), COMMAND: len(cmd_stamps) - len(stamps)}
     model = None
     if topics[FAULT_MODEL] is not None:
-        model_stamps, model_values = _samples(
+        model_stamps, model_values, _ = _samples(
             bag, names[FAULT_MODEL], topics[FAULT_MODEL], warnings)
         model, unpaired[FAULT_MODEL] = _match(stamps, model_stamps, model_values)
         if np.isnan(model).any():
@@ -296,8 +320,8 @@ def read_flight(bag_path: Path | str, namespace: str | None = None,
         fault_t = (log - start) / 1e9
     return FlightRecord(
         name=bag.path.name, namespace=ns, start_ns=start,
-        t=(stamps - start) / 1e9, position=pos[ip], command=cmd[ic],
-        commands_t=(every_stamp - start) / 1e9, commands=cmd[every],
+        t=(stamps + shift - start) / 1e9, position=pos[ip], command=cmd[ic],
+        commands_t=(every_stamp + shift - start) / 1e9, commands=cmd[every],
         fault_model_position=model, ground_truth_time=truth_time,
         has_ground_truth=topics[DISCONNECTED] is not None,
         online_fault_t=fault_t, online_fault=fault, unpaired=unpaired, warnings=warnings,

@@ -26,7 +26,7 @@ from hydrofdi_ros.cdr import BOOL, FLUID_PRESSURE, JOINT_STATE, TYPESTORE  # noq
 from hydrofdi_ros.cdr import decode_bools  # noqa: E402
 from hydrofdi_ros.cdr import decode_joint_states  # noqa: E402
 from hydrofdi_ros.synthetic_bag import BagSignals, SyntheticFlight, fluid_pressure  # noqa: E402
-from hydrofdi_ros.synthetic_bag import joint_state  # noqa: E402
+from hydrofdi_ros.synthetic_bag import boolean, joint_state  # noqa: E402
 from hydrofdi_ros.synthetic_bag import write_bag, write_synthetic_flight  # noqa: E402
 
 HERE = Path(__file__).parent
@@ -259,6 +259,27 @@ def test_other_systems_topics_named_like_the_contract_make_no_namespace(tmp_path
             writer.write(other, stamp, text)
     record = read_flight(bag)
     assert record.namespace == '/left_aileron' and len(record.t) == 20
+
+
+def test_stamps_on_another_clock_than_the_log_times(tmp_path: Path) -> None:
+    """A rig stamping from 0, a recorder logging epoch times: one clock, with a warning."""
+    bag = tmp_path / 'rig_clock'
+    epoch, latency = 1_734_000_000 * 10**9, 2_000_000
+    with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        pos = writer.add_connection('/actuator/position', JOINT_STATE, typestore=TYPESTORE)
+        cmd = writer.add_connection('/actuator/command', JOINT_STATE, typestore=TYPESTORE)
+        truth = writer.add_connection('/plant/disconnected', BOOL, typestore=TYPESTORE)
+        for k in range(200):
+            stamp, log = k * 10**7, epoch + k * 10**7 + latency
+            writer.write(pos, log, joint_state(stamp, 'a', 0.0))
+            writer.write(cmd, log, joint_state(stamp, 'a', 0.0))
+            if k in (0, 150):
+                writer.write(truth, log, boolean(k == 150))
+    record = read_flight(bag)
+    assert any('stamps and log times differ by 1.734e+09 s (two clocks)' in w
+               for w in record.warnings), record.warnings
+    assert record.t[0] == 0.0 and record.t[-1] == pytest.approx(1.99)
+    assert record.ground_truth_time == pytest.approx(record.t[150])
 
 
 def test_bag_of_another_tool(tmp_path: Path) -> None:
