@@ -268,10 +268,14 @@ def read_flight(bag_path: Path | str, namespace: str | None = None,
     # every one before it (it skips a duplicate or an out-of-order stamp).
     every = np.flatnonzero(_later_than_all_before(cmd_stamps))
     every_stamp = cmd_stamps[every]
+    if len(every) < len(cmd_stamps):
+        warnings.append(f'{bag.path}: {len(cmd_stamps) - len(every)} {names[COMMAND]} messages'
+                        ' stamped no later than one before them (skipped, as the Fault Model'
+                        ' node skips them)')
     # Common stamps, ascending, with the index of the first sample of each in both topics.
     stamps, ip, ic = np.intersect1d(pos_stamps, every_stamp, return_indices=True)
     ic = every[ic]
-    unpaired = {POSITION: len(pos_stamps) - len(stamps), COMMAND: len(cmd_stamps) - len(stamps)}
+    unpaired = {POSITION: len(pos_stamps) - len(stamps), COMMAND: len(every) - len(stamps)}
     model = None
     if topics[FAULT_MODEL] is not None:
         model_stamps, model_values, _ = _samples(

@@ -19,7 +19,7 @@ os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 from mcap.reader import make_reader  # noqa: E402
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer  # noqa: E402
 
-from hydrofdi_ros.bag_reader import BagError, read_flight  # noqa: E402
+from hydrofdi_ros.bag_reader import COMMAND, BagError, read_flight  # noqa: E402
 from hydrofdi_ros.bag_storage import open_bag  # noqa: E402
 from hydrofdi_ros.bag_writer import SplitWriter  # noqa: E402
 from hydrofdi_ros.cdr import BOOL, FLUID_PRESSURE, JOINT_STATE, TYPESTORE  # noqa: E402
@@ -280,6 +280,26 @@ def test_stamps_on_another_clock_than_the_log_times(tmp_path: Path) -> None:
                for w in record.warnings), record.warnings
     assert record.t[0] == 0.0 and record.t[-1] == pytest.approx(1.99)
     assert record.ground_truth_time == pytest.approx(record.t[150])
+
+
+def test_commands_out_of_order_are_skipped_and_said_so(tmp_path: Path) -> None:
+    """A repeated and a late command are skipped as the Fault Model node skips them."""
+    bag = tmp_path / 'late'
+    with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        pos = writer.add_connection('/actuator/position', JOINT_STATE, typestore=TYPESTORE)
+        cmd = writer.add_connection('/actuator/command', JOINT_STATE, typestore=TYPESTORE)
+        for k in range(20):
+            stamp = 10**18 + k * 10**7
+            writer.write(pos, stamp, joint_state(stamp, 'a', 0.0))
+            writer.write(cmd, stamp, joint_state(stamp, 'a', 0.0))
+            if k in (5, 9):                # the same stamp again, then one from before
+                old = stamp if k == 5 else stamp - 3 * 10**7
+                writer.write(cmd, stamp, joint_state(old, 'a', 1.0))
+    record = read_flight(bag)
+    assert len(record.t) == 20 and not record.command.any()
+    assert any('2 /actuator/command messages stamped no later than one before them (skipped'
+               in w for w in record.warnings), record.warnings
+    assert record.unpaired[COMMAND] == 0 and not any('unpaired' in w for w in record.warnings)
 
 
 def test_bag_of_another_tool(tmp_path: Path) -> None:
