@@ -77,7 +77,8 @@ class FlightRecord:
     commands: np.ndarray
     """The command at each of ``commands_t``."""
     unpaired: dict[str, int] = field(default_factory=dict)
-    """Samples of each JointState topic whose stamp has no partner."""
+    """Samples of each JointState topic whose stamp has no partner (commands skipped for
+    their stamp, as the Fault Model node skips them, are warned about, not counted)."""
     warnings: list[str] = field(default_factory=list)
     online_topic: str | None = None
     """Relative name of the topic ``online_fault`` was read from (``detector/decisions``
@@ -120,7 +121,9 @@ def _choose_namespace(bag: RawBag, namespace: str | None) -> str:
     if namespace is not None:
         ns = normalise_namespace(namespace)
         if ns not in found:
-            raise BagError(f'{bag.path}: no contract topic under namespace {ns or "/"}'
+            what = ('no ' + POSITION if ns in bag_namespaces(
+                t for t in bag.topics if not t.endswith('/' + POSITION)) else 'no contract topic')
+            raise BagError(f'{bag.path}: {what} under namespace {ns or "/"}'
                            f' (namespaces in the bag: {listing})')
         return ns
     if len(found) > 1:

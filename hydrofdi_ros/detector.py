@@ -25,15 +25,20 @@ every method shares:
 * gaps: a sample more than GAP_FACTOR periods after the previous one follows a
   gap, which the statistic is told of (``gap()``). The missing sample may have
   been a lost command, which the Fault Model then missed: it held the command
-  before over the gap, and is off by up to the command's change across it
-  times 1 - e^{-K·(gap - period)} (7.8 mm for a lost 10 mm step at 0.1 s, 1.4 mm at
+  before over the gap, and is off by up to the command's change across it (plus
+  the recent command rate over the gap, for a reversal) times
+  1 - e^{-K·(gap - period)} (7.8 mm for a lost 10 mm step at 0.1 s, 1.4 mm at
   0.01 s), an error that decays with the loop. Until that bound is below
-  SETTLED_ERROR the samples settle: no decision is taken, and a statistic with
-  ``settle()`` (the tuned one) is fed each of them as not to be trusted (its
-  regressors run on, it adds no evidence and learns nothing), one without is
-  not fed. One lost command of the example roll at 0.1 s raised the flag 0.4 s
-  later, on a connected surface, before the samples settled. With the command
-  still across a gap (a position sample lost at rest) nothing settles.
+  SETTLED_ERROR the samples settle (at most MAX_SETTLING, and none while
+  settling took more than MAX_SETTLING_SHARE of the last SETTLING_MEMORY): no
+  decision is taken (they neither count towards the confirmation nor break
+  it), and a statistic with ``settle()`` (the tuned one) is fed
+  each of them as not to be trusted (its regressors run on, it adds no
+  evidence and learns nothing), one without is not fed. One lost command of
+  the example roll at 0.1 s raised the flag 0.4 s later, on a connected
+  surface, before the samples settled. With the command still across a gap (a
+  position sample lost at rest) nothing settles. A batch settles as one (its
+  elements share their stamps, so their gaps): on the bound of the largest.
 
 Statistics (``preset``): ``paper`` (eqs. 26-27, :mod:`.paper_statistic`),
 ``tuned`` (:mod:`.tuned_statistic`, the default everywhere) and ``residual``
@@ -46,6 +51,7 @@ from __future__ import annotations
 
 import math
 import sys
+from collections import deque
 from dataclasses import asdict, dataclass, fields, replace
 from typing import Any, Callable, Mapping, NamedTuple
 
@@ -69,6 +75,17 @@ MAX_GAPS_IN_ROW = 3
 #: below σ, decaying with the loop, adds at most about 2 to the tuned CUSUM at 0.01 s
 #: (a² / 2 per sample, a < 1, over its decay) and 0.5 at 0.1 s, against levels of 20.
 SETTLED_ERROR = 20e-6
+#: Longest settling after one gap, s: a safety net (the built-in actuator needs at most
+#: 0.7 s, after a lost 10 mm step at 0.1 s).
+MAX_SETTLING = 2.0
+#: Largest share of the last SETTLING_MEMORY seconds spent settling: beyond it a gap
+#: starts no settling (counted), so that a lossy link (every third sample lost) cannot
+#: keep the detector from deciding.
+MAX_SETTLING_SHARE = 0.2
+SETTLING_MEMORY = 10.0
+#: Commands remembered for the error bound: a lost command beyond its neighbours (at a
+#: reversal) moved at most as fast as the changes between the last ones.
+COMMAND_MEMORY = 6
 #: Stamp spacings whose median gives the sample period when it is not configured.
 PERIOD_SPACINGS = 10
 #: Decimals (of a second) of a period derived from stamps: absolute float stamps carry
@@ -304,10 +321,16 @@ class StreamingDetector:
         self._motion_hold = c.motion_hold
         self._t_prev: float | None = None
         self._gaps_in_row = 0
-        self._settled_at = -math.inf
-        self._u_prev = np.nan
-        self._skipped = False
+        self._settle_left = 0
+        self._settle_share = 0.0
+        self._share_alpha = min(1.0, ts / SETTLING_MEMORY)
+        self._commands: deque = deque(maxlen=COMMAND_MEMORY)
+        self._gap_pending = False
         self._last: DetectorOutput | None = None
+        #: Samples that settled after a gap, and gaps that started no settling (see
+        #: MAX_SETTLING_SHARE): for the node's diagnostics.
+        self.settling_samples = 0
+        self.unsettled_gaps = 0
         self._on_gap = getattr(self._stat, 'gap', None)
         self._on_settle = getattr(self._stat, 'settle', None)
         self._on_air = getattr(self._stat, 'dynamic_pressure', None)
@@ -366,13 +389,18 @@ class StreamingDetector:
         """
         a = self.actuator
         k0 = a.loop_gain
-        error = float(np.max(abs(u - self._u_prev))) * -math.expm1(
-            -k0 * max(spacing - self._period, 0.0))
+        lost = max(spacing - self._period, 0.0)
+        recent = np.array(self._commands)
+        rate = float(np.max(abs(np.diff(recent, axis=0)), initial=0.0)) / self._period
+        error = (float(np.max(abs(u - recent[-1]))) + rate * lost) * -math.expm1(-k0 * lost)
         if not error > SETTLED_ERROR:
             return 0.0
-        saturated = max(float(np.max(abs(u - x_m))) - a.saturation_error, 0.0)
-        slowest = float(loop_gain(a, a.saturation_error)) ** 3 / k0 ** 2
-        return saturated / a.saturation_speed + math.log(error / SETTLED_ERROR) / slowest
+        # The true Fault Model may be up to ``error`` further out than this one.
+        reach = float(np.max(abs(u - x_m))) + error
+        saturated = max(reach - a.saturation_error, 0.0)
+        slowest = float(loop_gain(a, min(reach, a.saturation_error))) ** 3 / k0 ** 2
+        return min(saturated / a.saturation_speed + math.log(error / SETTLED_ERROR) / slowest,
+                   MAX_SETTLING)
 
     def _step(self, t: float, x: np.ndarray, u: np.ndarray, x_m: np.ndarray,
               q: np.ndarray | None) -> DetectorOutput:
@@ -382,12 +410,16 @@ class StreamingDetector:
             gap = t - self._t_prev > GAP_FACTOR * self._period
             self._gaps_in_row = self._gaps_in_row + 1 if gap else 0
             if gap and self._gaps_in_row <= MAX_GAPS_IN_ROW:
-                self._settled_at = max(self._settled_at,
-                                       t + self._settling_time(u, x_m, t - self._t_prev))
-                if self._on_gap is not None and not self._skipped:
-                    self._on_gap()
+                settle = self._settling_time(u, x_m, t - self._t_prev)
+                if settle > 0.0 and self._settle_share > MAX_SETTLING_SHARE:
+                    self.unsettled_gaps += 1
+                elif settle > 0.0:
+                    # In samples, so that the node (epoch stamps) and offline tools agree.
+                    self._settle_left = max(self._settle_left,
+                                            math.ceil(settle / self._period - 1e-9))
+                self._gap_pending = True
         self._t_prev = t
-        self._u_prev = u
+        self._commands.append(u)
         # Selections by multiplying with booleans: exact, and cheap on numpy scalars (np.where
         # and Python-int arithmetic on numpy bools cost ~0.5-1 µs each on them).
         if self._xm_prev is not None:
@@ -395,15 +427,17 @@ class StreamingDetector:
             self._since_motion = (self._since_motion + self._period) * np.logical_not(moving)
         self._xm_prev = x_m
         active = self._since_motion <= self._motion_hold
-        settling = t < self._settled_at
-        if settling and self._on_settle is None:
-            # A statistic that cannot settle is not fed: it is told of the gap when it resumes.
-            self._skipped = True
-            self._count = self._count * 0
-            return self._last._replace(state=_STATE_CODES[_FOUR * self._latched + active])
-        if self._skipped and self._on_gap is not None:
+        settling = self._settle_left > 0
+        self._settle_share += self._share_alpha * (settling - self._settle_share)
+        if settling:
+            self._settle_left -= 1
+            self.settling_samples += 1
+            if self._on_settle is None:
+                # A statistic that cannot settle is not fed: told of the gap when it resumes.
+                return self._last._replace(state=_STATE_CODES[_FOUR * self._latched + active])
+        if self._gap_pending and self._on_gap is not None:
             self._on_gap()
-        self._skipped = False
+        self._gap_pending = False
         restart = active & np.logical_not(self._active)
         self._active = active
         if q is not None and self._on_air is not None:
@@ -411,12 +445,12 @@ class StreamingDetector:
         if settling:
             self._on_settle()
         out = self._stat.update(x, u, x_m, restart)
-        # While settling no sample confirms: the count restarts after it.
-        counting = not settling
-        self._count = (self._count + out.counts) * (active & out.ready & out.alarm) * counting
-        # A new object each sample (never updated in place), so outputs need no copy.
-        self._latched = self._latched | ((self._count >= self._n_confirm) & out.confirms)
-        ready = out.ready & counting
+        # A settling sample neither counts towards the confirmation nor breaks it.
+        if not settling:
+            self._count = (self._count + out.counts) * (active & out.ready & out.alarm)
+            # A new object each sample (never updated in place), so outputs need no copy.
+            self._latched = self._latched | ((self._count >= self._n_confirm) & out.confirms)
+        ready = out.ready & (not settling)
         state = _STATE_CODES[_FOUR * self._latched + _TWO * ready + active]
         self._last = DetectorOutput(out.energy_difference, out.residual, self._latched, state,
                                     out.level)

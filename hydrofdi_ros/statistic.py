@@ -28,7 +28,7 @@ class DecisionStatistic(Protocol):
     It may also have a method ``gap()``, called before a sample whose
     predecessor is missing (stamps more than 1.5 sample periods apart), and
     ``settle()``, called before each sample of the settling time after a gap
-    (detector.GAP_SETTLING): a sample that must add no evidence and join no
+    (detector.SETTLED_ERROR): a sample that must add no evidence and join no
     reference, since the Fault Model may be off after a lost command.
     """
 

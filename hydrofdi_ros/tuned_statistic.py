@@ -374,7 +374,7 @@ class TunedStatistic:
 
     def settle(self) -> None:
         """
-        Take note that the next sample settles after a gap (see detector.GAP_SETTLING).
+        Take note that the next sample settles after a gap (see detector.SETTLED_ERROR).
 
         Its regressors are computed, so that their filters are current when
         the samples count again; it adds no evidence, and it joins neither the

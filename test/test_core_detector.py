@@ -13,9 +13,9 @@ import pytest
 
 from hydrofdi_ros.calibration import (REMARK2_MARGIN, TUNED_MARGIN, arl_floor,
                                       built_in_level_warning, calibrate_threshold)
-from hydrofdi_ros.detector import (FAULT, IDLE, MONITORING, PERIOD_SPACINGS, PRESETS,
-                                   SETTLED_ERROR, WARMING_UP, default_threshold, make_detector,
-                                   run_detector)
+from hydrofdi_ros.detector import (FAULT, IDLE, MAX_SETTLING, MONITORING, PERIOD_SPACINGS,
+                                   PRESETS, SETTLED_ERROR, WARMING_UP, default_threshold,
+                                   make_detector, run_detector)
 from hydrofdi_ros.fault_model import simulate_fault_model
 from hydrofdi_ros.flight_conditions import paper_grid, random_scenarios
 from hydrofdi_ros.manoeuvres import command_profile
@@ -298,22 +298,26 @@ def test_manoeuvre_commands_respect_the_rate_limit():
 
 def test_missing_samples_change_nothing_but_themselves(flights):
     """
-    Dropped samples during motion (x_M from every command): no alarm, and detected within 1 s.
+    Dropped samples during motion (x_M from every command): no alarm, and still detected.
 
-    The three lost at the fault (15.0-15.2 s) could have been commands: the samples settle
-    for 0.4 s after them, then the confirmation starts again (0.6 s later than without).
+    Late by at most the time the samples settle after the gaps (the lost ones could have
+    been commands) and a confirmation.
     """
     f, xm = flights
     keep = np.ones(f.t.size, bool)
     keep[[40, 41, 97, 150, 151, 152, 200, 233]] = False
     for i in (I_HIGH[0], I_HIGH[0] + 1):
         full = run_detector(make_detector(A, 'tuned'), f.t, f.position[i], f.command[i], xm[i])
-        holes = run_detector(make_detector(A, 'tuned'), f.t[keep], f.position[i][keep],
-                             f.command[i][keep], xm[i][keep])
+        det = make_detector(A, 'tuned')
+        holes = run_detector(det, f.t[keep], f.position[i][keep], f.command[i][keep],
+                             xm[i][keep])
         first_full, first_holes = _first_flag(f.t, full['fault']), _first_flag(
             f.t[keep], holes['fault'])
         if i == I_HIGH[0]:
-            assert first_holes is not None and abs(first_holes - first_full) <= 1.0
+            # The three lost at the fault (15.0-15.2 s) are in a fast roll.
+            settled = TS * det.settling_samples
+            assert first_holes is not None and first_full <= first_holes
+            assert first_holes - first_full <= settled + 0.5
         else:
             assert first_full is None and first_holes is None
 
@@ -336,13 +340,42 @@ def test_a_lost_command_raises_no_flag_and_costs_no_detection(lost_at):
     assert off.max() > 4e-4          # the Fault Model misses the command by over 0.4 mm
     det = make_detector(A, 'tuned', sample_period=TS)
     outs = [det.update(float(tk), xk, uk, mk) for tk, xk, uk, mk in zip(t, x, u, x_m)]
-    settling = np.array([o.state != MONITORING for o in outs]) & (t > lost_at) & (t < s.fault_time)
+    settling = np.array([o.state == WARMING_UP for o in outs]) & (t > lost_at)
     # Every sample the Fault Model is off by more than SETTLED_ERROR settles: no decision there.
     assert np.all(settling[(off > SETTLED_ERROR) & (t > lost_at)])
+    assert settling.sum() == det.settling_samples <= np.ceil(MAX_SETTLING / TS)
     flags = np.array([bool(o.fault) for o in outs])
     intact = run_detector(make_detector(A, 'tuned', sample_period=TS), fl.t, fl.position,
                           fl.command, simulate_fault_model(A, fl.command, fl.t))
     assert _first_flag(t, flags) == _first_flag(fl.t, intact['fault']) >= s.fault_time
+
+
+def test_a_lossy_link_does_not_keep_the_detector_settling():
+    """Every third sample lost at 0.01 s: gaps beyond a share of the time do not settle."""
+    s = Scenario(sample_period=0.01)
+    fl = simulate_batch([s], A)[0]
+    keep = np.arange(fl.t.size) % 3 != 2
+    t, x, u = fl.t[keep], fl.position[keep], fl.command[keep]
+    det = make_detector(A, 'tuned', sample_period=0.01)
+    out = run_detector(det, t, x, u, simulate_fault_model(A, u, t))
+    flag = _first_flag(t, out['fault'])
+    assert flag is not None and s.fault_time <= flag <= s.fault_time + 10.0
+    assert det.unsettled_gaps > 0
+    assert np.mean(out['state'][t > 5.0] == WARMING_UP) < 0.25
+
+
+def test_settling_is_bounded_for_any_actuator():
+    """An actuator whose valve saturates only far out still settles within MAX_SETTLING."""
+    wide = replace(A, control_input_limit=100.0)
+    det = make_detector(wide, 'tuned', sample_period=TS)
+    t = np.arange(60) * TS
+    u = np.where(t < 2.0, 0.0, 8e-3)
+    x_m = simulate_fault_model(wide, u, t)
+    keep = t != 2.0                        # the step's command lost
+    states = run_detector(det, t[keep], x_m[keep], u[keep],
+                          simulate_fault_model(wide, u[keep], t[keep]))['state']
+    assert 0 < det.settling_samples <= np.ceil(MAX_SETTLING / TS)
+    assert np.sum(states[t[keep] > 2.0] == WARMING_UP) == det.settling_samples
 
 
 def test_the_tuned_regressors_do_not_differentiate_across_a_gap(flights):

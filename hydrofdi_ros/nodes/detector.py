@@ -322,6 +322,9 @@ class DetectorNode(Node):
             'duplicate stamps': str(c.duplicates),
             'out-of-order stamps': str(c.out_of_order),
             'unpaired samples dropped': str(c.unpaired),
+            # After a gap (docs/detector.md, settling after a gap).
+            'samples settling after gaps': str(getattr(self._detector, 'settling_samples', 0)),
+            'gaps not settled (lossy input)': str(getattr(self._detector, 'unsettled_gaps', 0)),
             'restarts': str(c.restarts),
             'dynamic pressure': (f'{self._air[-1][1]:.6g} Pa' if self._air else 'none yet')
             if self._params['use_dynamic_pressure'] else 'not used',
