@@ -380,12 +380,14 @@ class StreamingDetector:
         """
         Seconds after a gap of ``spacing`` until the Fault Model is within SETTLED_ERROR.
 
-        Bound of its error from commands lost in the gap, each taken to lie between
-        the commands on either side: E = |Δu| (1 - e^{-K₀ (spacing - period)}) (K₀ the
-        small-error loop gain, the fastest). Two Fault Model trajectories approach
-        each other at dv/de = K(e)³ / K₀² (eq. 18), at least K(e_sat)³ / K₀² outside
-        saturation, where the one after the gap may first stay for t_sat:
-        t = t_sat + ln(E / SETTLED_ERROR) / (K(e_sat)³ / K₀²).
+        Bound of its error from the commands lost in the gap, each within the command
+        after the gap plus the recent command rate r over the lost time τ (a reversal):
+        E = (|Δu| + r τ) (1 - e^{-K₀ τ}), τ = spacing - period (K₀ the small-error loop
+        gain, the fastest). Two Fault Model trajectories approach each other at
+        dv/de = K(e)³ / K₀² (eq. 18), e at most reach = |u - x_M| + E, after staying
+        saturated for t_sat = (reach - e_sat) / v_sat at most:
+        t = t_sat + ln(E / SETTLED_ERROR) / (K(min(reach, e_sat))³ / K₀²), at most
+        MAX_SETTLING.
         """
         a = self.actuator
         k0 = a.loop_gain
