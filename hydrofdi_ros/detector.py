@@ -75,8 +75,8 @@ MAX_GAPS_IN_ROW = 3
 #: below σ, decaying with the loop, adds at most about 2 to the tuned CUSUM at 0.01 s
 #: (a² / 2 per sample, a < 1, over its decay) and 0.5 at 0.1 s, against levels of 20.
 SETTLED_ERROR = 20e-6
-#: Longest settling after one gap, s: a safety net (the built-in actuator needs at most
-#: 0.7 s, after a lost 10 mm step at 0.1 s).
+#: Longest settling after one gap, s: a safety net (the built-in actuator needs 0.6 s after
+#: a lost 10 mm step at 0.1 s).
 MAX_SETTLING = 2.0
 #: Largest share of the last SETTLING_MEMORY seconds spent settling: beyond it a gap
 #: starts no settling (counted), so that a lossy link (every third sample lost) cannot
