@@ -189,7 +189,7 @@ def test_truncated_bag_recovers_complete_chunks(tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize('damage, problem', [
-    (lambda data: data[:60], 'truncated or damaged before its first complete chunk'),
+    (lambda data: data[:60], 'truncated or damaged before its first complete message'),
     (lambda data: b'GARBAGE!' + data[8:], 'not an MCAP file'),
 ])
 def test_unreadable_file_is_a_one_line_error(tmp_path: Path, damage, problem: str) -> None:
