@@ -40,7 +40,9 @@ REMARK2_MARGIN = 0.5
 #: The smallest prescribed position change of the simulated Remark 2 flight, m.
 SMALLEST_CHANGE = 0.3e-3
 
-#: t, x, u, x_M and, optionally, the dynamic pressure (the air data; None: none).
+#: t, x, u, x_M and, optionally, the dynamic pressure (the air data; None: none) and the
+#: commands the Fault Model took before each sample since the one before it (None: none;
+#: :func:`.detector.run_detector`).
 Flight = tuple[np.ndarray | None, ...]
 
 

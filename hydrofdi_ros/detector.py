@@ -36,8 +36,10 @@ every method shares:
   each of them as not to be trusted (its regressors run on, it adds no
   evidence and learns nothing), one without is not fed. One lost command of
   the example roll at 0.1 s raised the flag 0.4 s later, on a connected
-  surface, before the samples settled. With the command still across a gap (a
-  position sample lost at rest) nothing settles. A batch settles as one (its
+  surface, before the samples settled. Nothing settles when the command did not
+  move across the gap (at rest), nor when the caller says the Fault Model took
+  the lost samples' commands (``commands_in_gap``: a position lost, its command
+  not; the node and the offline tools know it). A batch settles as one (its
   elements share their stamps, so their gaps): on the bound of the largest.
 
 Statistics (``preset``): ``paper`` (eqs. 26-27, :mod:`.paper_statistic`),
@@ -336,7 +338,7 @@ class StreamingDetector:
         self._on_air = getattr(self._stat, 'dynamic_pressure', None)
 
     def update(self, t: float, x: Any, u: Any, x_m: Any,
-               dynamic_pressure: Any = None) -> DetectorOutput:
+               dynamic_pressure: Any = None, commands_in_gap: int = 0) -> DetectorOutput:
         """
         Take the paired sample of stamp ``t`` (s) and return the outputs at ``t``.
 
@@ -344,7 +346,10 @@ class StreamingDetector:
         samples are held (warming up) and the period is the median of their
         spacings, so that one early or late stamp does not skew it.
         ``dynamic_pressure`` (Pa, at least 0) is needed with
-        ``use_dynamic_pressure`` and ignored without.
+        ``use_dynamic_pressure`` and ignored without. ``commands_in_gap``: how many
+        commands the Fault Model took after the previous sample and before this one
+        (samples lost, but not their commands): when they fill a gap, x_M is exact
+        across it and nothing settles.
         """
         x, u, x_m = _floats(x), _floats(u), _floats(x_m)
         q = None
@@ -356,8 +361,8 @@ class StreamingDetector:
             if not np.all(np.isfinite(q) & (q >= 0.0)):
                 raise ValueError(f'dynamic pressure must be finite and at least 0 Pa, got {q}')
         if self._stat is not None:
-            return self._step(t, x, u, x_m, q)
-        self._first.append((t, x, u, x_m, q))
+            return self._step(t, x, u, x_m, q, commands_in_gap)
+        self._first.append((t, x, u, x_m, q, commands_in_gap))
         if self._period is None:
             if len(self._first) <= PERIOD_SPACINGS:
                 return self._idle_output(x)
@@ -405,14 +410,18 @@ class StreamingDetector:
                    MAX_SETTLING)
 
     def _step(self, t: float, x: np.ndarray, u: np.ndarray, x_m: np.ndarray,
-              q: np.ndarray | None) -> DetectorOutput:
+              q: np.ndarray | None, commands_in_gap: int) -> DetectorOutput:
         # A missing sample (a dropout, a rejected message, a lost command): the statistic is
-        # told, so that it does not differentiate across the gap, and the samples settle.
+        # told, so that it does not differentiate across the gap, and the samples settle
+        # unless the Fault Model took every lost sample's command.
         if self._t_prev is not None:
-            gap = t - self._t_prev > GAP_FACTOR * self._period
+            spacing = t - self._t_prev
+            gap = spacing > GAP_FACTOR * self._period
             self._gaps_in_row = self._gaps_in_row + 1 if gap else 0
             if gap and self._gaps_in_row <= MAX_GAPS_IN_ROW:
-                settle = self._settling_time(u, x_m, t - self._t_prev)
+                lost = round(spacing / self._period) - 1
+                settle = (self._settling_time(u, x_m, spacing) if commands_in_gap < lost
+                          else 0.0)
                 if settle > 0.0 and self._settle_share > MAX_SETTLING_SHARE:
                     self.unsettled_gaps += 1
                 elif settle > 0.0:
@@ -460,19 +469,24 @@ class StreamingDetector:
 
 
 def run_detector(detector: StreamingDetector, t: np.ndarray, x: np.ndarray, u: np.ndarray,
-                 x_m: np.ndarray, dynamic_pressure: np.ndarray | None = None
-                 ) -> dict[str, np.ndarray]:
+                 x_m: np.ndarray, dynamic_pressure: np.ndarray | None = None,
+                 commands_in_gap: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """
     Run the detector in batch form: feed arrays (..., n) sample by sample.
 
     ``dynamic_pressure`` (Pa, the shape of x) is the air data, used with the
-    detector's ``use_dynamic_pressure``. Return the outputs stacked on the last axis.
+    detector's ``use_dynamic_pressure``. ``commands_in_gap`` (n integers) counts
+    the commands the Fault Model took before each sample since the one before it
+    (see :meth:`StreamingDetector.update`). Return the outputs stacked on the last axis.
     """
     signals = (x, u, x_m) if dynamic_pressure is None else (x, u, x_m, dynamic_pressure)
     # Iterating over the sample axis gives numpy scalars for 1-D input, views otherwise.
     columns = (np.moveaxis(np.asarray(v), -1, 0) for v in signals)
-    outs = [detector.update(tk, *sample)
-            for tk, *sample in zip(np.asarray(t, dtype=float).tolist(), *columns, strict=True)]
+    t = np.asarray(t, dtype=float).tolist()
+    taken = ([0] * len(t) if commands_in_gap is None
+             else np.asarray(commands_in_gap, dtype=int).tolist())
+    outs = [detector.update(tk, *sample, commands_in_gap=nk)
+            for tk, nk, *sample in zip(t, taken, *columns, strict=True)]
     if not outs:
         raise ValueError('run_detector needs at least one sample')
     return {name: np.ascontiguousarray(np.moveaxis(np.array(column), 0, -1))

@@ -85,6 +85,17 @@ def fault_model_positions(flight: FlightRecord, params: ToolParameters) -> np.nd
     return every[np.searchsorted(flight.commands_t, flight.t)]
 
 
+def commands_in_gaps(flight: FlightRecord) -> np.ndarray:
+    """
+    Return, for each paired sample, the commands stamped after the one before it.
+
+    The Fault Model took them (:func:`fault_model_positions`) while their samples were
+    lost: across such a gap x_M is exact and the detector need not settle.
+    """
+    index = np.searchsorted(flight.commands_t, flight.t)
+    return np.diff(index, prepend=index[:1] - 1) - 1
+
+
 @dataclass
 class FlightRun:
     """The Fault Model and detector outputs of one flight, and the detector's settings."""
@@ -100,6 +111,7 @@ def run_flight(flight: FlightRecord, params: ToolParameters,
                progress: Progress | None = None) -> FlightRun:
     """Run the Fault Model and the streaming detector over ``flight``, sample by sample."""
     x_m = fault_model_positions(flight, params)
+    taken = commands_in_gaps(flight)
     detector = params.make_detector()
     air = detector.config.use_dynamic_pressure
     if air and flight.dynamic_pressure is None:
@@ -110,7 +122,8 @@ def run_flight(flight: FlightRecord, params: ToolParameters,
         part = slice(start, start + CHUNK)
         chunks.append(run_detector(detector, flight.t[part], flight.position[part],
                                    flight.command[part], x_m[part],
-                                   flight.dynamic_pressure[part] if air else None))
+                                   flight.dynamic_pressure[part] if air else None,
+                                   taken[part]))
         if progress:
             progress(min(start + CHUNK, n), n)
     outputs = {k: np.concatenate([c[k] for c in chunks]) for k in chunks[0]}
@@ -247,7 +260,8 @@ def nominal_flight(path: Path | str, params: ToolParameters,
         raise BagError(f'{path}: the ground truth says the surface disconnects at'
                        f' {flight.ground_truth_time:.3f} s; calibrate takes nominal flights only')
     return flight, (flight.t, flight.position, flight.command,
-                    fault_model_positions(flight, params), flight.dynamic_pressure)
+                    fault_model_positions(flight, params), flight.dynamic_pressure,
+                    commands_in_gaps(flight))
 
 
 def calibrate_bags(paths: Sequence[Path | str], params: ToolParameters,

@@ -14,11 +14,12 @@ import pytest
 from hydrofdi_ros.calibration import (REMARK2_MARGIN, TUNED_MARGIN, arl_floor,
                                       built_in_level_warning, calibrate_threshold)
 from hydrofdi_ros.detector import (FAULT, IDLE, MAX_SETTLING, MONITORING, PERIOD_SPACINGS,
-                                   PRESETS, SETTLED_ERROR, WARMING_UP, default_threshold,
-                                   make_detector, run_detector)
+                                   PRESETS, SETTLED_ERROR, STATISTICS, WARMING_UP,
+                                   default_threshold, make_detector, run_detector)
 from hydrofdi_ros.fault_model import simulate_fault_model
 from hydrofdi_ros.flight_conditions import paper_grid, random_scenarios
 from hydrofdi_ros.manoeuvres import command_profile
+from hydrofdi_ros.paper_statistic import PaperStatistic
 from hydrofdi_ros.parameters import ActuatorParameters
 from hydrofdi_ros.plant import PlantParameters
 from hydrofdi_ros.scenario import Scenario, simulate_batch
@@ -298,28 +299,31 @@ def test_manoeuvre_commands_respect_the_rate_limit():
 
 def test_missing_samples_change_nothing_but_themselves(flights):
     """
-    Dropped samples during motion (x_M from every command): no alarm, and still detected.
+    Dropped samples during motion (x_M from every command): no alarm, detection within 0.5 s.
 
-    Late by at most the time the samples settle after the gaps (the lost ones could have
-    been commands) and a confirmation.
+    Told that the Fault Model took the lost samples' commands, nothing settles. Not told
+    (they could have been commands), it is late by at most the settling and 0.5 s.
     """
     f, xm = flights
     keep = np.ones(f.t.size, bool)
     keep[[40, 41, 97, 150, 151, 152, 200, 233]] = False
+    kept = np.flatnonzero(keep)
+    taken = np.diff(kept, prepend=-1) - 1
     for i in (I_HIGH[0], I_HIGH[0] + 1):
-        full = run_detector(make_detector(A, 'tuned'), f.t, f.position[i], f.command[i], xm[i])
-        det = make_detector(A, 'tuned')
-        holes = run_detector(det, f.t[keep], f.position[i][keep], f.command[i][keep],
-                             xm[i][keep])
-        first_full, first_holes = _first_flag(f.t, full['fault']), _first_flag(
-            f.t[keep], holes['fault'])
-        if i == I_HIGH[0]:
-            # The three lost at the fault (15.0-15.2 s) are in a fast roll.
+        full = _first_flag(f.t, run_detector(make_detector(A, 'tuned'), f.t, f.position[i],
+                                             f.command[i], xm[i])['fault'])
+        for told in (taken, None):
+            det = make_detector(A, 'tuned')
+            holes = _first_flag(f.t[keep], run_detector(
+                det, f.t[keep], f.position[i][keep], f.command[i][keep], xm[i][keep],
+                commands_in_gap=told)['fault'])
             settled = TS * det.settling_samples
-            assert first_holes is not None and first_full <= first_holes
-            assert first_holes - first_full <= settled + 0.5
-        else:
-            assert first_full is None and first_holes is None
+            assert (settled == 0) == (told is not None)
+            if i == I_HIGH[0]:
+                # The three lost at the fault (15.0-15.2 s) are in a fast roll.
+                assert holes is not None and abs(holes - full) <= settled + 0.5
+            else:
+                assert full is None and holes is None
 
 
 @pytest.mark.parametrize('lost_at', [21.5, 5.0])
@@ -376,6 +380,76 @@ def test_settling_is_bounded_for_any_actuator():
                           simulate_fault_model(wide, u[keep], t[keep]))['state']
     assert 0 < det.settling_samples <= np.ceil(MAX_SETTLING / TS)
     assert np.sum(states[t[keep] > 2.0] == WARMING_UP) == det.settling_samples
+
+
+def _lost_command_roll(amplitude: float = 6e-3, lost_at: float = 5.0):
+    """Return t, x, u, x_M of the example roll at 0.1 s with the command at ``lost_at`` lost."""
+    fl = simulate_batch([Scenario(amplitude=amplitude)], A)[0]
+    keep = fl.t != fl.t[int(round(lost_at / TS))]
+    t, x, u = fl.t[keep], fl.position[keep], fl.command[keep]
+    return t, x, u, simulate_fault_model(A, u, t)
+
+
+class CountingStatistic:
+    """The paper's statistic with a ``gap()`` and no ``settle()``: counts what it is given."""
+
+    def __init__(self, *args) -> None:
+        self.inner, self.samples, self.gaps = PaperStatistic(*args), 0, 0
+        COUNTED.append(self)
+
+    def update(self, *args):
+        self.samples += 1
+        return self.inner.update(*args)
+
+    def gap(self) -> None:
+        self.gaps += 1
+
+
+COUNTED: list[CountingStatistic] = []
+
+
+@pytest.mark.parametrize('preset', ['paper', 'residual', 'counting'])
+def test_a_statistic_that_cannot_settle_is_not_fed_while_settling(preset, monkeypatch):
+    """
+    The paper and residual statistics (no ``settle()``) skip the settling samples.
+
+    Their outputs hold meanwhile, and a statistic with ``gap()`` is told of the gap
+    once, when the samples count again.
+    """
+    if preset == 'counting':                    # a plug-in statistic, as the paper's
+        monkeypatch.setitem(STATISTICS, 'paper', CountingStatistic)
+    t, x, u, x_m = _lost_command_roll()
+    det = make_detector(A, 'paper' if preset == 'counting' else preset, sample_period=TS)
+    out = run_detector(det, t, x, u, x_m)
+    settling = (out['state'] == WARMING_UP) & (t > 5.0)
+    assert settling.sum() == det.settling_samples > 0
+    first = np.argmax(settling)
+    for name in ('energy_difference', 'residual'):
+        np.testing.assert_array_equal(out[name][settling], out[name][first - 1])
+    assert not np.any(out['fault'][settling] & ~out['fault'][first - 1])
+    if preset == 'counting':
+        stat = COUNTED.pop()
+        assert stat.samples == t.size - det.settling_samples and stat.gaps == 1
+
+
+def test_a_batch_settles_as_one_on_its_largest_bound():
+    """Two flights in one batch lose the same command: both settle as the farther-off one."""
+    runs = [_lost_command_roll(amplitude) for amplitude in (2e-3, 8e-3)]
+    t = runs[0][0]
+    alone = []
+    for run in runs:
+        det = make_detector(A, 'tuned', sample_period=TS)
+        alone.append((run_detector(det, *run), det.settling_samples))
+    det = make_detector(A, 'tuned', sample_period=TS)
+    batch = run_detector(det, t, *(np.stack([run[k] for run in runs]) for k in (1, 2, 3)))
+    settled = [n for _, n in alone]
+    assert settled[0] < settled[1] == det.settling_samples
+    # The farther-off flight decides as alone (S to rounding: batched sums), the other
+    # settles longer than alone.
+    np.testing.assert_allclose(batch['residual'][1], alone[1][0]['residual'], rtol=1e-9)
+    for name in ('fault', 'state'):
+        np.testing.assert_array_equal(batch[name][1], alone[1][0][name])
+    assert np.sum(batch['state'][0] == WARMING_UP) > np.sum(alone[0][0]['state'] == WARMING_UP)
 
 
 def test_the_tuned_regressors_do_not_differentiate_across_a_gap(flights):

@@ -123,6 +123,49 @@ def test_outputs_equal_run_detector_sample_for_sample(start_node, probe, flight)
     assert detector.stop() == 0
 
 
+def test_a_lost_position_settles_nothing_and_a_lost_command_does(start_node, probe, flight):
+    """
+    A position lost with its x_M come: the Fault Model took the command, nothing settles.
+
+    A sample lost with its command and x_M: the detector cannot know x_M exact, and the
+    samples after it settle. Both in motion; the outputs are run_detector's told the same.
+    """
+    detector = start_node('detector')
+    feeder = Feeder(probe)
+    n = len(flight['t'])
+    steps = np.abs(np.diff(flight['u'], prepend=flight['u'][0]))
+    lost_position, lost_command = 60 + int(np.argmax(steps[60:100])), 101
+    lost_command += int(np.argmax(steps[lost_command:140]))
+    for k in range(n):
+        for index, key in enumerate(('x', 'u', 'x_m')):
+            if (k, index) != (lost_position, 0) and not (k == lost_command and index > 0):
+                feeder.send(index, joint_state(flight['stamp'][k], ACTUATOR_ID, flight[key][k]))
+        if k % 20 == 0:
+            rclpy.spin_once(probe, timeout_sec=0.0)
+    assert spin_until(probe, lambda: min(len(feeder.residual), len(feeder.decisions)) >= n - 2,
+                      30), (len(feeder.residual), len(feeder.decisions))
+    keep = np.ones(n, bool)
+    keep[[lost_position, lost_command]] = False
+    taken = np.zeros(n, int)
+    taken[lost_position + 1] = 1
+    expected = {}
+    for told in ('taken', 'not told'):
+        det = make_detector(ActuatorParameters(), preset='tuned')
+        expected[told] = run_detector(det, flight['t'][keep], flight['x'][keep],
+                                      flight['u'][keep], flight['x_m'][keep],
+                                      commands_in_gap=taken[keep] if told == 'taken' else None)
+        expected[told]['settling'] = det.settling_samples
+    np.testing.assert_array_equal(feeder.residual, expected['taken']['residual'])
+    np.testing.assert_array_equal(feeder.decisions, expected['taken']['fault'])
+    # Only the lost command settled: not told, the lost position settles too.
+    settled = expected['taken']['settling']
+    assert 0 < settled < expected['not told']['settling']
+    status = wait_status(probe, feeder, lambda s: counters(s)['samples'] == str(n - 2))
+    assert counters(status)['samples settling after gaps'] == str(settled)
+    assert counters(status)['unpaired samples dropped'] == '2', counters(status)
+    assert detector.stop() == 0
+
+
 def bad_messages(stamp: int) -> list[JointState]:
     """Position messages that break the contract, one of each kind."""
     nan, inf = joint_state(stamp, ACTUATOR_ID, 0.0), joint_state(stamp, ACTUATOR_ID, 0.0)

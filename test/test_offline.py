@@ -14,11 +14,13 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 
 from hydrofdi_ros.campaign import run_campaign
 from hydrofdi_ros.cli import main, plant_overrides
-from hydrofdi_ros.detector import PRESETS, default_threshold, make_detector, run_detector
+from hydrofdi_ros.detector import (PERIOD_SPACINGS, PRESETS, WARMING_UP, default_threshold,
+                                   make_detector, run_detector)
 from hydrofdi_ros.fault_model import simulate_fault_model
 from hydrofdi_ros.flight_conditions import random_scenarios
-from hydrofdi_ros.bag_reader import BagError
-from hydrofdi_ros.offline import evaluate_bag
+from hydrofdi_ros.bag_reader import BagError, read_flight
+from hydrofdi_ros.offline import (commands_in_gaps, evaluate_bag, fault_model_positions,
+                                  run_flight)
 from hydrofdi_ros.parameters import ActuatorParameters, ParameterError
 from hydrofdi_ros.params_file import ToolParameters, load_tool_parameters
 from hydrofdi_ros.plant import PlantParameters
@@ -232,6 +234,16 @@ def test_non_finite_positions_are_dropped_as_the_node_rejects_them(tmp_path: Pat
     assert clean.to_dict()['detected'] and dirty.to_dict()['detected']
     assert dirty.to_dict()['detection_time'] == pytest.approx(
         clean.to_dict()['detection_time'], abs=0.5)
+    # Their commands drove the Fault Model: x_M is exact across the gaps, nothing settles
+    # (the detector not told of them would settle after 5.0-5.1 s and 12.0 s, in motion).
+    flight = read_flight(tmp_path / 'dirty')
+    taken = commands_in_gaps(flight)
+    assert taken.sum() == 3 and taken.max() == 2
+    states = run_flight(flight, ToolParameters()).outputs['state'][PERIOD_SPACINGS + 1:]
+    assert not np.any(states == WARMING_UP)
+    untold = run_detector(make_detector(ACTUATOR), flight.t, flight.position, flight.command,
+                          fault_model_positions(flight, ToolParameters()))
+    assert np.any(untold['state'][PERIOD_SPACINGS + 1:] == WARMING_UP)
 
 
 def position_only_bag(path: Path) -> Path:

@@ -27,7 +27,10 @@ dropped and counted as unpaired.
 Bad input never reaches the detector: non-finite or malformed samples, another
 actuator's joint, duplicate or out-of-order stamps are counted and reported. A
 sample whose partners cannot come any more (a later stamp of the missing topic
-arrived, or the pairing queue is full) is dropped and counted. Stamps that
+arrived, or the pairing queue is full) is dropped and counted once (its
+partners arriving later are not counted again); when its x_M came, the Fault
+Model took its command, and the detector is told so (``commands_in_gap``: it
+need not settle after the gap). Stamps that
 jump back by more than a second (a bag restarted) reset the detector.
 """
 from __future__ import annotations
@@ -112,6 +115,8 @@ class DetectorNode(Node):
         self._latest = [-1] * len(INPUTS)  # newest stamp seen on each input
         self._air: deque[tuple[int, float]] = deque()   # (stamp, q), stamps ascending
         self._last_fed: int | None = None
+        # Stamps dropped since the last fed sample: whether the Fault Model answered each.
+        self._dropped: dict[int, bool] = {}
         self._output: DetectorOutput | None = None
         self._problem = ''
         self._problem_ns = 0
@@ -178,6 +183,9 @@ class DetectorNode(Node):
                              f'{INPUTS[index]}: stamp {stamp / NS_PER_S:.9f} s already passed',
                              now)
                 return
+        if stamp in self._dropped:              # a late partner of a dropped sample
+            self._dropped[stamp] |= index == 2
+            return
         slot = self._pending.get(stamp)
         if slot is None:
             if stamp < self._latest[index]:
@@ -238,6 +246,7 @@ class DetectorNode(Node):
         # Air data of the new stream may have come first (it is published first).
         self._air = deque(a for a in self._air if a[0] < self._last_fed - RESTART_JUMP_NS)
         self._last_fed = None
+        self._dropped.clear()
         self._output = None
 
     def _flush(self, now: int) -> None:
@@ -259,6 +268,8 @@ class DetectorNode(Node):
                     missing.append(AIR_DATA + (' stamped at or after it (queue full)' if waiting
                                                else ' stamped at or before it'))
                 self._counters.unpaired += 1
+                # Its x_M came: the Fault Model took its command, and is exact across the gap.
+                self._dropped[stamp] = slot[2] is not None
                 self._problem = (f'sample {stamp / NS_PER_S:.9f} s dropped: no '
                                  + ', '.join(missing))
                 self._problem_ns = now
@@ -270,7 +281,9 @@ class DetectorNode(Node):
 
     def _feed(self, stamp: int, x: float, u: float, x_m: float, q: float | None) -> None:
         was_fault = self._output is not None and self._output.fault
-        self._output = out = self._detector.update(stamp / NS_PER_S, x, u, x_m, q)
+        self._output = out = self._detector.update(stamp / NS_PER_S, x, u, x_m, q,
+                                                   sum(self._dropped.values()))
+        self._dropped.clear()
         if bool(out.fault) != was_fault:
             self.get_logger().info(f'fault flag {"up" if out.fault else "down"}'
                                    f' at {stamp / NS_PER_S:.3f} s')
