@@ -90,6 +90,9 @@ SETTLING_MEMORY = 10.0
 COMMAND_MEMORY = 6
 #: Stamp spacings whose median gives the sample period when it is not configured.
 PERIOD_SPACINGS = 10
+#: Relative distance from a tabulated sample period within which its built-in settings
+#: count as calibrated (see untabulated_period_warning).
+TABULATED_TOLERANCE = 0.01
 #: Decimals (of a second) of a period derived from stamps: absolute float stamps carry
 #: ~1e-7 s of rounding, which must not make the node's period differ from the offline one.
 PERIOD_DECIMALS = 6
@@ -229,9 +232,31 @@ DEFAULT_CONFIRMATION_MARGINS: dict[float, float] = {0.1: 1.0, 0.01: 1.25}
 DEFAULT_TRACKING_THRESHOLDS: dict[float, float] = {0.1: 0.0, 0.01: 5e-5}
 
 
+def _nearest_key(table: Mapping[float, float], sample_period: float) -> float:
+    return min(table, key=lambda p: abs(math.log(p / sample_period)))
+
+
 def nearest_period(table: Mapping[float, float], sample_period: float) -> float:
     """Return the entry of ``table`` (keyed by sample period) nearest to ``sample_period``."""
-    return table[min(table, key=lambda p: abs(math.log(p / sample_period)))]
+    return table[_nearest_key(table, sample_period)]
+
+
+def untabulated_period_warning(config: DetectorConfig, sample_period: float) -> str | None:
+    """
+    Say so when ``config`` takes the built-in threshold of another sample period.
+
+    Thresholds are calibrated at 0.1 and 0.01 s; at another period (beyond
+    TABULATED_TOLERANCE) the nearest one's is used, which no nominal flight at that
+    period has checked (the other built-in settings are taken from it too, as
+    design choices). None when the period is tabulated or the threshold is given.
+    """
+    nearest = _nearest_key(DEFAULT_THRESHOLDS[config.preset], sample_period)
+    if (abs(sample_period - nearest) <= TABULATED_TOLERANCE * nearest
+            or max(config.threshold, getattr(config, f'{config.preset}_threshold')) > 0.0):
+        return None
+    return (f'no built-in {config.preset} threshold for a sample period of {sample_period:g} s:'
+            f' that of {nearest:g} s is used, unchecked at {sample_period:g} s; calibrate for'
+            ' it (hydrofdi calibrate) and run with that file')
 
 
 def default_threshold(preset: str, sample_period: float) -> float:

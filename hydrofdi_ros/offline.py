@@ -31,7 +31,7 @@ import numpy as np
 
 from .bag_reader import DECISIONS, BagError, FlightRecord, read_flight
 from .calibration import Flight, calibrate_simulated, calibrate_threshold
-from .detector import PRESETS, run_detector
+from .detector import PRESETS, run_detector, untabulated_period_warning
 from .evaluation import RunScore, first_alarm, summarise
 from .fault_model import FaultModel
 from .params_file import ToolParameters
@@ -105,6 +105,9 @@ class FlightRun:
     threshold: float | None
     confirmation_time: float | None
     sample_period: float | None
+    untabulated: str | None = None
+    """Built-in settings taken from another sample period (see
+    :func:`.detector.untabulated_period_warning`)."""
 
 
 def run_flight(flight: FlightRecord, params: ToolParameters,
@@ -128,8 +131,11 @@ def run_flight(flight: FlightRecord, params: ToolParameters,
             progress(min(start + CHUNK, n), n)
     outputs = {k: np.concatenate([c[k] for c in chunks]) for k in chunks[0]}
     # Resolved when the detector starts, so unset on a flight too short to start it.
+    period = detector.sample_period
     return FlightRun(x_m, outputs, getattr(detector, 'threshold', None),
-                     getattr(detector, 'confirmation_time', None), detector.sample_period)
+                     getattr(detector, 'confirmation_time', None), period,
+                     None if period is None else untabulated_period_warning(detector.config,
+                                                                            period))
 
 
 @dataclass
@@ -209,11 +215,12 @@ class BagEvaluation:
 def _period_warnings(flight: FlightRecord, run: FlightRun) -> list[str]:
     if len(flight.t) < 2 or run.sample_period is None:
         return []
+    found = [f'{flight.name}: {run.untabulated}'] if run.untabulated else []
     stamps = float(np.median(np.diff(flight.t)))
-    if abs(run.sample_period - stamps) <= PERIOD_TOLERANCE * stamps:
-        return []
-    return [f'{flight.name}: the parameter file sets sample_period = {run.sample_period:g} s'
-            f' but the stamps are {stamps:g} s apart']
+    if abs(run.sample_period - stamps) > PERIOD_TOLERANCE * stamps:
+        found.append(f'{flight.name}: the parameter file sets sample_period ='
+                     f' {run.sample_period:g} s but the stamps are {stamps:g} s apart')
+    return found
 
 
 def score_flight(flight: FlightRecord, fault: np.ndarray) -> RunScore:

@@ -15,7 +15,8 @@ from hydrofdi_ros.calibration import (REMARK2_MARGIN, TUNED_MARGIN, arl_floor,
                                       built_in_level_warning, calibrate_threshold)
 from hydrofdi_ros.detector import (FAULT, IDLE, MAX_SETTLING, MONITORING, PERIOD_SPACINGS,
                                    PRESETS, SETTLED_ERROR, STATISTICS, WARMING_UP,
-                                   default_threshold, make_detector, run_detector)
+                                   DetectorConfig, default_threshold, make_detector,
+                                   run_detector, untabulated_period_warning)
 from hydrofdi_ros.fault_model import simulate_fault_model
 from hydrofdi_ros.flight_conditions import paper_grid, random_scenarios
 from hydrofdi_ros.manoeuvres import command_profile
@@ -380,6 +381,18 @@ def test_settling_is_bounded_for_any_actuator():
                           simulate_fault_model(wide, u[keep], t[keep]))['state']
     assert 0 < det.settling_samples <= np.ceil(MAX_SETTLING / TS)
     assert np.sum(states[t[keep] > 2.0] == WARMING_UP) == det.settling_samples
+
+
+def test_only_a_built_in_threshold_of_another_period_is_warned_about():
+    assert untabulated_period_warning(DetectorConfig(), 0.1) is None
+    assert untabulated_period_warning(DetectorConfig(), 0.01 * 1.005) is None
+    warning = untabulated_period_warning(DetectorConfig(), 0.005)
+    assert 'sample period of 0.005 s: that of 0.01 s is used' in warning
+    assert 'hydrofdi calibrate' in warning
+    assert untabulated_period_warning(DetectorConfig(tuned_threshold=30.0), 0.005) is None
+    assert untabulated_period_warning(DetectorConfig(threshold=30.0), 0.2) is None
+    assert 'paper threshold' in untabulated_period_warning(
+        DetectorConfig(preset='paper', tuned_threshold=30.0), 0.2)
 
 
 def _lost_command_roll(amplitude: float = 6e-3, lost_at: float = 5.0):

@@ -166,6 +166,20 @@ def test_a_lost_position_settles_nothing_and_a_lost_command_does(start_node, pro
     assert detector.stop() == 0
 
 
+def test_a_period_without_a_built_in_threshold_is_reported(start_node, probe):
+    """Samples 0.02 s apart: the node says the 0.01 s level is used, on /diagnostics."""
+    detector = start_node('detector')
+    feeder = Feeder(probe)
+    stamps = 1_000_000_000 + 20_000_000 * np.arange(20)
+    for stamp in stamps.tolist():
+        for index in range(len(INPUTS)):
+            feeder.send(index, joint_state(stamp, ACTUATOR_ID, 0.0))
+    status = wait_status(probe, feeder, lambda s: 'no built-in' in counters(s)['last problem'])
+    assert ('no built-in tuned threshold for a sample period of 0.02 s: that of 0.01 s'
+            in counters(status)['last problem'])
+    assert detector.stop() == 0
+
+
 def bad_messages(stamp: int) -> list[JointState]:
     """Position messages that break the contract, one of each kind."""
     nan, inf = joint_state(stamp, ACTUATOR_ID, 0.0), joint_state(stamp, ACTUATOR_ID, 0.0)

@@ -217,6 +217,16 @@ def test_position_and_command_only_at_0_1_s(tmp_path: Path) -> None:
     assert record['detection_time'] is None and record['online_agreement'] is None
 
 
+def test_a_period_without_a_built_in_threshold_is_warned_about(tmp_path: Path) -> None:
+    """At 0.02 s the tuned level of 0.01 s is used: evaluate says so; a given one is not."""
+    bag = write_scenario_bag(tmp_path / 'fifty_hz', Scenario(sample_period=0.02, duration=10.0))
+    warned = evaluate_bag(bag, ToolParameters()).warnings
+    assert any('no built-in tuned threshold for a sample period of 0.02 s: that of 0.01 s'
+               in w for w in warned), warned
+    given = evaluate_bag(bag, ToolParameters(detector={'tuned_threshold': 30.0})).warnings
+    assert not any('built-in' in w for w in given), given
+
+
 def test_non_finite_positions_are_dropped_as_the_node_rejects_them(tmp_path: Path) -> None:
     """An inf or NaN position is dropped with a warning; the rest decides as without it."""
     scenario = Scenario(sample_period=0.1, duration=40.0, fault_time=20.0)

@@ -30,8 +30,10 @@ sample whose partners cannot come any more (a later stamp of the missing topic
 arrived, or the pairing queue is full) is dropped and counted once (its
 partners arriving later are not counted again); when its x_M came, the Fault
 Model took its command, and the detector is told so (``commands_in_gap``: it
-need not settle after the gap). Stamps that
-jump back by more than a second (a bag restarted) reset the detector.
+need not settle after the gap). Stamps that jump back by more than a second
+(a bag restarted) reset the detector. A sample period without a built-in
+threshold (neither 0.1 nor 0.01 s) and none set is logged once, and reported
+as the last problem (:func:`~hydrofdi_ros.detector.untabulated_period_warning`).
 """
 from __future__ import annotations
 
@@ -50,7 +52,7 @@ from std_msgs.msg import Bool, Float64
 
 from ..bag_reader import AIR_DATA
 from ..detector import (DETECTOR_PARAMETER_SPECS, PRESETS, STATE_NAMES, DetectorOutput,
-                        detector_defaults, make_detector)
+                        detector_defaults, make_detector, untabulated_period_warning)
 from ..parameters import (ACTUATOR_PARAMETER_SPECS, ActuatorParameters, ParameterError,
                           ParameterSpec)
 from .common import (ACTUATOR_ID_SPEC, DEFAULT_ACTUATOR_ID, LATCHED_QOS, NS_PER_S,
@@ -146,6 +148,7 @@ class DetectorNode(Node):
     def _build(self) -> None:
         self._detector = make_detector(ActuatorParameters.from_mapping(self._actuator),
                                        preset=self._preset, **self._params)
+        self._period_checked = False
 
     def _on_actuator(self, values: dict) -> None:
         self._actuator = values
@@ -289,6 +292,13 @@ class DetectorNode(Node):
                                    f' at {stamp / NS_PER_S:.3f} s')
         self._last_fed = stamp
         self._counters.samples += 1
+        if not self._period_checked and self._detector.sample_period is not None:
+            self._period_checked = True
+            warning = untabulated_period_warning(self._detector.config,
+                                                 self._detector.sample_period)
+            if warning:
+                self._problem, self._problem_ns = warning, self._steady.now().nanoseconds
+                self.get_logger().warn(warning)
         # The decision first: it is what a monitor waits for; the state, then its record.
         decision = Bool(data=bool(out.fault))
         self._fault_pub.publish(decision)
