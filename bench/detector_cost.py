@@ -71,6 +71,11 @@ def main() -> None:
     parser.add_argument('--batch', type=int, default=324)
     parser.add_argument('--sample-period', type=float, default=0.1)
     args = parser.parse_args()
+    for name in ('samples', 'repeats', 'batch'):
+        if getattr(args, name) < 1:
+            parser.error(f'--{name} must be at least 1')
+    if not args.sample_period > 0.0:
+        parser.error('--sample-period must be positive')
     a, ts = ActuatorParameters(), args.sample_period
     t, x, u, xm = _inputs(args.samples, args.batch, ts, a)
     rows = {}
