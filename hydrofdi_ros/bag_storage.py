@@ -199,9 +199,9 @@ def _scan_file(file: Path, topics: dict[str, str], log: dict[str, list[int]],
             reason, at = 'the file ends mid-record', stream.tell()
         # A damaged file can fail anywhere in the record decoder; keep what came before.
         except Exception as exc:  # noqa: BLE001
-            reason = f'a damaged record (the mcap library: {_one_line(exc)})'
+            reason = f'a damaged record, which the mcap library reads as: {_one_line(exc)}'
             at = stream.tell()
     if count == 0:
         return f'{file}: truncated or damaged before its first complete message ({reason})'
     return (f'{file}: incomplete (no summary/footer, {reason} near byte {at});'
-            f' recovered the {count} messages before it')
+            f' recovered the {count} messages of the records complete before it')

@@ -251,7 +251,8 @@ def untabulated_period_warning(config: DetectorConfig, sample_period: float) -> 
     design choices). None when the period is tabulated or the threshold is given.
     """
     nearest = _nearest_key(DEFAULT_THRESHOLDS[config.preset], sample_period)
-    if (abs(sample_period - nearest) <= TABULATED_TOLERANCE * nearest
+    # Exactly 1 % off counts as tabulated (0.101 - 0.1 is 0.0010000000000000009 in floats).
+    if (abs(sample_period - nearest) <= TABULATED_TOLERANCE * nearest * (1.0 + 1e-9)
             or max(config.threshold, getattr(config, f'{config.preset}_threshold')) > 0.0):
         return None
     return (f'no built-in {config.preset} threshold for a sample period of {sample_period:g} s:'

@@ -403,6 +403,22 @@ def _lost_command_roll(amplitude: float = 6e-3, lost_at: float = 5.0):
     return t, x, u, simulate_fault_model(A, u, t)
 
 
+def test_a_gap_settles_unless_every_lost_sample_s_command_was_taken():
+    """Two samples lost in a stroke: told one command taken, the samples still settle."""
+    fl = simulate_batch([Scenario()], A)[0]
+    keep = ~np.isin(fl.t, fl.t[[50, 51]])
+    x_m = simulate_fault_model(A, fl.command, fl.t)[keep]
+    settled = {}
+    for told in (0, 1, 2):
+        taken = np.zeros(keep.sum(), int)
+        taken[50] = told                                 # the sample after the gap
+        det = make_detector(A, 'tuned', sample_period=TS)
+        run_detector(det, fl.t[keep], fl.position[keep], fl.command[keep], x_m,
+                     commands_in_gap=taken)
+        settled[told] = det.settling_samples
+    assert settled[0] == settled[1] > 0 and settled[2] == 0
+
+
 class CountingStatistic:
     """The paper's statistic with a ``gap()`` and no ``settle()``: counts what it is given."""
 

@@ -32,8 +32,9 @@ partners arriving later are not counted again); when its x_M came, the Fault
 Model took its command, and the detector is told so (``commands_in_gap``: it
 need not settle after the gap). Stamps that jump back by more than a second
 (a bag restarted) reset the detector. A sample period without a built-in
-threshold (neither 0.1 nor 0.01 s) and none set is logged once, and reported
-as the last problem (:func:`~hydrofdi_ros.detector.untabulated_period_warning`).
+threshold (neither 0.1 nor 0.01 s) and none set is logged once, reported as
+the last problem and kept on /diagnostics
+(:func:`~hydrofdi_ros.detector.untabulated_period_warning`).
 """
 from __future__ import annotations
 
@@ -117,8 +118,10 @@ class DetectorNode(Node):
         self._latest = [-1] * len(INPUTS)  # newest stamp seen on each input
         self._air: deque[tuple[int, float]] = deque()   # (stamp, q), stamps ascending
         self._last_fed: int | None = None
-        # Stamps dropped since the last fed sample: whether the Fault Model answered each.
-        self._dropped: dict[int, bool] = {}
+        # Samples dropped since the last fed one: the inputs that came for each (the
+        # latest pairing_queue of them; those before, the commands the Fault Model took).
+        self._dropped: dict[int, list[bool]] = {}
+        self._taken_before = 0
         self._output: DetectorOutput | None = None
         self._problem = ''
         self._problem_ns = 0
@@ -148,7 +151,7 @@ class DetectorNode(Node):
     def _build(self) -> None:
         self._detector = make_detector(ActuatorParameters.from_mapping(self._actuator),
                                        preset=self._preset, **self._params)
-        self._period_checked = False
+        self._period_checked, self._untabulated = False, None
 
     def _on_actuator(self, values: dict) -> None:
         self._actuator = values
@@ -186,8 +189,12 @@ class DetectorNode(Node):
                              f'{INPUTS[index]}: stamp {stamp / NS_PER_S:.9f} s already passed',
                              now)
                 return
-        if stamp in self._dropped:              # a late partner of a dropped sample
-            self._dropped[stamp] |= index == 2
+        came = self._dropped.get(stamp)
+        if came is not None:                    # a late partner of a dropped sample
+            if came[index]:
+                self._reject('duplicates', f'{INPUTS[index]}: stamp {stamp / NS_PER_S:.9f} s'
+                             ' twice', now)
+            came[index] = True
             return
         slot = self._pending.get(stamp)
         if slot is None:
@@ -249,7 +256,8 @@ class DetectorNode(Node):
         # Air data of the new stream may have come first (it is published first).
         self._air = deque(a for a in self._air if a[0] < self._last_fed - RESTART_JUMP_NS)
         self._last_fed = None
-        self._dropped.clear()
+        self._forget_dropped()
+        self._period_checked, self._untabulated = False, None
         self._output = None
 
     def _flush(self, now: int) -> None:
@@ -271,8 +279,7 @@ class DetectorNode(Node):
                     missing.append(AIR_DATA + (' stamped at or after it (queue full)' if waiting
                                                else ' stamped at or before it'))
                 self._counters.unpaired += 1
-                # Its x_M came: the Fault Model took its command, and is exact across the gap.
-                self._dropped[stamp] = slot[2] is not None
+                self._drop(stamp, [v is not None for v in slot])
                 self._problem = (f'sample {stamp / NS_PER_S:.9f} s dropped: no '
                                  + ', '.join(missing))
                 self._problem_ns = now
@@ -282,11 +289,24 @@ class DetectorNode(Node):
             heapq.heappop(self._order)
             del self._pending[stamp]
 
+    def _drop(self, stamp: int, came: list[bool]) -> None:
+        """Remember a dropped sample's inputs, for its late partners (pairing_queue at most)."""
+        self._dropped[stamp] = came
+        if len(self._dropped) > self._queue_limit:
+            oldest = next(iter(self._dropped))
+            self._taken_before += self._dropped.pop(oldest)[2]
+
+    def _forget_dropped(self) -> None:
+        self._dropped.clear()
+        self._taken_before = 0
+
     def _feed(self, stamp: int, x: float, u: float, x_m: float, q: float | None) -> None:
         was_fault = self._output is not None and self._output.fault
-        self._output = out = self._detector.update(stamp / NS_PER_S, x, u, x_m, q,
-                                                   sum(self._dropped.values()))
-        self._dropped.clear()
+        # A dropped sample whose x_M came: the Fault Model took its command, and is exact
+        # across the gap.
+        taken = self._taken_before + sum(came[2] for came in self._dropped.values())
+        self._output = out = self._detector.update(stamp / NS_PER_S, x, u, x_m, q, taken)
+        self._forget_dropped()
         if bool(out.fault) != was_fault:
             self.get_logger().info(f'fault flag {"up" if out.fault else "down"}'
                                    f' at {stamp / NS_PER_S:.3f} s')
@@ -294,11 +314,11 @@ class DetectorNode(Node):
         self._counters.samples += 1
         if not self._period_checked and self._detector.sample_period is not None:
             self._period_checked = True
-            warning = untabulated_period_warning(self._detector.config,
-                                                 self._detector.sample_period)
-            if warning:
-                self._problem, self._problem_ns = warning, self._steady.now().nanoseconds
-                self.get_logger().warn(warning)
+            self._untabulated = untabulated_period_warning(self._detector.config,
+                                                           self._detector.sample_period)
+            if self._untabulated:
+                self._problem, self._problem_ns = self._untabulated, self._steady.now().nanoseconds
+                self.get_logger().warn(self._untabulated)
         # The decision first: it is what a monitor waits for; the state, then its record.
         decision = Bool(data=bool(out.fault))
         self._fault_pub.publish(decision)
@@ -349,6 +369,7 @@ class DetectorNode(Node):
             'samples settling after gaps': str(getattr(self._detector, 'settling_samples', 0)),
             'gaps not settled (lossy input)': str(getattr(self._detector, 'unsettled_gaps', 0)),
             'restarts': str(c.restarts),
+            'untabulated sample period': self._untabulated or 'no',
             'dynamic pressure': (f'{self._air[-1][1]:.6g} Pa' if self._air else 'none yet')
             if self._params['use_dynamic_pressure'] else 'not used',
             'last problem': self._problem or 'none',
