@@ -106,8 +106,8 @@ class FlightRun:
     confirmation_time: float | None
     sample_period: float | None
     untabulated: str | None = None
-    """Built-in settings taken from another sample period (see
-    :func:`.detector.untabulated_period_warning`)."""
+    """The warning that the built-in threshold of another sample period is used, or None
+    (:func:`.detector.untabulated_period_warning`)."""
 
 
 def run_flight(flight: FlightRecord, params: ToolParameters,

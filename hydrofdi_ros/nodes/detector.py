@@ -28,7 +28,8 @@ Bad input never reaches the detector: non-finite or malformed samples, another
 actuator's joint, duplicate or out-of-order stamps are counted and reported. A
 sample whose partners cannot come any more (a later stamp of the missing topic
 arrived, or the pairing queue is full) is dropped and counted once (its
-partners arriving later are not counted again); when its x_M came, the Fault
+partners arriving later are not counted again; a repeat of one is a
+duplicate); when its x_M came, the Fault
 Model took its command, and the detector is told so (``commands_in_gap``: it
 need not settle after the gap). Stamps that jump back by more than a second
 (a bag restarted) reset the detector. A sample period without a built-in
