@@ -322,6 +322,10 @@ class StreamingDetector:
         self._stat: DecisionStatistic | None = None
         self._first: list[tuple] = []
         self._period = self.config.sample_period or None
+        #: Samples that settled after a gap, and gaps that started no settling (see
+        #: MAX_SETTLING_SHARE): for the node's diagnostics.
+        self.settling_samples = 0
+        self.unsettled_gaps = 0
 
     @property
     def sample_period(self) -> float | None:
@@ -355,10 +359,6 @@ class StreamingDetector:
         self._commands: deque = deque(maxlen=COMMAND_MEMORY)
         self._gap_pending = False
         self._last: DetectorOutput | None = None
-        #: Samples that settled after a gap, and gaps that started no settling (see
-        #: MAX_SETTLING_SHARE): for the node's diagnostics.
-        self.settling_samples = 0
-        self.unsettled_gaps = 0
         self._on_gap = getattr(self._stat, 'gap', None)
         self._on_settle = getattr(self._stat, 'settle', None)
         self._on_air = getattr(self._stat, 'dynamic_pressure', None)

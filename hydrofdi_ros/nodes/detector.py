@@ -29,13 +29,12 @@ actuator's joint, duplicate or out-of-order stamps are counted and reported. A
 sample whose partners cannot come any more (a later stamp of the missing topic
 arrived, or the pairing queue is full) is dropped and counted once (its
 partners arriving later are not counted again; a repeat of one is a
-duplicate); when its x_M came, the Fault
-Model took its command, and the detector is told so (``commands_in_gap``: it
-need not settle after the gap). Stamps that jump back by more than a second
-(a bag restarted) reset the detector. A sample period without a built-in
-threshold (neither 0.1 nor 0.01 s) and none set is logged once, reported as
-the last problem and kept on /diagnostics
-(:func:`~hydrofdi_ros.detector.untabulated_period_warning`).
+duplicate); when its x_M came, the Fault Model took its command, and the
+detector is told so (``commands_in_gap``: it need not settle after the gap).
+Stamps that jump back by more than a second (a bag restarted) reset the
+detector. A sample period without a built-in threshold (neither 0.1 nor 0.01
+s) and none set is logged once, reported as the last problem and kept on
+/diagnostics (:func:`~hydrofdi_ros.detector.untabulated_period_warning`).
 """
 from __future__ import annotations
 
@@ -304,10 +303,12 @@ class DetectorNode(Node):
     def _feed(self, stamp: int, x: float, u: float, x_m: float, q: float | None) -> None:
         was_fault = self._output is not None and self._output.fault
         # A dropped sample whose x_M came: the Fault Model took its command, and is exact
-        # across the gap.
-        taken = self._taken_before + sum(came[2] for came in self._dropped.values())
+        # across the gap (none dropped: the per-sample path does no bookkeeping).
+        taken = 0
+        if self._dropped:
+            taken = self._taken_before + sum(came[2] for came in self._dropped.values())
+            self._forget_dropped()
         self._output = out = self._detector.update(stamp / NS_PER_S, x, u, x_m, q, taken)
-        self._forget_dropped()
         if bool(out.fault) != was_fault:
             self.get_logger().info(f'fault flag {"up" if out.fault else "down"}'
                                    f' at {stamp / NS_PER_S:.3f} s')
@@ -367,8 +368,8 @@ class DetectorNode(Node):
             'out-of-order stamps': str(c.out_of_order),
             'unpaired samples dropped': str(c.unpaired),
             # After a gap (docs/detector.md, settling after a gap).
-            'samples settling after gaps': str(getattr(self._detector, 'settling_samples', 0)),
-            'gaps not settled (lossy input)': str(getattr(self._detector, 'unsettled_gaps', 0)),
+            'samples settling after gaps': str(self._detector.settling_samples),
+            'gaps not settled (lossy input)': str(self._detector.unsettled_gaps),
             'restarts': str(c.restarts),
             'untabulated sample period': self._untabulated or 'no',
             'dynamic pressure': (f'{self._air[-1][1]:.6g} Pa' if self._air else 'none yet')
