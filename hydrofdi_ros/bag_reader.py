@@ -106,8 +106,13 @@ def bag_namespaces(topics: Iterable[str]) -> list[str]:
     (to name what is missing). Never the air data's: it may be one source for the
     aircraft, at the root.
     """
-    parts = [p for p in map(split_topic, topics) if p is not None and p[1] != AIR_DATA]
+    parts = _actuator_topics(topics)
     return sorted({ns for ns, rel in parts if rel == POSITION} or {ns for ns, _ in parts})
+
+
+def _actuator_topics(topics: Iterable[str]) -> list[tuple[str, str]]:
+    """(namespace, relative name) of the contract topics but the air data."""
+    return [p for p in map(split_topic, topics) if p is not None and p[1] != AIR_DATA]
 
 
 def normalise_namespace(namespace: str) -> str:
@@ -121,8 +126,8 @@ def _choose_namespace(bag: RawBag, namespace: str | None) -> str:
     if namespace is not None:
         ns = normalise_namespace(namespace)
         if ns not in found:
-            what = ('no ' + POSITION if ns in bag_namespaces(
-                t for t in bag.topics if not t.endswith('/' + POSITION)) else 'no contract topic')
+            what = ('no ' + POSITION if any(n == ns for n, _ in _actuator_topics(bag.topics))
+                    else 'no contract topic')
             raise BagError(f'{bag.path}: {what} under namespace {ns or "/"}'
                            f' (namespaces in the bag: {listing})')
         return ns

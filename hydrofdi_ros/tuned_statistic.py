@@ -567,7 +567,7 @@ class TunedStatistic:
         # samples settle after a gap (see settle()), which the reference does not take either.
         if self._settling:
             self._settling = False
-            tracking = tracking & False
+            tracking = tracking & False     # none, in the batch's shape
         else:
             row = self._buf[self._blk_n]
             row[..., :N_REG] = phi

@@ -226,7 +226,8 @@ def test_namespaces(tmp_path: Path) -> None:
                                  namespaces=('/left_aileron',))
     assert read_flight(one).namespace == '/left_aileron'
     assert read_flight(one, 'left_aileron').namespace == '/left_aileron'
-    with pytest.raises(BagError, match='namespaces in the bag: /left_aileron'):
+    with pytest.raises(BagError, match='no contract topic under namespace /right_aileron'
+                                       r' \(namespaces in the bag: /left_aileron\)'):
         read_flight(one, '/right_aileron')
 
     both = write_synthetic_flight(tmp_path / 'both', SyntheticFlight(
@@ -259,6 +260,8 @@ def test_other_systems_topics_named_like_the_contract_make_no_namespace(tmp_path
             writer.write(other, stamp, text)
     record = read_flight(bag)
     assert record.namespace == '/left_aileron' and len(record.t) == 20
+    with pytest.raises(BagError, match='no actuator/position under namespace /camera'):
+        read_flight(bag, 'camera')
 
 
 def test_stamps_on_another_clock_than_the_log_times(tmp_path: Path) -> None:
