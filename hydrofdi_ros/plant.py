@@ -49,6 +49,8 @@ PLANT_PARAMETER_SPECS: dict[str, ParameterSpec] = {
     'seal_friction': ParameterSpec(0.0, 1e5, 'Coulomb friction of the rod seals, N'),
     'sensor_bias': ParameterSpec(-1e-3, 1e-3, 'constant bias of the monitored position sensor'
                                  ' (the loop does not see it), m'),
+    'sensor_scale': ParameterSpec(-0.1, 0.1, 'relative scale error of the monitored position'
+                                  ' sensor (the loop does not see it)'),
     'load_rate': ParameterSpec(-1.0, 1.0, 'relative change of the aerodynamic load per second'
                                ' (a dynamic pressure that changes), 1/s'),
 }
@@ -73,8 +75,10 @@ class PlantParameters:
     The rod + piston mass, leakage and frictions are not public: chosen. The rod
     seals always rub (``seal_friction``, Coulomb, N): without any friction the
     hydraulic mode in the position loop is unstable at rest (+4 ± 463j 1/s),
-    and 50 N makes it decay. ``sensor_bias`` is added to the measured position
-    only (a monitoring sensor apart from the loop's, or its calibration error).
+    and 50 N makes it decay. ``sensor_bias`` and ``sensor_scale`` are the
+    monitored sensor's calibration errors, which the loop does not see (a
+    monitoring sensor apart from the loop's, such as the second coil of a dual
+    LVDT): it reads (1 + sensor_scale)·x + sensor_bias, plus its noise.
     ``load_rate`` (1/s) scales the whole aerodynamic load (eq. 6 and F_0) by
     max(0, 1 + load_rate·t): a flight that accelerates or decelerates, where
     every other flight holds its dynamic pressure.
@@ -91,6 +95,7 @@ class PlantParameters:
     leakage: float = 1e-14
     seal_friction: float = 50.0
     sensor_bias: float = 0.0
+    sensor_scale: float = 0.0
     load_rate: float = 0.0
     flow_gain_factor: float | np.ndarray = 1.0
     damping_factor: float | np.ndarray = 1.0
@@ -101,6 +106,10 @@ class PlantParameters:
         validate_fields(self, PLANT_PARAMETER_SPECS)
         for name, spec in PER_FLIGHT_PARAMETER_SPECS.items():
             object.__setattr__(self, name, check_array_range(name, getattr(self, name), spec))
+
+    def monitored(self, position: np.ndarray) -> np.ndarray:
+        """Return what the monitored sensor reads at the rod position x (m), before its noise."""
+        return (1.0 + self.sensor_scale) * position + self.sensor_bias
 
 
 def load_scale(plant: PlantParameters, t: float | np.ndarray) -> float | np.ndarray:

@@ -139,7 +139,7 @@ def simulate_batch(scenarios: Sequence[Scenario], actuator: ActuatorParameters,
                     coulomb_friction=col['coulomb_friction'])
     fault = np.where(col['fault_time'] >= 0.0, col['fault_time'], np.inf)
     run = simulate_plant(actuator, plant, load, u, ts, fault_time=fault, max_step=max_step)
-    y = np.stack([measure(run.position[i] + plant.sensor_bias, s.noise_std, s.quantisation, r)
+    y = np.stack([measure(plant.monitored(run.position[i]), s.noise_std, s.quantisation, r)
                   for i, (s, r) in enumerate(zip(scenarios, rngs))])
     return SampledFlight(t=t, position=y, command=u, true_position=run.position,
                          disconnected=run.disconnected,

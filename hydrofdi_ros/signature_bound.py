@@ -55,12 +55,12 @@ def bound_alarm_times(scenarios: Sequence[Scenario], flights: SampledFlight, x_m
     a = actuator
     ts = scenarios[0].sample_period
     h = default_threshold('tuned', ts) if threshold is None else threshold
-    # What the sensor would read without noise: the position and its bias, if any.
-    bias = plant.sensor_bias if plant is not None else 0.0
-    connected = simulate_batch([s.with_fault(-1.0) for s in scenarios], a,
-                               plant).true_position + bias
-    disconnected = simulate_batch([s.with_fault(0.0) for s in scenarios], a,
-                                  plant).true_position + bias
+    # What the sensor would read without noise (its bias and scale error, if any).
+    sensor = plant or PlantParameters()
+    connected = sensor.monitored(simulate_batch([s.with_fault(-1.0) for s in scenarios], a,
+                                                plant).true_position)
+    disconnected = sensor.monitored(simulate_batch([s.with_fault(0.0) for s in scenarios], a,
+                                                   plant).true_position)
     delta, nuisance = connected - disconnected, disconnected - x_m
     e_m = flights.command - x_m
     power, scale = power_difference(a, flights.command - flights.position, e_m)

@@ -5,7 +5,8 @@ The models against each other and against the physics.
 * the Fault Model (eq. 18) against the unloaded full plant, and its exact step
   against a fine RK4 reference where K·Δt = 1.5;
 * the streaming Fault Model against the batch one;
-* the full plant's step-size convergence and its disconnection.
+* the full plant's step-size convergence and its disconnection;
+* the monitored sensor's calibration errors.
 
 Full-plant runs are batched (one simulation serves several tests) since the
 cost is per sub-step, nearly independent of the batch size.
@@ -21,6 +22,7 @@ from hydrofdi_ros.fault_model import FaultModel, simulate_fault_model, step_erro
 from hydrofdi_ros.manoeuvres import command_profile
 from hydrofdi_ros.parameters import ActuatorParameters
 from hydrofdi_ros.plant import PlantParameters, _Plant, simulate_plant
+from hydrofdi_ros.scenario import Scenario, simulate
 from hydrofdi_ros.reduced_model import control_input, rod_velocity
 
 A = ActuatorParameters()
@@ -292,3 +294,15 @@ def test_streaming_fault_model_equals_batch_sample_for_sample():
     stream = np.array([fm.update(float(u[0, k]), float(t[k])) for k in range(t.size)])
     np.testing.assert_allclose(stream, xb[0], rtol=0, atol=1e-15)
     assert stream[0] == -2e-3
+
+
+def test_the_monitored_sensor_reads_its_scale_and_bias():
+    """The sensor reads (1 + sensor_scale)·x + sensor_bias plus its noise; the loop does not."""
+    a = ActuatorParameters()
+    scenario = Scenario(manoeuvre='mixed', amplitude=8e-3, sample_period=0.01, duration=30.0)
+    exact = simulate(scenario, a)
+    off = simulate(scenario, a, PlantParameters(sensor_scale=0.02, sensor_bias=1e-4))
+    np.testing.assert_array_equal(off.true_position, exact.true_position)
+    slope, offset = np.polyfit(off.true_position, off.position - off.true_position, 1)
+    assert slope == pytest.approx(0.02, abs=1e-3)
+    assert offset == pytest.approx(1e-4, abs=2e-6)
