@@ -22,8 +22,8 @@ from hydrofdi_ros.fault_model import FaultModel, simulate_fault_model, step_erro
 from hydrofdi_ros.manoeuvres import command_profile
 from hydrofdi_ros.parameters import ActuatorParameters
 from hydrofdi_ros.plant import PlantParameters, _Plant, simulate_plant
-from hydrofdi_ros.scenario import Scenario, simulate
 from hydrofdi_ros.reduced_model import control_input, rod_velocity
+from hydrofdi_ros.scenario import Scenario, simulate
 
 A = ActuatorParameters()
 #: The smallest sensor noise of the flight-condition grid, m.
