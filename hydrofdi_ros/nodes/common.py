@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+import signal
 from dataclasses import dataclass
 from typing import Any, Callable, Mapping
 
@@ -228,6 +229,15 @@ def run_node(node_class: Callable[[], Node], args: list[str] | None = None) -> i
     :data:`EXIT_BAD_PARAMETER`. A :class:`FinishingNode` that completes its
     ``done`` future makes this return that code.
     """
+    # rclpy's handlers (installed by init, which chain to these) shut the context down and
+    # wake spin. Python's own SIGINT handler would also raise KeyboardInterrupt at whatever
+    # bytecode runs, inside rclpy's conversion of a message being taken too, which pybind11
+    # then reports as a RuntimeError ("Unable to convert call argument '0'"): exit code 1,
+    # seen on a loaded machine (a CI run of 2026-12-18; also ros/joint_state_publisher#117).
+    # These only note the signal.
+    signalled: list[int] = []
+    for number in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(number, lambda signum, _frame: signalled.append(signum))
     rclpy.init(args=args)
     # Build the executor spin uses before the node: a signal while the node is being made
     # (it is visible, and can be signalled, from its first line) must not catch the
@@ -247,12 +257,13 @@ def run_node(node_class: Callable[[], Node], args: list[str] | None = None) -> i
         name = getattr(node_class, 'node_name', getattr(node_class, '__name__', 'node'))
         rclpy.logging.get_logger(name).error(f'invalid parameter: {error}')
         code = EXIT_BAD_PARAMETER
-    except (KeyboardInterrupt, ExternalShutdownException):
+    except ExternalShutdownException:
         pass
     except Exception:
-        if rclpy.ok():
+        if rclpy.ok() and not signalled:
             raise
-        # Shut down by a signal while the node was being made: a normal stop.
+        # Stopped by a signal (while the node was being made, or while a message was
+        # being taken): a normal stop.
     finally:
         if node is not None:
             node.destroy_node()
