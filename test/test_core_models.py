@@ -298,10 +298,9 @@ def test_streaming_fault_model_equals_batch_sample_for_sample():
 
 def test_the_monitored_sensor_reads_its_scale_and_bias():
     """The sensor reads (1 + sensor_scale)·x + sensor_bias plus its noise; the loop does not."""
-    a = ActuatorParameters()
     scenario = Scenario(manoeuvre='mixed', amplitude=8e-3, sample_period=0.01, duration=30.0)
-    exact = simulate(scenario, a)
-    off = simulate(scenario, a, PlantParameters(sensor_scale=0.02, sensor_bias=1e-4))
+    exact = simulate(scenario, A)
+    off = simulate(scenario, A, PlantParameters(sensor_scale=0.02, sensor_bias=1e-4))
     np.testing.assert_array_equal(off.true_position, exact.true_position)
     slope, offset = np.polyfit(off.true_position, off.position - off.true_position, 1)
     assert slope == pytest.approx(0.02, abs=1e-3)
