@@ -1,0 +1,194 @@
+"""
+Run rows of the false-alarm battery (docs/results.md) with the tuned preset.
+
+A row is a random set (``random:SEED``) or the paper grid (``grid:PERIOD``),
+on our plant or on one of the named other plants (``random:97:P12``), each
+condition flown faulty and as its nominal twin, like ``hydrofdi campaign``
+but with the tuned detector alone. ``--plant NAME=VALUE`` adds plant
+parameters (a sensor bias, a load rate), ``--air-data`` gives the detector
+the dynamic pressure. One JSON line per row goes to ``--out``: the table's
+columns and every run's first alarm, so that two detectors can be compared
+run by run.
+
+    python scripts/battery.py random:7 grid:0.01:P1 --out rows.jsonl
+    python scripts/battery.py --all --lane 0 --lanes 2 --out lane0.jsonl
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from hydrofdi_ros.campaign import signature_to_noise, with_twins
+from hydrofdi_ros.cli import plant_overrides
+from hydrofdi_ros.detector import make_detector, run_detector
+from hydrofdi_ros.evaluation import REQUIREMENT, first_alarm
+from hydrofdi_ros.fault_model import simulate_fault_model
+from hydrofdi_ros.flight_conditions import paper_grid, random_scenarios
+from hydrofdi_ros.parameters import ActuatorParameters
+from hydrofdi_ros.plant import PlantParameters
+from hydrofdi_ros.scenario import simulate_batch
+
+#: The other plants of the battery (PlantParameters fields, SI units).
+PLANTS = {
+    'P1': dict(bulk_modulus=0.6e9, seal_friction=300.0),
+    'P2': dict(leakage=1e-13),
+    'P3': dict(servo_time_constant=8e-3, surface_mass=2500.0),
+    'P4': dict(chamber_volume=1.4e-4, seal_friction=150.0),
+    'P5': dict(servo_time_constant=5e-3, leakage=5e-14, seal_friction=200.0, rod_mass=20.0),
+    'P6': dict(servo_time_constant=3e-3, bulk_modulus=0.9e9, leakage=3e-14,
+               seal_friction=100.0, surface_mass=1500.0),
+    'P7': dict(servo_time_constant=1e-3, bulk_modulus=1.5e9, chamber_volume=5e-5,
+               leakage=2e-14, seal_friction=400.0, surface_mass=600.0, rod_mass=15.0),
+    'P8': dict(servo_time_constant=4e-3, bulk_modulus=0.8e9, chamber_volume=9e-5,
+               leakage=4e-14, seal_friction=250.0, surface_mass=1200.0, rod_mass=12.0),
+    'P9': dict(servo_time_constant=6e-3, bulk_modulus=1.0e9, chamber_volume=1.1e-4,
+               leakage=6e-14, seal_friction=350.0, surface_mass=2000.0, rod_mass=18.0),
+    'P10': dict(servo_time_constant=2.5e-3, bulk_modulus=0.7e9, chamber_volume=8e-5,
+                leakage=8e-14, seal_friction=450.0, surface_mass=1000.0, rod_mass=25.0),
+    'P11': dict(servo_time_constant=7e-3, chamber_volume=6e-5, leakage=1.5e-13,
+                seal_friction=120.0, surface_mass=1800.0),
+    'P12': dict(servo_time_constant=1.5e-3, bulk_modulus=0.5e9, chamber_volume=1.2e-4,
+                seal_friction=500.0, rod_mass=30.0),
+    'P13': dict(servo_time_constant=3.5e-3, bulk_modulus=0.75e9, chamber_volume=8.5e-5,
+                leakage=2.5e-14, seal_friction=200.0, surface_mass=1400.0, rod_mass=14.0),
+    'P14': dict(servo_time_constant=4.5e-3, bulk_modulus=0.85e9, chamber_volume=7.5e-5,
+                leakage=7e-14, seal_friction=300.0, surface_mass=1600.0, rod_mass=16.0),
+    'P15': dict(servo_time_constant=5.5e-3, bulk_modulus=0.95e9, chamber_volume=9.5e-5,
+                leakage=4.5e-14, seal_friction=220.0, surface_mass=1700.0, rod_mass=22.0),
+    'P16': dict(servo_time_constant=3e-3, bulk_modulus=1.4e9, chamber_volume=6e-5,
+                leakage=3e-14, seal_friction=150.0, surface_mass=1100.0, rod_mass=15.0),
+}
+
+#: The battery's rows, in the order of docs/results.md (sensor-bias rows: ``+bias``).
+ALL_ROWS = (
+    'random:7 random:11 random:13 random:17 random:23 random:7:P1 random:7:P2 random:7:P3 '
+    'random:17:P4 random:23:P5 grid:0.1 grid:0.1:P1 grid:0.1:P2 grid:0.1:P3 grid:0.1:P4 '
+    'grid:0.1:P5 grid:0.01 grid:0.01:P1 grid:0.01:P2 grid:0.01:P3 grid:0.01:P4 grid:0.01:P5 '
+    'random:31 random:31:P7 random:29 random:29:P6 random:7:+3e-5 random:7:-3e-5 '
+    'grid:0.1:P7 grid:0.01:P7 grid:0.1:P6 grid:0.01:P6 random:37 random:37:P8 grid:0.1:P8 '
+    'grid:0.01:P8 random:41 random:43:P9 grid:0.1:P9 grid:0.01:P9 random:47 random:53 '
+    'random:59 random:61:P10 grid:0.1:P10 grid:0.01:P10 random:67 random:71 random:73:P10 '
+    'random:79:P9 random:83 random:89:P11 random:97:P12 random:7:P12 grid:0.1:P12 '
+    'grid:0.01:P12 random:101:P13 grid:0.01:P13 random:107 random:103 random:109 random:113 '
+    'random:127 random:131:P5 random:137 random:139 random:149:P14 grid:0.01:P14 random:151 '
+    'random:157 random:167 random:173 random:179:P15 grid:0.01:P15 random:191 random:193 '
+    'random:197:P16 grid:0.01:P16 random:199 random:211 random:223 random:227 random:199:P5 '
+    'random:211:P9 random:223:P14 random:227:P3 random:229 random:233 random:239:P7 '
+    'random:241:P11 random:251 random:257 random:263:P13 random:269:P15').split()
+
+
+def parse_row(spec: str) -> tuple[list, dict[str, float]]:
+    """Return the conditions and the plant overrides of a row spec (module docstring)."""
+    kind, value, *rest = spec.split(':')
+    conditions = (random_scenarios(300, seed=int(value)) if kind == 'random'
+                  else paper_grid(sample_period=float(value)))
+    plant: dict[str, float] = {}
+    for part in rest:
+        if part in PLANTS:
+            plant.update(PLANTS[part])
+        else:
+            plant['sensor_bias'] = float(part)
+    return conditions, plant
+
+
+def above_longest(t: np.ndarray, above: np.ndarray) -> float:
+    """Longest time of consecutive samples with ``above`` true (s)."""
+    best = run = 0
+    for flag in above:
+        run = run + 1 if flag else 0
+        best = max(best, run)
+    return best * float(t[1] - t[0])
+
+
+def run_row(spec: str, extra: dict[str, float], air_data: bool) -> dict:
+    """Run one row: return the battery's columns and each run's outcome."""
+    conditions, plant = parse_row(spec)
+    plant = {**plant, **extra}
+    scenarios = with_twins(conditions)
+    actuator = ActuatorParameters()
+    runs = []
+    groups: dict[tuple[float, int], list[int]] = {}
+    for i, s in enumerate(scenarios):
+        groups.setdefault((s.sample_period, s.n_samples), []).append(i)
+    for idx in (g[k:k + 324] for g in groups.values() for k in range(0, len(g), 324)):
+        batch = [scenarios[i] for i in idx]
+        flights = simulate_batch(batch, actuator, replace(PlantParameters(), **plant))
+        x_m = simulate_fault_model(actuator, flights.command, flights.t)
+        det = make_detector(actuator, 'tuned', sample_period=batch[0].sample_period,
+                            use_dynamic_pressure=air_data)
+        out = run_detector(det, flights.t, flights.position, flights.command, x_m,
+                           flights.dynamic_pressure)
+        for j, (i, s) in enumerate(zip(idx, batch)):
+            before = flights.t < s.fault_time if s.faulty else np.ones(flights.t.size, bool)
+            ratio = np.nan_to_num(out['residual'][j] / out['level'][j])[before]
+            runs.append(dict(index=i, condition=i // 2, faulty=s.faulty,
+                             fault_time=s.fault_time if s.faulty else None,
+                             alarm=first_alarm(flights.t, out['fault'][j]),
+                             snr=signature_to_noise(flights[j], x_m[j], s),
+                             peak=float(ratio.max(initial=0.0)),
+                             above=above_longest(flights.t, ratio > 1.0)))
+    return summarise_row(spec, plant, air_data, sorted(runs, key=lambda r: r['index']))
+
+
+def summarise_row(spec: str, plant: dict, air_data: bool, runs: list[dict]) -> dict:
+    """Return the battery's columns over ``runs``."""
+    def false_alarm(r: dict) -> bool:
+        return r['alarm'] is not None and (not r['faulty'] or r['alarm'] < r['fault_time'])
+
+    def delay(r: dict) -> float | None:
+        ok = r['faulty'] and r['alarm'] is not None and not false_alarm(r)
+        return r['alarm'] - r['fault_time'] if ok else None
+
+    def within(lo: float, hi: float) -> str:
+        sel = [r for r in runs if r['faulty'] and lo <= r['snr'] < hi]
+        good = sum(1 for r in sel if delay(r) is not None and delay(r) <= REQUIREMENT)
+        return f'{good}/{len(sel)}'
+
+    high = [delay(r) for r in runs if r['faulty'] and r['snr'] >= 10 and delay(r) is not None]
+    peak = max(runs, key=lambda r: r['peak'])
+    longest = max(runs, key=lambda r: r['above'])
+    return dict(spec=spec, plant=plant, air_data=air_data,
+                false_alarms=f"{sum(map(false_alarm, runs))} / {len(runs)}",
+                snr10=within(10.0, math.inf),
+                mean_max=(f'{np.mean(high):.2f} / {np.max(high):.2f} s' if high else '-'),
+                snr5=within(5.0, 10.0),
+                peak=f"{peak['peak']:.2f}" + (
+                    f" (condition {peak['condition']}), {longest['above']:.2f} s "
+                    f"(condition {longest['condition']})" if peak['peak'] > 1.0 else ''),
+                runs=runs)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
+    parser.add_argument('rows', nargs='*', help='row specs (module docstring)')
+    parser.add_argument('--all', action='store_true', help="the battery's rows")
+    parser.add_argument('--lane', type=int, default=0, help='run every LANES-th row from this')
+    parser.add_argument('--lanes', type=int, default=1)
+    parser.add_argument('--plant', action='append', default=[], metavar='NAME=VALUE')
+    parser.add_argument('--air-data', action='store_true')
+    parser.add_argument('--out', type=Path, required=True, help='JSON lines, appended')
+    args = parser.parse_args(argv)
+    rows = (list(ALL_ROWS) if args.all else []) + args.rows
+    if not rows:
+        parser.error('no rows: give row specs or --all')
+    extra = plant_overrides(args.plant)
+    for n, spec in enumerate(rows[args.lane::args.lanes]):
+        start = time.monotonic()
+        row = run_row(spec, extra, args.air_data)
+        with args.out.open('a') as f:
+            f.write(json.dumps(row) + '\n')
+        print(f"[{n + 1}/{len(rows[args.lane::args.lanes])}] {spec}: FA {row['false_alarms']}, "
+              f"SNR>=10 {row['snr10']} ({row['mean_max']}), 5-10 {row['snr5']}, "
+              f"peak {row['peak']} ({time.monotonic() - start:.0f} s)", flush=True)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
