@@ -2,7 +2,9 @@
 Run rows of the false-alarm battery (docs/results.md) with the tuned preset.
 
 A row is a random set (``random:SEED``) or the paper grid (``grid:PERIOD``),
-on our plant or on one of the named other plants (``random:97:P12``), each
+on our plant or on one of the named other plants (``random:97:P12``), with
+plant parameters after them (``random:7:load_rate=-0.01``; a bare number is a
+sensor bias, ``random:7:+3e-5``), each
 condition flown faulty and as its nominal twin, like ``hydrofdi campaign``
 but with the tuned detector alone. ``--plant NAME=VALUE`` adds plant
 parameters (a sensor bias, a load rate), ``--air-data`` gives the detector
@@ -12,6 +14,7 @@ run by run.
 
     python scripts/battery.py random:7 grid:0.01:P1 --out rows.jsonl
     python scripts/battery.py --all --lane 0 --lanes 2 --out lane0.jsonl
+    python scripts/battery.py --falls --air-data --out falls.jsonl
 """
 from __future__ import annotations
 
@@ -83,6 +86,15 @@ ALL_ROWS = (
     'random:211:P9 random:223:P14 random:227:P3 random:229 random:233 random:239:P7 '
     'random:241:P11 random:251 random:257 random:263:P13 random:269:P15').split()
 
+#: The rows of loads that change during a flight (docs/results.md), run with the learnt
+#: load rate and with ``--air-data``.
+FALLS = (
+    'random:7:load_rate=-0.01 random:7:load_rate=0.01 random:7:load_rate=-0.005 '
+    'random:11:load_rate=-0.005 grid:0.01:load_rate=-0.005 grid:0.01:load_rate=-0.01 '
+    'random:11:load_rate=-0.01 random:7:load_rate=-0.015 random:163:load_rate=-0.01 '
+    'random:181:load_rate=-0.015 random:181:load_rate=-0.02 grid:0.01:load_rate=-0.015 '
+    'random:7:P1:load_rate=-0.01').split()
+
 
 def parse_row(spec: str) -> tuple[list, dict[str, float]]:
     """Return the conditions and the plant overrides of a row spec (module docstring)."""
@@ -93,6 +105,8 @@ def parse_row(spec: str) -> tuple[list, dict[str, float]]:
     for part in rest:
         if part in PLANTS:
             plant.update(PLANTS[part])
+        elif '=' in part:
+            plant.update(plant_overrides([part]))
         else:
             plant['sensor_bias'] = float(part)
     return conditions, plant
@@ -169,15 +183,16 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
     parser.add_argument('rows', nargs='*', help='row specs (module docstring)')
     parser.add_argument('--all', action='store_true', help="the battery's rows")
+    parser.add_argument('--falls', action='store_true', help='the rows of loads that change')
     parser.add_argument('--lane', type=int, default=0, help='run every LANES-th row from this')
     parser.add_argument('--lanes', type=int, default=1)
     parser.add_argument('--plant', action='append', default=[], metavar='NAME=VALUE')
     parser.add_argument('--air-data', action='store_true')
     parser.add_argument('--out', type=Path, required=True, help='JSON lines, appended')
     args = parser.parse_args(argv)
-    rows = (list(ALL_ROWS) if args.all else []) + args.rows
+    rows = (list(ALL_ROWS) if args.all else []) + (list(FALLS) if args.falls else []) + args.rows
     if not rows:
-        parser.error('no rows: give row specs or --all')
+        parser.error('no rows: give row specs, --all or --falls')
     extra = plant_overrides(args.plant)
     for n, spec in enumerate(rows[args.lane::args.lanes]):
         start = time.monotonic()
