@@ -31,7 +31,7 @@ import numpy as np
 from hydrofdi_ros.campaign import signature_to_noise, with_twins
 from hydrofdi_ros.cli import plant_overrides
 from hydrofdi_ros.detector import make_detector, run_detector
-from hydrofdi_ros.evaluation import REQUIREMENT, first_alarm
+from hydrofdi_ros.evaluation import RunScore, first_alarm, summarise
 from hydrofdi_ros.fault_model import simulate_fault_model
 from hydrofdi_ros.flight_conditions import paper_grid, random_scenarios
 from hydrofdi_ros.parameters import ActuatorParameters
@@ -153,27 +153,23 @@ def run_row(spec: str, extra: dict[str, float], air_data: bool) -> dict:
 
 
 def summarise_row(spec: str, plant: dict, air_data: bool, runs: list[dict]) -> dict:
-    """Return the battery's columns over ``runs``."""
-    def false_alarm(r: dict) -> bool:
-        return r['alarm'] is not None and (not r['faulty'] or r['alarm'] < r['fault_time'])
+    """Return the battery's columns over ``runs``, scored as the campaign scores them."""
+    scores = [RunScore(r['faulty'], r['fault_time'], r['alarm'], r['snr']) for r in runs]
 
-    def delay(r: dict) -> float | None:
-        ok = r['faulty'] and r['alarm'] is not None and not false_alarm(r)
-        return r['alarm'] - r['fault_time'] if ok else None
+    def within(lo: float, hi: float) -> tuple[str, dict]:
+        table = summarise([sc for sc in scores if sc.faulty and lo <= sc.snr < hi])
+        n = table['faulty_runs']
+        return f"{round((table['within_requirement_rate'] or 0.0) * n)}/{n}", table
 
-    def within(lo: float, hi: float) -> str:
-        sel = [r for r in runs if r['faulty'] and lo <= r['snr'] < hi]
-        good = sum(1 for r in sel if delay(r) is not None and delay(r) <= REQUIREMENT)
-        return f'{good}/{len(sel)}'
-
-    high = [delay(r) for r in runs if r['faulty'] and r['snr'] >= 10 and delay(r) is not None]
+    snr10, high = within(10.0, math.inf)
     peak = max(runs, key=lambda r: r['peak'])
     longest = max(runs, key=lambda r: r['above'])
     return dict(spec=spec, plant=plant, air_data=air_data,
-                false_alarms=f"{sum(map(false_alarm, runs))} / {len(runs)}",
-                snr10=within(10.0, math.inf),
-                mean_max=(f'{np.mean(high):.2f} / {np.max(high):.2f} s' if high else '-'),
-                snr5=within(5.0, 10.0),
+                false_alarms=f"{summarise(scores)['false_alarms']} / {len(runs)}",
+                snr10=snr10,
+                mean_max=(f"{high['mean_detection_time']:.2f} / {high['max_detection_time']:.2f} s"
+                          if high['mean_detection_time'] is not None else '-'),
+                snr5=within(5.0, 10.0)[0],
                 peak=f"{peak['peak']:.2f}" + (
                     f" (condition {peak['condition']}), {longest['above']:.2f} s "
                     f"(condition {longest['condition']})" if peak['peak'] > 1.0 else ''),
