@@ -98,10 +98,10 @@ FALLS = (
     'random:7:P1:load_rate=-0.01').split()
 
 
-def parse_row(spec: str) -> tuple[list, dict[str, float]]:
-    """Return the conditions and the plant overrides of a row spec (module docstring)."""
+def parse_row(spec: str, n: int = 300) -> tuple[list, dict[str, float]]:
+    """Return the conditions (``n`` of a random set) and the plant overrides of a row spec."""
     kind, value, *rest = spec.split(':')
-    conditions = (random_scenarios(300, seed=int(value)) if kind == 'random'
+    conditions = (random_scenarios(n, seed=int(value)) if kind == 'random'
                   else paper_grid(sample_period=float(value)))
     plant: dict[str, float] = {}
     for part in rest:
@@ -123,9 +123,9 @@ def above_longest(t: np.ndarray, above: np.ndarray) -> float:
     return best * float(t[1] - t[0])
 
 
-def run_row(spec: str, extra: dict[str, float], air_data: bool) -> dict:
-    """Run one row: return the battery's columns and each run's outcome."""
-    conditions, plant = parse_row(spec)
+def run_row(spec: str, extra: dict[str, float], air_data: bool, n: int = 300) -> dict:
+    """Run one row (``n`` conditions of a random set): its columns and each run's outcome."""
+    conditions, plant = parse_row(spec, n)
     plant = {**plant, **extra}
     scenarios = with_twins(conditions)
     actuator = ActuatorParameters()

@@ -1,6 +1,7 @@
 """Campaign: run_campaign, scoring arithmetic, SNR, and the ``hydrofdi campaign`` command."""
 from __future__ import annotations
 
+import importlib.util
 import json
 import math
 import subprocess
@@ -393,3 +394,16 @@ def test_tuned_steps_at_0p1s_keep_their_evidence(condition):
     faulty, nominal = _tuned_grid_twins(0.1, condition)
     assert not nominal.false_alarm and not faulty.false_alarm
     assert faulty.detection_time is not None and 0.0 <= faulty.detection_time <= 2.0
+
+
+def test_the_battery_script_scores_runs_as_the_campaign_does():
+    """scripts/battery.py (the false-alarm battery's rows) gives the campaign's first alarms."""
+    path = Path(__file__).resolve().parents[1] / 'scripts' / 'battery.py'
+    spec = importlib.util.spec_from_file_location('battery', path)
+    battery = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(battery)
+    row = battery.run_row('random:7', {}, False, n=3)
+    scores = run_campaign(with_twins(random_scenarios(3, seed=7)), A, presets=('tuned',)).scores
+    assert [r['alarm'] for r in row['runs']] == [s.first_alarm_time for s in scores['tuned']]
+    assert [r['snr'] for r in row['runs']] == [s.snr for s in scores['tuned']]
+    assert row['false_alarms'] == f"{sum(s.false_alarm for s in scores['tuned'])} / 6"
