@@ -75,7 +75,8 @@ def run_campaign(scenarios: Sequence[Scenario], actuator: ActuatorParameters,
                  presets: Sequence[str] = ('paper', 'tuned', 'residual'),
                  detector_params: Mapping[str, Mapping[str, Any]] | None = None,
                  batch_size: int = 324, progress: Callable[[int, int], None] | None = None,
-                 bound: bool = False, plant: PlantParameters | None = None) -> CampaignResult:
+                 bound: bool = False, plant: PlantParameters | None = None,
+                 observe: Callable[..., None] | None = None) -> CampaignResult:
     """
     Simulate ``scenarios`` and score each detector preset on every run.
 
@@ -86,6 +87,9 @@ def run_campaign(scenarios: Sequence[Scenario], actuator: ActuatorParameters,
     ``threshold`` or ``tuned_threshold`` when set, else the built-in one).
     ``plant``: the full model's parameters beyond the reduced model's (default
     :class:`PlantParameters`), to test on plants the detector was not tuned to.
+    ``observe(idx, batch, flights, x_m, outputs)``, when given, sees each batch:
+    the scenarios' indices, the scenarios, their flights, x_M and each preset's
+    detector outputs (for statistics beyond the first alarm).
     """
     detector_params = detector_params or {}
     # The tuned preset's parameters, for the bound's threshold (0: built-in, as in the detector).
@@ -104,13 +108,16 @@ def run_campaign(scenarios: Sequence[Scenario], actuator: ActuatorParameters,
         x_m = simulate_fault_model(actuator, flights.command, flights.t)
         snr = [signature_to_noise(flights[j], x_m[j], s) for j, s in enumerate(batch)]
         ts = batch[0].sample_period
+        outputs = {}
         for preset in presets:
             det = make_detector(actuator, preset, sample_period=ts,
                                 **detector_params.get(preset, {}))
-            out = run_detector(det, flights.t, flights.position, flights.command, x_m,
-                               flights.dynamic_pressure)
+            out = outputs[preset] = run_detector(det, flights.t, flights.position,
+                                                 flights.command, x_m, flights.dynamic_pressure)
             alarms = [first_alarm(flights.t, out['fault'][j]) for j in range(len(batch))]
             _score(result.scores[preset], idx, batch, alarms, snr)
+        if observe:
+            observe(idx, batch, flights, x_m, outputs)
         if bound:
             alarms = bound_alarm_times(batch, flights, x_m, actuator, plant,
                                        threshold=resolve_threshold(tuned, ts))

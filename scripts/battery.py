@@ -28,15 +28,12 @@ from pathlib import Path
 
 import numpy as np
 
-from hydrofdi_ros.campaign import signature_to_noise, with_twins
+from hydrofdi_ros.campaign import run_campaign, with_twins
 from hydrofdi_ros.cli import plant_overrides
-from hydrofdi_ros.detector import make_detector, run_detector
-from hydrofdi_ros.evaluation import RunScore, first_alarm, summarise
-from hydrofdi_ros.fault_model import simulate_fault_model
+from hydrofdi_ros.evaluation import RunScore, summarise
 from hydrofdi_ros.flight_conditions import paper_grid, random_scenarios
 from hydrofdi_ros.parameters import ActuatorParameters
 from hydrofdi_ros.plant import PlantParameters
-from hydrofdi_ros.scenario import simulate_batch
 
 #: The other plants of the battery (PlantParameters fields, SI units).
 PLANTS = {
@@ -127,30 +124,24 @@ def run_row(spec: str, extra: dict[str, float], air_data: bool, n: int = 300) ->
     """Run one row (``n`` conditions of a random set): its columns and each run's outcome."""
     conditions, plant = parse_row(spec, n)
     plant = {**plant, **extra}
-    scenarios = with_twins(conditions)
-    actuator = ActuatorParameters()
-    runs = []
-    groups: dict[tuple[float, int], list[int]] = {}
-    for i, s in enumerate(scenarios):
-        groups.setdefault((s.sample_period, s.n_samples), []).append(i)
-    for idx in (g[k:k + 324] for g in groups.values() for k in range(0, len(g), 324)):
-        batch = [scenarios[i] for i in idx]
-        flights = simulate_batch(batch, actuator, replace(PlantParameters(), **plant))
-        x_m = simulate_fault_model(actuator, flights.command, flights.t)
-        det = make_detector(actuator, 'tuned', sample_period=batch[0].sample_period,
-                            use_dynamic_pressure=air_data)
-        out = run_detector(det, flights.t, flights.position, flights.command, x_m,
-                           flights.dynamic_pressure)
+    peaks: dict[int, tuple[float, float]] = {}
+
+    def observe(idx, batch, flights, x_m, outputs) -> None:
+        # The highest S / level before any fault, and the longest time above the level.
+        out = outputs['tuned']
         for j, (i, s) in enumerate(zip(idx, batch)):
             before = flights.t < s.fault_time if s.faulty else np.ones(flights.t.size, bool)
             ratio = np.nan_to_num(out['residual'][j] / out['level'][j])[before]
-            runs.append(dict(index=i, condition=i // 2, faulty=s.faulty,
-                             fault_time=s.fault_time if s.faulty else None,
-                             alarm=first_alarm(flights.t, out['fault'][j]),
-                             snr=signature_to_noise(flights[j], x_m[j], s),
-                             peak=float(ratio.max(initial=0.0)),
-                             above=above_longest(flights.t, ratio > 1.0)))
-    return summarise_row(spec, plant, air_data, sorted(runs, key=lambda r: r['index']))
+            peaks[i] = (float(ratio.max(initial=0.0)), above_longest(flights.t, ratio > 1.0))
+
+    scenarios = with_twins(conditions)
+    result = run_campaign(scenarios, ActuatorParameters(), presets=('tuned',),
+                          detector_params={'tuned': {'use_dynamic_pressure': air_data}},
+                          plant=replace(PlantParameters(), **plant), observe=observe)
+    runs = [dict(index=i, condition=i // 2, faulty=sc.faulty, fault_time=sc.fault_time,
+                 alarm=sc.first_alarm_time, snr=sc.snr, peak=peaks[i][0], above=peaks[i][1])
+            for i, sc in enumerate(result.scores['tuned'])]
+    return summarise_row(spec, plant, air_data, runs)
 
 
 def summarise_row(spec: str, plant: dict, air_data: bool, runs: list[dict]) -> dict:

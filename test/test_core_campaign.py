@@ -396,14 +396,38 @@ def test_tuned_steps_at_0p1s_keep_their_evidence(condition):
     assert faulty.detection_time is not None and 0.0 <= faulty.detection_time <= 2.0
 
 
-def test_the_battery_script_scores_runs_as_the_campaign_does():
-    """scripts/battery.py (the false-alarm battery's rows) gives the campaign's first alarms."""
+def test_a_campaign_shows_each_batch_s_detector_outputs_to_its_observer():
+    """``observe`` sees every run once, with the outputs its score was taken from."""
+    scenarios = with_twins(random_scenarios(3, seed=7))
+    seen = {}
+
+    def observe(idx, batch, flights, x_m, outputs):
+        for j, i in enumerate(idx):
+            seen[i] = (batch[j], first_alarm(flights.t, outputs['tuned']['fault'][j]))
+
+    scores = run_campaign(scenarios, A, presets=('tuned',), observe=observe).scores['tuned']
+    assert sorted(seen) == list(range(len(scenarios)))
+    assert [seen[i][0] for i in range(len(scenarios))] == scenarios
+    assert [seen[i][1] for i in range(len(scenarios))] == [sc.first_alarm_time for sc in scores]
+
+
+def test_the_battery_script_s_columns():
+    """scripts/battery.py: false alarms, the SNR bins within 10 s, mean / max, the peak."""
     path = Path(__file__).resolve().parents[1] / 'scripts' / 'battery.py'
     spec = importlib.util.spec_from_file_location('battery', path)
     battery = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(battery)
-    row = battery.run_row('random:7', {}, False, n=3)
-    scores = run_campaign(with_twins(random_scenarios(3, seed=7)), A, presets=('tuned',)).scores
-    assert [r['alarm'] for r in row['runs']] == [s.first_alarm_time for s in scores['tuned']]
-    assert [r['snr'] for r in row['runs']] == [s.snr for s in scores['tuned']]
-    assert row['false_alarms'] == f"{sum(s.false_alarm for s in scores['tuned'])} / 6"
+
+    def run(i, faulty, alarm, snr, peak=0.5, above=0.0):
+        return dict(index=i, condition=i // 2, faulty=faulty, fault_time=20.0 if faulty else None,
+                    alarm=alarm, snr=snr, peak=peak, above=above)
+
+    runs = [run(0, True, 22.0, 12.0), run(1, False, None, 12.0),        # detected in 2 s
+            run(2, True, 35.0, 30.0), run(3, False, 30.0, 30.0, 1.4, 0.6),   # 15 s; a false alarm
+            run(4, True, 19.0, 7.0, 1.2, 0.5), run(5, False, None, 7.0),     # flagged before
+            run(6, True, None, 3.0), run(7, False, None, 3.0)]
+    row = battery.summarise_row('random:7', {}, False, runs)
+    assert row['false_alarms'] == '2 / 8'
+    assert row['snr10'] == '1/2' and row['mean_max'] == '8.50 / 15.00 s'
+    assert row['snr5'] == '0/1'
+    assert row['peak'] == '1.40 (condition 1), 0.60 s (condition 1)'
