@@ -112,8 +112,10 @@ def run_campaign(scenarios: Sequence[Scenario], actuator: ActuatorParameters,
         for preset in presets:
             det = make_detector(actuator, preset, sample_period=ts,
                                 **detector_params.get(preset, {}))
-            out = outputs[preset] = run_detector(det, flights.t, flights.position,
-                                                 flights.command, x_m, flights.dynamic_pressure)
+            out = run_detector(det, flights.t, flights.position, flights.command, x_m,
+                               flights.dynamic_pressure)
+            if observe:     # kept only for an observer: a batch's outputs are large
+                outputs[preset] = out
             alarms = [first_alarm(flights.t, out['fault'][j]) for j in range(len(batch))]
             _score(result.scores[preset], idx, batch, alarms, snr)
         if observe:
