@@ -22,7 +22,8 @@ the load, whose prediction a disconnection takes away; as a nuisance, the split
 mispredicted the slow motion after large manoeuvres (docs/detector.md).
 Nuisance regressors (present whether connected or not) cover what the Fault
 Model gets wrong: flow gain and Coulomb friction (v), viscous friction (v|v|),
-servo-valve lag and compressibility (dv/dt).
+servo-valve lag and compressibility (dv/dt), and at 0.01 s the oil column's
+compression under eq. (6)'s load (d(|x| sgn v)/dt, see COMPLIANCE_SPEED).
 In the energy domain each becomes ψ_j = -2 e_M s_j.
 
 Reference: weighted least squares over the data older than
@@ -49,6 +50,9 @@ Test: with m_k = ψ_L,kᵀ θ̂ the predicted load energy signature and
 "disconnected" (θ = 0) against "connected as in the reference" is
 l_k = w_k m_k (m_k / 2 - ε_k), w_k = 1/(4 e_M² σ² + 2σ⁴), and the CUSUM
 S_k = max(0, S_{k-1} + l_k) raises the raw alarm above the threshold h.
+The prediction's uncertainty (shrinking m_k towards 0, and in w_k) is the
+reference's Cov(θ̂) and, where the load forces' parts cancel, a fraction of
+the part they cancel (model error biases their ratio; CANCELLATION_ERROR).
 A raw alarm that has held for the confirmation time raises the flag only
 with S at least ``confirmation_margin`` times the level (1.25 at 0.01 s),
 and a sample the test leaves out counts towards that time only with S there.
@@ -67,14 +71,27 @@ from .seen_region import EMPTY, SeenRegion, block_range, merge_ranges
 from .statistic import StatisticOutput
 from .window import SlidingSum
 
-#: Regressors: the constant and three load terms (columns 0-3), three nuisance terms (4-6);
-#: all but the constant are loop-filtered (columns 1-6, see _regressors).
+#: Regressors: the constant and three load terms (columns 0-3), then the nuisance terms: the
+#: oil column's compression (column 4, at sample periods below COMPLIANCE_MAX_PERIOD only),
+#: the flow gain, viscous friction and lag; all but the constant are loop-filtered (see
+#: _regressors). N_REG counts them without the compression.
 N_LOAD = 4
 N_REG = 7
-#: Which of the regressors are load terms.
-LOAD_COLUMNS = np.arange(N_REG) < N_LOAD
 F0 = 1
-FLOW = 4
+#: The oil column's compression under eq. (6)'s velocity-sign load, K|x|^α sgn(v): it swings
+#: by 2K|x|^α at each reversal, the column (stiffness 2βS²/V) gives way by that over its
+#: stiffness, and the loop takes it back: forcing -d(|x| sgn v)/dt, sgn v smoothed over
+#: COMPLIANCE_SPEED, coefficient K/k_oil (prior COMPLIANCE_PRIOR; 0.011 on our plant at
+#: 15 kPa, 0.047 on a column 4 times softer). The first-order signature model lacks it; on
+#: the soft plant P12 it was most of the misfit that false-alarmed at 0.01 s. It disappears
+#: with the load, but as a load term its misfit moves the connected prediction alone, and
+#: false-alarmed (P12's 0.01 s grid, condition 51); as a nuisance term it is kept in the
+#: disconnected prediction, where it costs evidence but cannot raise an alarm. At 0.1 s a
+#: reversal is one or two samples, and the term false-alarmed (P2's 0.1 s grid, condition
+#: 246) and lost runs: it is used below COMPLIANCE_MAX_PERIOD only (docs/detector.md).
+COMPLIANCE_SPEED = 1e-3
+COMPLIANCE_PRIOR = 0.05
+COMPLIANCE_MAX_PERIOD = 0.05
 #: Regressor scales: forces in N, stiffness terms at 10 mm, viscous term at 50 mm/s.
 POSITION_REF = 0.01
 VELOCITY_REF = 0.05
@@ -96,6 +113,21 @@ HUBER = 2.0
 #: The load prediction is used only beyond this many of its own standard
 #: deviations, so a reference never extrapolates to motions it has not seen.
 PREDICTION_SIGMAS = 0.5
+#: Relative error of the load forces where they cancel. The predicted signature is a sum of
+#: the load terms' parts c_j = φ_j θ̂_j. Where the three forces' parts (F_0, hinge, eq. (6))
+#: share a sign, the fit has seen their sum; where forces of opposite signs cancel (the
+#: offset F_0 against the hinge moment at some deflection), the sum rests on the ratio of
+#: their coefficients, which the model errors the signature model lacks (the exponent α,
+#: friction) bias beyond Cov(θ̂). So the part they cancel, Σ_j |c_j| - |Σ_j c_j| over the
+#: forces, times CANCELLATION_ERROR is a standard deviation of the prediction, in its shrink
+#: (PREDICTION_SIGMAS) and in the test's variance. Random seed 277, condition 286 (a 9.3 mm
+#: hinge `steps` flight, 0.01 s): in a 5.8 mm step F_0's -167 µm, the hinge's +82 and
+#: eq. (6)'s -22 predicted -109 µm where the flight had -15 at most, and S went to 1.39
+#: times the level before a rest, which then confirmed it (a false alarm); with 0.15, 0.2
+#: and 0.3, at most 0.83, 0.63 and 0.37 times it. The constant (a sensor bias, the droop
+#: under F_0) is not a force whose ratio model error biases: counted in, a -30 µm sensor
+#: bias cost random seed 7 half its SNR >= 10 runs within 10 s (docs/detector.md).
+CANCELLATION_ERROR = 0.2
 #: Largest correlation of the load offset's regressor (F_0: |v|) with the flow gain's (v) in
 #: a usable reference. Moving one way only they coincide, and a fit of one big step splits
 #: its model error between F_0 and the flow gain, mispredicting the first big step back
@@ -193,16 +225,17 @@ def _block_moments(rows: np.ndarray, weight: np.ndarray | None = None) -> tuple:
     """
     Return Σ w φφᵀ, Σ w φ y and Σ w y² over a block's rows [φ, y] (samples on the first axis).
 
-    ``rows`` is (samples, batch..., rates, N_REG + 1), ``weight`` (samples, batch...), w = 1
-    without it. The three are parts of one Gram matrix per batch element and rate, a matrix
-    product: on a batch, faster than einsum's loops (bench/detector_cost.py).
+    ``rows`` is (samples, batch..., rates, n + 1) for n regressors, ``weight`` (samples,
+    batch...), w = 1 without it. The three are parts of one Gram matrix per batch element and
+    rate, a matrix product: on a batch, faster than einsum's loops (bench/detector_cost.py).
     """
-    p = np.moveaxis(rows, 0, -2)                    # batch..., rates, samples, N_REG + 1
+    n = rows.shape[-1] - 1
+    p = np.moveaxis(rows, 0, -2)                    # batch..., rates, samples, n + 1
     pt = np.swapaxes(p, -1, -2)
     if weight is not None:
         pt = pt * np.moveaxis(weight, 0, -1)[..., None, None, :]
     g = pt @ p
-    return g[..., :N_REG, :N_REG], g[..., :N_REG, N_REG], g[..., 0, N_REG, N_REG]
+    return g[..., :n, :n], g[..., :n, n], g[..., 0, n, n]
 
 
 def _pick(a: np.ndarray, index: np.ndarray, batch: int) -> np.ndarray:
@@ -246,6 +279,13 @@ class TunedStatistic:
         self.seen_blocks = int(np.ceil(SEEN_MEMORIES * config.reference_memory / BLOCK))
         self.hold_blocks = int(round(HOLD_TIME / BLOCK))
         self.rate_delay_blocks = int(round(RATE_DELAY / BLOCK))
+        # The regressors: the compression term (column N_LOAD) at short sample periods only.
+        self.compliance = sample_period < COMPLIANCE_MAX_PERIOD
+        self.n_reg = N_REG + self.compliance
+        self.flow = N_LOAD + self.compliance
+        self.load_columns = np.arange(self.n_reg) < N_LOAD
+        self.prior_std = (np.insert(PRIOR_STD, N_LOAD, COMPLIANCE_PRIOR) if self.compliance
+                          else PRIOR_STD)
         # The load rates fitted: with air data only ρ = 0 (the load's change is measured).
         self.rate_grid = RATE_GRID[ZERO_RATE:] if config.use_dynamic_pressure else RATE_GRID
         self.zero_rate = len(self.rate_grid) - 1
@@ -254,15 +294,18 @@ class TunedStatistic:
         age = self.block_len * sample_period
         t = (np.arange(1 - self.block_len, 1) - (self.delay_blocks + 0.5) * self.block_len
              ) * sample_period
-        load = np.append(LOAD_COLUMNS, False)        # the regressors, then x - x_M
+        load = np.append(self.load_columns, False)   # the regressors, then x - x_M
         self._block_scale = np.where(
             load, np.exp(np.multiply.outer(t, self.rate_grid))[..., None], 1.0)
-        d = np.where(LOAD_COLUMNS, np.exp(-self.rate_grid * age)[:, None], 1.0)
+        d = np.where(self.load_columns, np.exp(-self.rate_grid * age)[:, None], 1.0)
         self._age_scale = (d[:, :, None] * d[:, None, :], d, 1.0, 1.0) * 2   # per moment
         scale = 1.0 / (2.0 * a.piston_area * a.supply_pressure)
-        #: Forcing of the filtered regressors per feature [|v|, x|v|, |x|v, v, |v|v, Δv].
+        #: Forcing of the filtered regressors per feature [|v|, x|v|, |x|v, v, |v|v, Δv],
+        #: with Δ(|x| sgn v) after |x|v where the compression term is used.
         self.forcing_scale = np.array([-scale, -scale / POSITION_REF, -scale / POSITION_REF, 1.0,
                                        -scale / VELOCITY_REF, LAG_REF / sample_period])
+        if self.compliance:
+            self.forcing_scale = np.insert(self.forcing_scale, N_LOAD - 1, -1.0 / sample_period)
         self._energy = SlidingSum(max(1, int(round(config.window / sample_period))))
         self._shape: tuple[int, ...] | None = None
         self._load_scale: np.ndarray | None = None
@@ -271,22 +314,24 @@ class TunedStatistic:
         self._shape = shape
         zero = np.zeros(shape)[()]
         self._prev: tuple | None = None
-        self._phi = np.zeros(shape + (N_REG,))
+        n = self.n_reg
+        self._phi = np.zeros(shape + (n,))
         self._phi[..., 0] = 1.0
-        self._features = np.zeros(shape + (N_REG - 1,))
+        self._features = np.zeros(shape + (n - 1,))
         self._v_prev = zero
+        self._c_prev = zero
         self._after_gap = False
         self._settling = False
         # Per sample: regressors, x - x_M, away from rest (|e_M| > tracking_threshold: the
         # samples the σ_eff floor is taken over), position and speed of x_M.
-        self._buf = np.zeros((self.block_len,) + shape + (N_REG + 4,))
+        self._buf = np.zeros((self.block_len,) + shape + (n + 4,))
         self._blk_n = 0
         self._ring: list[tuple[np.ndarray, ...]] = []
         # Regression moments (A, b, yy, n) over all samples, then over the samples the test uses;
         # A and b per load rate (the axis after the batch's).
         rates = (len(self.rate_grid),)
         self._ref = tuple(np.zeros(shape + s)
-                          for s in (rates + (N_REG, N_REG), rates + (N_REG,), (), ()) * 2)
+                          for s in (rates + (n, n), rates + (n,), (), ()) * 2)
         self._seen = SeenRegion(shape, self.seen_blocks)
         # Blocks held back (see HOLD_FRACTION): their moments with the reference's forgetting,
         # the forgetting the reference owes them, their seen ranges, and how many; blocks
@@ -301,16 +346,16 @@ class TunedStatistic:
         self._n_residuals = 0
         self._abs_d2 = zero
         self._sigma2 = zero
-        self._beta = np.zeros(shape + (N_REG,))
+        self._beta = np.zeros(shape + (n,))
         self._beta_nuisance = self._beta[..., N_LOAD:]
         self._theta = np.zeros(shape + (N_LOAD,))
-        self._cov = np.zeros(shape + (N_REG, N_REG))
+        self._cov = np.zeros(shape + (n, n))
         self._cov_load = self._cov[..., :N_LOAD, :N_LOAD]
         self._var_terms = (np.ones(shape)[()], np.ones(shape)[()])
         self._usable = np.zeros(shape, dtype=bool)[()]
         self._rate = zero
         self._rate_choices: list[np.ndarray] = []
-        self._betas = np.zeros(shape + rates + (N_REG,))
+        self._betas = np.zeros(shape + rates + (n,))
         self._var_zero = np.full(shape, np.inf)[()]
         self._pred_loss = np.zeros(shape + rates)
         self._pred_best = np.zeros(shape + rates * 2)
@@ -336,11 +381,18 @@ class TunedStatistic:
             f[..., 0] = av
             f[..., 1] = xbar * av
             f[..., 2] = abs(xbar) * v
-            f[..., 3] = v
-            f[..., 4] = av * v
-            f[..., 5] = v - self._v_prev
+            j = 3 + self.compliance                 # the nuisance features' first
+            if self.compliance:
+                c = abs(xbar) * np.tanh(v / COMPLIANCE_SPEED)
+                f[..., 3] = c - self._c_prev
+                self._c_prev = c
+            f[..., j] = v
+            f[..., j + 1] = av * v
+            f[..., j + 2] = v - self._v_prev
             if self._after_gap:
-                f[..., 5] = 0.0
+                f[..., j + 2] = 0.0
+                if self.compliance:
+                    f[..., 3] = 0.0
                 self._after_gap = False
             self._v_prev = v
             self._motion = (xbar, v)
@@ -412,12 +464,13 @@ class TunedStatistic:
 
     def _push_block(self) -> None:
         """Close a 1 s block; the block older than the delay joins the reference (or waits)."""
-        phi, delta_y = self._buf[..., :N_REG], self._buf[..., N_REG]
-        used, xbar, v = (self._buf[..., N_REG + j] for j in (1, 2, 3))
+        n = self.n_reg
+        phi, delta_y = self._buf[..., :n], self._buf[..., n]
+        used, xbar, v = (self._buf[..., n + j] for j in (1, 2, 3))
         self._update_noise(delta_y - np.vecdot(phi, self._beta))
         scale = np.reshape(self._block_scale, (self.block_len,) + (1,) * len(self._shape)
                            + self._block_scale.shape[1:])
-        rows = self._buf[..., None, :N_REG + 1] * scale     # [φ, x - x_M] per load rate
+        rows = self._buf[..., None, :n + 1] * scale     # [φ, x - x_M] per load rate
         self._ring.append((*_block_moments(rows), np.full(self._shape, float(self.block_len)),
                            *_block_moments(rows, used), used.sum(axis=0),
                            block_range(used > 0, xbar, v)))
@@ -493,23 +546,23 @@ class TunedStatistic:
         batch = len(self._shape)
         # Posterior mean under the prior, noise variance at the sensor's σ; per load rate.
         noise_var = np.maximum(self._abs_d2 / MEAN_ABS_D2, 1e-9) ** 2
-        prior = np.asarray(noise_var)[..., None, None] / PRIOR_STD ** 2
+        prior = np.asarray(noise_var)[..., None, None] / self.prior_std ** 2
         if self._load_scale is not None:
             # The prior is on the load at the latest q (see DYNAMIC_PRESSURE_REF).
             scale = np.maximum(self._load_scale, MIN_LOAD_SCALE)[..., None, None]
-            prior = prior * np.where(LOAD_COLUMNS, scale * scale, 1.0)
-        cov = np.linalg.inv(ref_a + np.eye(N_REG) * prior[..., None, :])
+            prior = prior * np.where(self.load_columns, scale * scale, 1.0)
+        cov = np.linalg.inv(ref_a + np.eye(self.n_reg) * prior[..., None, :])
         beta = np.einsum('...ij,...j->...i', cov, ref_b)
         # Residual variance: sensor noise plus what the signature model misses.
         rss = _residual_sum_of_squares(beta, ref_a, ref_b, ref_yy[..., None])
-        dof = (ref_n - N_REG)[..., None]
+        dof = (ref_n - self.n_reg)[..., None]
         # σ_eff², at least (1 nm)²: an exact fit of a rest period gives rss = 0, then 0/0.
         var_eff = np.where(dof > 0, np.maximum(rss / np.maximum(dof, 1.0), MIN_VARIANCE),
                            np.inf)
         # ... and at least the residual variance over the samples the test uses: at 0.01 s
         # the samples near rest, fitted by the constant alone, would dilute the model error.
         rss_used = _residual_sum_of_squares(beta, used_a, used_b, used_yy[..., None])
-        used_dof = (used_n - N_REG)[..., None]
+        used_dof = (used_n - self.n_reg)[..., None]
         var_eff = np.maximum(var_eff, np.where(used_dof > 0,
                                                rss_used / np.maximum(used_dof, 1.0), 0.0))
         # The load rate of least cost (see RATE_GRID); ρ = 0 until there is a fit.
@@ -537,8 +590,9 @@ class TunedStatistic:
         chi2 = np.einsum('...i,...ij,...j->...', theta, info, theta) / var_eff
         # Used once significant, made of at least ``reference_min`` seconds of data, and of
         # motion both ways (F_0's regressor |v| and the flow gain's v coincide one way).
-        offset_flow = ref_a[..., F0, FLOW] ** 2 / np.maximum(
-            ref_a[..., F0, F0] * ref_a[..., FLOW, FLOW], 1e-300)
+        flow = self.flow
+        offset_flow = ref_a[..., F0, flow] ** 2 / np.maximum(
+            ref_a[..., F0, F0] * ref_a[..., flow, flow], 1e-300)
         self._usable = ((chi2 > self.significance) & (dof[..., 0] > 0)
                         & (ref_n * self.ts >= self.reference_min)
                         & (offset_flow < MAX_OFFSET_FLOW_CORRELATION ** 2))[()]
@@ -570,10 +624,11 @@ class TunedStatistic:
             tracking = tracking & False     # none, in the batch's shape
         else:
             row = self._buf[self._blk_n]
-            row[..., :N_REG] = phi
-            row[..., N_REG] = x - x_m
-            row[..., N_REG + 1] = tracking
-            row[..., N_REG + 2], row[..., N_REG + 3] = self._motion
+            n = self.n_reg
+            row[..., :n] = phi
+            row[..., n] = x - x_m
+            row[..., n + 1] = tracking
+            row[..., n + 2], row[..., n + 3] = self._motion
             tracking = tracking & self._seen.contains(*self._motion)
             self._blk_n += 1
             if self._blk_n == self.block_len:
@@ -583,9 +638,15 @@ class TunedStatistic:
         power, scale = power_difference(self.a, u - x, e_m)
         de, _ = self._energy.update(power * self.ts)
         phi_load = phi[..., :N_LOAD]
-        load = np.vecdot(phi_load, self._theta)
+        contribution = phi_load * self._theta
+        load = contribution.sum(axis=-1)
+        # The part of the forces' prediction that they cancel, as a standard deviation (see
+        # CANCELLATION_ERROR), in the prediction's and in the test's variance.
+        forces = contribution[..., 1:]
+        cancelled = CANCELLATION_ERROR * (abs(forces).sum(axis=-1) - abs(forces.sum(axis=-1)))
+        cancelled_var = cancelled * cancelled
         load_sd = np.sqrt(np.maximum(
-            np.vecdot(phi_load, np.matvec(self._cov_load, phi_load)), 0.0))
+            np.vecdot(phi_load, np.matvec(self._cov_load, phi_load)), 0.0) + cancelled_var)
         load = np.sign(load) * np.maximum(abs(load) - PREDICTION_SIGMAS * load_sd, 0.0)
         nuisance = np.vecdot(phi[..., N_LOAD:], self._beta_nuisance)
         # With c = e_M - nuisance (eq. 26's error corrected for the model errors):
@@ -596,7 +657,7 @@ class TunedStatistic:
         # The test's variance: noise and what the model misses (σ_eff), plus the reference's
         # own prediction variance φᵀ Cov(β̂) φ, large where it extrapolates to new motions.
         c4s2, c2s4 = self._var_terms
-        prediction_var = np.vecdot(phi, np.matvec(self._cov, phi))
+        prediction_var = np.vecdot(phi, np.matvec(self._cov, phi)) + cancelled_var
         sd = np.sqrt(e_m2 * (c4s2 + 4.0 * prediction_var) + c2s4)
         # Gaussian LLR a·ν of θ = 0 against θ = θ̂, bounded (see A_MAX, HUBER).
         sep = separation / sd

@@ -25,7 +25,8 @@ from hydrofdi_ros.parameters import ActuatorParameters
 from hydrofdi_ros.plant import PlantParameters
 from hydrofdi_ros.scenario import Scenario, simulate_batch
 from hydrofdi_ros.seen_region import SeenRegion, block_range
-from hydrofdi_ros.tuned_statistic import RATE_GRID
+from hydrofdi_ros import tuned_statistic
+from hydrofdi_ros.tuned_statistic import N_LOAD, N_REG, RATE_GRID
 
 A = ActuatorParameters()
 TS, DUR, T_F = 0.1, 30.0, 15.0
@@ -481,19 +482,26 @@ def test_a_batch_settles_as_one_on_its_largest_bound():
     assert np.sum(batch['state'][0] == WARMING_UP) > np.sum(alone[0][0]['state'] == WARMING_UP)
 
 
-def test_the_tuned_regressors_do_not_differentiate_across_a_gap(flights):
-    """After a missing sample the lag regressor restarts; without gap() it would spike."""
-    f, xm = flights
-    i, hole = I_HIGH[0], 101
-    keep = np.ones(f.t.size, bool)
+@pytest.mark.parametrize('ts', [0.1, 0.01])
+def test_the_tuned_regressors_do_not_differentiate_across_a_gap(ts):
+    """After a missing sample the lag and compression regressors restart, else they would spike."""
+    t = np.arange(int(round(6.0 / ts))) * ts
+    u = command_profile('roll', t, 4e-3, 0.0, np.random.default_rng(0))[None]
+    xm = simulate_fault_model(A, u, t)[0]
+    hole = int(round(3.0 / ts))
+    keep = np.ones(t.size, bool)
     keep[hole] = False
-    det = make_detector(A, 'tuned', sample_period=TS)
+    det = make_detector(A, 'tuned', sample_period=ts)
     for k in np.flatnonzero(keep)[:hole + 2]:       # up to the second sample after the hole
-        det.update(float(f.t[k]), f.position[i, k], f.command[i, k], xm[i, k])
+        det.update(float(t[k]), float(xm[k]), float(u[0, k]), float(xm[k]))
     # The filter held over the first sample after the hole; at the second, the speed change
-    # (lag regressor) restarts from 0 instead of jumping across the hole.
-    assert det._stat._features[5] == 0.0
-    assert abs(det._stat._features[3]) > 1e-4       # in motion: the speed itself is there
+    # (lag regressor) and the compression's change (at 0.01 s) restart from 0 instead of
+    # jumping across the hole.
+    stat = det._stat
+    assert stat.compliance == (ts < 0.05)
+    assert stat._features[-1] == 0.0
+    assert stat._features[N_LOAD - 1] == 0.0 or not stat.compliance
+    assert abs(stat._features[stat.flow - 1]) > 1e-4    # in motion: the speed itself is there
 
 
 def test_a_rest_period_does_not_blind_the_tuned_detector():
@@ -513,6 +521,75 @@ def test_a_rest_period_does_not_blind_the_tuned_detector():
     assert flag is not None and rest * TS + s.fault_time <= flag <= rest * TS + s.fault_time + 10
 
 
+#: P12 of the battery (docs/results.md): an oil column 4 times softer than ours.
+P12 = dict(servo_time_constant=1.5e-3, bulk_modulus=0.5e9, chamber_volume=1.2e-4,
+           seal_friction=500.0, rod_mass=30.0)
+
+
+def _regressor_fit_rms(scenario, plant, columns):
+    """
+    Return the RMS misfit of a least-squares fit on the tuned statistic's regressors.
+
+    Of the noise-free x - x_M of ``scenario``'s nominal flight, from 3 s on, on ``columns``
+    of the regressors (or all).
+    """
+    s = replace(scenario.with_fault(-1.0), noise_std=0.0, quantisation=0.0)
+    fl = simulate_batch([s], A, PlantParameters(**plant))[0]
+    xm = simulate_fault_model(A, fl.command, fl.t)
+    det = make_detector(A, 'tuned', sample_period=s.sample_period)
+    rows = []
+    for tk, x, u, m in zip(fl.t, fl.true_position, fl.command, xm):
+        det.update(float(tk), x, u, m)
+        rows.append(det._stat._phi.copy())
+    phi, y = np.array(rows), fl.true_position - xm
+    keep = fl.t >= 3.0
+    phi = phi[keep][:, columns] if columns is not None else phi[keep]
+    beta, *_ = np.linalg.lstsq(phi, y[keep], rcond=None)
+    return float(np.sqrt(np.mean((y[keep] - phi @ beta) ** 2)))
+
+
+@pytest.mark.parametrize('condition, plant, gain', [
+    (318, {}, 0.5),             # our plant, a 2.5 mm `mixed` eq. (6) flight: 3.5 -> 1.5 µm
+    (177, P12, 0.8),            # an oil column 4 times softer, an 8 mm `roll`: 37.9 -> 27.0 µm
+])
+def test_the_compression_regressor_fits_the_full_plant_under_the_velocity_sign_load(
+        condition, plant, gain):
+    """
+    The reduced signature model against the full plant (eqs. 1-6), noise-free, at 0.01 s.
+
+    The eq. (6) load swings by 2K|x|^α at each reversal and the oil column gives way by that
+    over its stiffness; the compression regressor takes most of the misfit it leaves.
+    """
+    s = paper_grid(sample_period=0.01)[condition]
+    assert s.load_form == 'eq6'
+    without = [j for j in range(N_REG + 1) if j != N_LOAD]
+    assert _regressor_fit_rms(s, plant, None) < gain * _regressor_fit_rms(s, plant, without)
+
+
+def test_forces_that_cancel_are_predicted_with_the_error_of_their_ratio(monkeypatch):
+    """
+    Random seed 277, condition 286 (nominal, 0.01 s, a 9.3 mm `steps` hinge flight, F_0 8 kN).
+
+    In a 5.8 mm step at 35.6 s F_0's and the hinge moment's parts of the predicted signature
+    cancelled to -109 µm where the flight had -15 µm at most; S reached 1.39 times the level and
+    the rest after the step confirmed a false alarm. With the part they cancel as a prediction
+    error, S stays below the level; without it, the false alarm is back.
+    """
+    s = random_scenarios(300, seed=277)[286].with_fault(-1.0)
+    fl = simulate_batch([s], A)[0]
+    xm = simulate_fault_model(A, fl.command, fl.t)
+
+    def run():
+        det = make_detector(A, 'tuned', sample_period=s.sample_period)
+        return run_detector(det, fl.t, fl.position, fl.command, xm)
+
+    out = run()
+    assert not out['fault'].any()
+    assert np.nanmax(out['residual'] / out['level']) < 1.0
+    monkeypatch.setattr(tuned_statistic, 'CANCELLATION_ERROR', 0.0)
+    assert run()['fault'].any()
+
+
 #: Two nominal 0.01 s flights whose S stayed just above its level for longer than the
 #: confirmation: a step's settling, then rest freezing S (random seed 41, condition 67, our
 #: plant), and a misfit holding it there in motion (random seed 61, condition 247, on P10).
@@ -523,34 +600,22 @@ LONG_CROSSINGS = [
 ]
 
 
-@pytest.mark.parametrize('seed, condition, plant', LONG_CROSSINGS)
-def test_time_above_the_level_alone_does_not_confirm(seed, condition, plant):
-    """Both false-alarmed without the margin; S never reached 1.25 times the level."""
+def _confirmation_case(seed, condition, plant, monkeypatch):
+    """
+    Return a nominal flight's detector, outputs and longest crossing, before two terms.
+
+    With every guard the flight stays below the level. The outputs are the statistic's as it
+    was before the compression regressor and the cancelled forces' error (both of
+    2026-12-22), with which the flights of the confirmation's rules crossed the level.
+    """
     s = random_scenarios(300, seed=seed)[condition].with_fault(-1.0)
     fl = simulate_batch([s], A, PlantParameters(**plant))[0]
     xm = simulate_fault_model(A, fl.command, fl.t)
     det = make_detector(A, 'tuned', sample_period=s.sample_period)
     out = run_detector(det, fl.t, fl.position, fl.command, xm)
-    above = (out['residual'] > out['level']) & (out['state'] != IDLE)
-    runs = np.diff(np.concatenate([[0], above.astype(int), [0]]))
-    longest = (np.flatnonzero(runs < 0) - np.flatnonzero(runs > 0)).max() * s.sample_period
-    assert longest > det.confirmation_time                  # time alone would confirm
-    assert det._stat.confirmation_margin == 1.25
-    assert np.all(out['residual'][above] < 1.25 * out['level'][above])
-    assert not out['fault'].any()
-
-
-def test_rest_below_the_margin_does_not_count_towards_the_confirmation():
-    """
-    Random seed 137, condition 260 (nominal, 0.01 s): S held above the level through a rest.
-
-    The held time and then three samples at the margin confirmed it (a false alarm) while
-    rest counted towards the confirmation; a sample the test leaves out counts only with S
-    at the margin.
-    """
-    s = random_scenarios(300, seed=137)[260].with_fault(-1.0)
-    fl = simulate_batch([s], A)[0]
-    xm = simulate_fault_model(A, fl.command, fl.t)
+    assert np.nanmax(out['residual'] / out['level']) < 1.0
+    monkeypatch.setattr(tuned_statistic, 'COMPLIANCE_MAX_PERIOD', 0.0)
+    monkeypatch.setattr(tuned_statistic, 'CANCELLATION_ERROR', 0.0)
     det = make_detector(A, 'tuned', sample_period=s.sample_period)
     out = run_detector(det, fl.t, fl.position, fl.command, xm)
     above = (out['residual'] > out['level']) & (out['state'] != IDLE)
@@ -558,7 +623,28 @@ def test_rest_below_the_margin_does_not_count_towards_the_confirmation():
     starts, ends = np.flatnonzero(runs > 0), np.flatnonzero(runs < 0)
     k = np.argmax(ends - starts)
     assert (ends[k] - starts[k]) * s.sample_period > det.confirmation_time   # time alone
-    crossing = slice(starts[k], ends[k])
+    return det, out, slice(starts[k], ends[k])
+
+
+@pytest.mark.parametrize('seed, condition, plant', LONG_CROSSINGS)
+def test_time_above_the_level_alone_does_not_confirm(seed, condition, plant, monkeypatch):
+    """Both false-alarmed without the margin; S never reached 1.25 times the level."""
+    det, out, crossing = _confirmation_case(seed, condition, plant, monkeypatch)
+    assert det._stat.confirmation_margin == 1.25
+    above = (out['residual'] > out['level']) & (out['state'] != IDLE)
+    assert np.all(out['residual'][above] < 1.25 * out['level'][above])
+    assert not out['fault'].any()
+
+
+def test_rest_below_the_margin_does_not_count_towards_the_confirmation(monkeypatch):
+    """
+    Random seed 137, condition 260 (nominal, 0.01 s): S held above the level through a rest.
+
+    The held time and then three samples at the margin confirmed it (a false alarm) while
+    rest counted towards the confirmation; a sample the test leaves out counts only with S
+    at the margin.
+    """
+    det, out, crossing = _confirmation_case(137, 260, {}, monkeypatch)
     margin = det._stat.confirmation_margin
     assert np.any(out['residual'][crossing] >= margin * out['level'][crossing])  # the margin
     assert not out['fault'].any()
