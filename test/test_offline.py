@@ -366,12 +366,13 @@ def test_calibrate_simulated_is_the_built_in_calibration_on_a_plant(
         assert params.detector[f'{preset}_threshold'] == pytest.approx(
             default_threshold(preset, 0.1), rel=0.01), preset
     # A plant with an oil column 4x softer (P12 of docs/results.md) at 0.01 s: more model error,
-    # a CUSUM peak of 2.6 times the built-in level over its nominal flights.
+    # a CUSUM peak of 1.6 times the built-in level over its nominal flights (2.6 before the
+    # compression regressor): its level is more than twice the built-in one.
     soft = tmp_path / 'soft.yaml'
     assert run_cli('calibrate', '--simulate', '--sample-period', '0.01', '--out', soft,
                    *(f'--plant={kv}' for kv in SOFT_PLANT)) == 0
     threshold = load_tool_parameters(soft).detector['tuned_threshold']
-    assert threshold > 4 * default_threshold('tuned', 0.01)
+    assert threshold > 2 * default_threshold('tuned', 0.01)
     out = capsys.readouterr().out
     assert f'tuned_threshold = {threshold:.6g}' in out
     # ... and says that the built-in level is not safe there; on our plant it says nothing.
