@@ -8,9 +8,16 @@ sensor bias, ``random:7:+3e-5``), each
 condition flown faulty and as its nominal twin, like ``hydrofdi campaign``
 but with the tuned detector alone. ``--plant NAME=VALUE`` adds plant
 parameters (a sensor bias, a load rate), ``--air-data`` gives the detector
-the dynamic pressure. One JSON line per row goes to ``--out``: the table's
-columns and every run's first alarm, so that two detectors can be compared
-run by run.
+the dynamic pressure, ``--bound`` scores the known-signature bound too. One
+JSON line per row goes to ``--out``: the table's columns and every run's
+first alarm, so that two detectors can be compared run by run.
+
+The SNR of a run is its signature before the fault; what a detection can
+use is the signature after it. Each faulty run also gets its evidence: the
+root sum of squares, in noise standard deviations, of what the fault changes
+on the rod over the EVIDENCE_WINDOW after it (the noise-free faulty flight
+against its nominal twin, which has the same commands); the column
+``by_evidence`` counts the runs within 10 s by that evidence.
 
     python scripts/battery.py random:7 grid:0.01:P1 --out rows.jsonl
     python scripts/battery.py --all --lane 0 --lanes 2 --out lane0.jsonl
@@ -30,7 +37,7 @@ import numpy as np
 
 from hydrofdi_ros.campaign import run_campaign, with_twins
 from hydrofdi_ros.cli import plant_overrides
-from hydrofdi_ros.evaluation import RunScore, summarise
+from hydrofdi_ros.evaluation import REQUIREMENT, RunScore, summarise
 from hydrofdi_ros.flight_conditions import paper_grid, random_scenarios
 from hydrofdi_ros.parameters import ActuatorParameters
 from hydrofdi_ros.plant import PlantParameters
@@ -95,6 +102,12 @@ FALLS = (
     'random:7:P1:load_rate=-0.01').split()
 
 
+#: The window after a fault over which a run's evidence is summed (s), and the bands of
+#: evidence the column ``by_evidence`` counts (noise standard deviations).
+EVIDENCE_WINDOW = REQUIREMENT
+EVIDENCE_BANDS = ((0.0, 5.0), (5.0, 10.0), (10.0, 20.0), (20.0, math.inf))
+
+
 def parse_row(spec: str, n: int = 300) -> tuple[list, dict[str, float]]:
     """Return the conditions (``n`` of a random set) and the plant overrides of a row spec."""
     kind, value, *rest = spec.split(':')
@@ -120,11 +133,15 @@ def above_longest(t: np.ndarray, above: np.ndarray) -> float:
     return best * float(t[1] - t[0])
 
 
-def run_row(spec: str, extra: dict[str, float], air_data: bool, n: int = 300) -> dict:
+def run_row(spec: str, extra: dict[str, float], air_data: bool, n: int = 300,
+            bound: bool = False) -> dict:
     """Run one row (``n`` conditions of a random set): its columns and each run's outcome."""
     conditions, plant = parse_row(spec, n)
     plant = {**plant, **extra}
+    scenarios = with_twins(conditions)
     peaks: dict[int, tuple[float, float]] = {}
+    # Each condition's noise-free flights over the window after its fault: faulty, nominal.
+    after: dict[int, dict[bool, np.ndarray]] = {}
 
     def observe(idx, batch, flights, x_m, outputs) -> None:
         # The highest S / level before any fault, and the longest time above the level.
@@ -133,39 +150,75 @@ def run_row(spec: str, extra: dict[str, float], air_data: bool, n: int = 300) ->
             before = flights.t < s.fault_time if s.faulty else np.ones(flights.t.size, bool)
             ratio = np.nan_to_num(out['residual'][j] / out['level'][j])[before]
             peaks[i] = (float(ratio.max(initial=0.0)), above_longest(flights.t, ratio > 1.0))
+            fault = scenarios[i - i % 2]    # the condition's faulty flight (see with_twins)
+            if fault.faulty:
+                window = ((flights.t >= fault.fault_time)
+                          & (flights.t < fault.fault_time + EVIDENCE_WINDOW))
+                after.setdefault(i // 2, {})[s.faulty] = flights.true_position[j][window]
 
-    scenarios = with_twins(conditions)
     result = run_campaign(scenarios, ActuatorParameters(), presets=('tuned',),
                           detector_params={'tuned': {'use_dynamic_pressure': air_data}},
-                          plant=replace(PlantParameters(), **plant), observe=observe)
-    runs = [dict(index=i, condition=i // 2, faulty=sc.faulty, fault_time=sc.fault_time,
-                 alarm=sc.first_alarm_time, snr=sc.snr, peak=peaks[i][0], above=peaks[i][1])
-            for i, sc in enumerate(result.scores['tuned'])]
+                          plant=replace(PlantParameters(), **plant), observe=observe,
+                          bound=bound)
+    runs = []
+    for i, (s, sc) in enumerate(zip(scenarios, result.scores['tuned'])):
+        flights = after.get(i // 2) if s.faulty else None
+        runs.append(dict(
+            index=i, condition=i // 2, faulty=sc.faulty, fault_time=sc.fault_time,
+            alarm=sc.first_alarm_time, snr=sc.snr, peak=peaks[i][0], above=peaks[i][1],
+            evidence=(float(np.sqrt(np.sum((flights[True] - flights[False]) ** 2))
+                            / s.noise_std) if flights else None),
+            **({'bound': result.scores['bound'][i].first_alarm_time} if bound else {})))
     return summarise_row(spec, plant, air_data, runs)
+
+
+def within_requirement(runs: list[dict], alarm: str = 'alarm') -> int:
+    """Return how many of the faulty ``runs`` are detected within 10 s (first alarm ``alarm``)."""
+    table = summarise([RunScore(r['faulty'], r['fault_time'], r[alarm], r['snr'])
+                       for r in runs if r['faulty']])
+    return round((table['within_requirement_rate'] or 0.0) * table['faulty_runs'])
+
+
+def by_evidence(runs: list[dict]) -> dict[str, str]:
+    """
+    Count the faulty runs with SNR >= 5 within 10 s, by SNR bin and band of evidence.
+
+    ``{'5-10, 10-20': '4/7'}``; with the bound, when scored, ``'4/7, bound 6'``.
+    """
+    table = {}
+    for lo, hi in ((5.0, 10.0), (10.0, math.inf)):
+        for e_lo, e_hi in EVIDENCE_BANDS:
+            cell = [r for r in runs if r['faulty'] and lo <= r['snr'] < hi
+                    and e_lo <= r['evidence'] < e_hi]
+            if cell:
+                text = f'{within_requirement(cell)}/{len(cell)}'
+                if 'bound' in cell[0]:
+                    text += f", bound {within_requirement(cell, 'bound')}"
+                table[f'{lo:g}-{hi:g}, {e_lo:g}-{e_hi:g}'] = text
+    return table
 
 
 def summarise_row(spec: str, plant: dict, air_data: bool, runs: list[dict]) -> dict:
     """Return the battery's columns over ``runs``, scored as the campaign scores them."""
     scores = [RunScore(r['faulty'], r['fault_time'], r['alarm'], r['snr']) for r in runs]
 
-    def within(lo: float, hi: float) -> tuple[str, dict]:
-        table = summarise([sc for sc in scores if sc.faulty and lo <= sc.snr < hi])
-        n = table['faulty_runs']
-        return f"{round((table['within_requirement_rate'] or 0.0) * n)}/{n}", table
+    def within(lo: float, hi: float) -> str:
+        cell = [r for r in runs if r['faulty'] and lo <= r['snr'] < hi]
+        return f'{within_requirement(cell)}/{len(cell)}'
 
-    snr10, high = within(10.0, math.inf)
+    high = summarise([sc for sc in scores if sc.faulty and sc.snr >= 10.0])
     peak = max(runs, key=lambda r: r['peak'])
     longest = max(runs, key=lambda r: r['above'])
     return dict(spec=spec, plant=plant, air_data=air_data,
                 false_alarms=f"{summarise(scores)['false_alarms']} / {len(runs)}",
-                snr10=snr10,
+                snr10=within(10.0, math.inf),
                 mean_max=(f"{high['mean_detection_time']:.2f} / {high['max_detection_time']:.2f} s"
                           if high['mean_detection_time'] is not None else '-'),
-                snr5=within(5.0, 10.0)[0],
+                snr5=within(5.0, 10.0),
                 peak=f"{peak['peak']:.2f}" + (
                     f" (condition {peak['condition']}), {longest['above']:.2f} s "
                     f"(condition {longest['condition']})" if peak['peak'] > 1.0 else ''),
-                runs=runs)
+                by_evidence=by_evidence(runs), runs=runs)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -177,6 +230,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--lanes', type=int, default=1)
     parser.add_argument('--plant', action='append', default=[], metavar='NAME=VALUE')
     parser.add_argument('--air-data', action='store_true')
+    parser.add_argument('--bound', action='store_true', help='score the known-signature bound')
     parser.add_argument('--out', type=Path, required=True, help='JSON lines, appended')
     args = parser.parse_args(argv)
     rows = (list(ALL_ROWS) if args.all else []) + (list(FALLS) if args.falls else []) + args.rows
@@ -185,7 +239,7 @@ def main(argv: list[str] | None = None) -> int:
     extra = plant_overrides(args.plant)
     for n, spec in enumerate(rows[args.lane::args.lanes]):
         start = time.monotonic()
-        row = run_row(spec, extra, args.air_data)
+        row = run_row(spec, extra, args.air_data, bound=args.bound)
         with args.out.open('a') as f:
             f.write(json.dumps(row) + '\n')
         print(f"[{n + 1}/{len(rows[args.lane::args.lanes])}] {spec}: FA {row['false_alarms']}, "

@@ -20,7 +20,7 @@ from hydrofdi_ros.evaluation import (REQUIREMENT, SNR_BINS, RunScore, first_alar
 from hydrofdi_ros.flight_conditions import paper_grid, random_scenarios
 from hydrofdi_ros.parameters import ActuatorParameters, ParameterError
 from hydrofdi_ros.plant import PlantParameters
-from hydrofdi_ros.scenario import SampledFlight, Scenario
+from hydrofdi_ros.scenario import SampledFlight, Scenario, simulate_batch
 
 A = ActuatorParameters()
 SUMMARY_KEYS = {'runs', 'faulty_runs', 'detection_rate', 'missed_detection_rate',
@@ -411,23 +411,50 @@ def test_a_campaign_shows_each_batch_s_detector_outputs_to_its_observer():
     assert [seen[i][1] for i in range(len(scenarios))] == [sc.first_alarm_time for sc in scores]
 
 
-def test_the_battery_script_s_columns():
-    """scripts/battery.py: false alarms, the SNR bins within 10 s, mean / max, the peak."""
+def _battery():
+    """Import scripts/battery.py."""
     path = Path(__file__).resolve().parents[1] / 'scripts' / 'battery.py'
     spec = importlib.util.spec_from_file_location('battery', path)
     battery = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(battery)
+    return battery
 
-    def run(i, faulty, alarm, snr, peak=0.5, above=0.0):
+
+def test_the_battery_script_s_columns():
+    """scripts/battery.py: false alarms, the SNR bins within 10 s, mean / max, the peak."""
+    battery = _battery()
+
+    def run(i, faulty, alarm, snr, peak=0.5, above=0.0, evidence=None, bound=None):
         return dict(index=i, condition=i // 2, faulty=faulty, fault_time=20.0 if faulty else None,
-                    alarm=alarm, snr=snr, peak=peak, above=above)
+                    alarm=alarm, snr=snr, peak=peak, above=above, evidence=evidence, bound=bound)
 
-    runs = [run(0, True, 22.0, 12.0), run(1, False, None, 12.0),        # detected in 2 s
-            run(2, True, 35.0, 30.0), run(3, False, 30.0, 30.0, 1.4, 0.6),   # 15 s; a false alarm
-            run(4, True, 19.0, 7.0, 1.2, 0.5), run(5, False, None, 7.0),     # flagged before
-            run(6, True, None, 3.0), run(7, False, None, 3.0)]
+    runs = [run(0, True, 22.0, 12.0, evidence=25.0, bound=21.0),       # detected in 2 s
+            run(1, False, None, 12.0),
+            run(2, True, 35.0, 30.0, evidence=8.0, bound=27.0),        # 15 s
+            run(3, False, 30.0, 30.0, 1.4, 0.6),                       # a false alarm
+            run(4, True, 19.0, 7.0, 1.2, 0.5, evidence=12.0, bound=25.0),  # flagged before
+            run(5, False, None, 7.0),
+            run(6, True, None, 3.0, evidence=1.0), run(7, False, None, 3.0)]
     row = battery.summarise_row('random:7', {}, False, runs)
     assert row['false_alarms'] == '2 / 8'
     assert row['snr10'] == '1/2' and row['mean_max'] == '8.50 / 15.00 s'
     assert row['snr5'] == '0/1'
     assert row['peak'] == '1.40 (condition 1), 0.60 s (condition 1)'
+    assert row['by_evidence'] == {'5-10, 10-20': '0/1, bound 1', '10-inf, 5-10': '0/1, bound 1',
+                                  '10-inf, 20-inf': '1/1, bound 1'}
+
+
+def test_the_battery_s_evidence_is_what_the_fault_changes_after_it():
+    """A faulty run's evidence: its flight against its nominal twin, over 10 s after the fault."""
+    battery = _battery()
+    row = battery.run_row('random:1', {}, False, n=2)      # one flight at 0.01 s, one at 0.1 s
+    conditions = random_scenarios(2, seed=1)
+    assert [r['evidence'] is None for r in row['runs']] == [False, True] * 2
+    for r, s in zip(row['runs'][::2], conditions):
+        flights = simulate_batch([s, s.with_fault(-1.0)], A)
+        faulty, nominal = flights[0], flights[1]
+        window = (faulty.t >= s.fault_time) & (faulty.t < s.fault_time + 10.0)
+        delta = (faulty.true_position - nominal.true_position)[window]
+        assert r['evidence'] == pytest.approx(np.sqrt(np.sum(delta ** 2)) / s.noise_std,
+                                              rel=1e-9)
+        assert r['evidence'] > 0.0
