@@ -1,7 +1,6 @@
 """Campaign: run_campaign, scoring arithmetic, SNR, and the ``hydrofdi campaign`` command."""
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
 import subprocess
@@ -21,6 +20,8 @@ from hydrofdi_ros.flight_conditions import paper_grid, random_scenarios
 from hydrofdi_ros.parameters import ActuatorParameters, ParameterError
 from hydrofdi_ros.plant import PlantParameters
 from hydrofdi_ros.scenario import SampledFlight, Scenario, simulate_batch
+
+from battery_script import battery
 
 A = ActuatorParameters()
 SUMMARY_KEYS = {'runs', 'faulty_runs', 'detection_rate', 'missed_detection_rate',
@@ -411,19 +412,8 @@ def test_a_campaign_shows_each_batch_s_detector_outputs_to_its_observer():
     assert [seen[i][1] for i in range(len(scenarios))] == [sc.first_alarm_time for sc in scores]
 
 
-def _battery():
-    """Import scripts/battery.py."""
-    path = Path(__file__).resolve().parents[1] / 'scripts' / 'battery.py'
-    spec = importlib.util.spec_from_file_location('battery', path)
-    battery = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(battery)
-    return battery
-
-
 def test_the_battery_script_s_columns():
     """scripts/battery.py: false alarms, the SNR bins within 10 s, mean / max, the peak."""
-    battery = _battery()
-
     def run(i, faulty, alarm, snr, peak=0.5, above=0.0, evidence=None, bound=None):
         return dict(index=i, condition=i // 2, faulty=faulty, fault_time=20.0 if faulty else None,
                     alarm=alarm, snr=snr, peak=peak, above=above, evidence=evidence, bound=bound)
@@ -446,7 +436,6 @@ def test_the_battery_script_s_columns():
 
 def test_the_battery_s_evidence_is_what_the_fault_changes_after_it():
     """A faulty run's evidence: its flight against its nominal twin, over 10 s after the fault."""
-    battery = _battery()
     row = battery.run_row('random:1', {}, False, n=2)      # one flight at 0.01 s, one at 0.1 s
     conditions = random_scenarios(2, seed=1)
     assert [r['evidence'] is None for r in row['runs']] == [False, True] * 2

@@ -28,6 +28,8 @@ from hydrofdi_ros.seen_region import SeenRegion, block_range
 from hydrofdi_ros import tuned_statistic
 from hydrofdi_ros.tuned_statistic import N_LOAD, N_REG, RATE_GRID
 
+from battery_script import battery
+
 A = ActuatorParameters()
 TS, DUR, T_F = 0.1, 30.0, 15.0
 
@@ -522,8 +524,7 @@ def test_a_rest_period_does_not_blind_the_tuned_detector():
 
 
 #: P12 of the battery (docs/results.md): an oil column 4 times softer than ours.
-P12 = dict(servo_time_constant=1.5e-3, bulk_modulus=0.5e9, chamber_volume=1.2e-4,
-           seal_friction=500.0, rod_mass=30.0)
+P12 = battery.PLANTS['P12']
 
 
 def _regressor_fit_rms(scenario, plant, columns):

@@ -28,6 +28,8 @@ from hydrofdi_ros.plots import detectability_map
 from hydrofdi_ros.scenario import Scenario, simulate
 from hydrofdi_ros.synthetic_bag import JOINT_STATE, TYPESTORE, BagSignals, joint_state, write_bag
 
+from battery_script import battery
+
 ACTUATOR = ActuatorParameters()
 START_NS = 1_700_000_000_000_000_000
 #: A flight the default detector flags a few seconds after t_f, and its nominal twin.
@@ -79,8 +81,7 @@ def bags(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 #: P12 of docs/results.md: 1.5 ms servo lag, 0.5 GPa, 1.2e-4 m³ chambers, 500 N seals, 30 kg rod.
-SOFT_PLANT = ('servo_time_constant=1.5e-3', 'bulk_modulus=0.5e9', 'chamber_volume=1.2e-4',
-              'seal_friction=500', 'rod_mass=30')
+SOFT_PLANT = tuple(f'{name}={value}' for name, value in battery.PLANTS['P12'].items())
 
 
 def run_cli(*args: str) -> int:
