@@ -111,8 +111,19 @@ PRIOR_STD = np.array([1e-4, 2e4, 4e4, 4e4, 0.05, 1e3, 5.0])
 A_MAX = 3.0
 HUBER = 2.0
 #: The load prediction is used only beyond this many of its own standard
-#: deviations, so a reference never extrapolates to motions it has not seen.
-PREDICTION_SIGMAS = 0.5
+#: deviations, so a reference never extrapolates to motions it has not seen ...
+PREDICTION_SIGMAS = 0.1
+#: ... and beyond this many times the reference's misfit: the RMS of what its fit left
+#: beyond the sensor noise, sqrt(σ_eff² - (1 + MISFIT_TOLERANCE)·σ²) (σ from second
+#: differences; the tolerance absorbs that estimator's few per cent). A fit that misses the
+#: flight by m RMS (the plant's lags at a reversal, which the eight regressors lack) cannot
+#: predict a signature finer than m. The margin alone (0.5 before) had to cover it: on P12's
+#: 0.01 s grid, condition 318 (misfit 16 µm, σ 20 µm) false-alarmed at 0.25 or 0.1, and P2's
+#: 0.1 s grid at 0.1. With 0.1 and 0.5 here, on the 27 rows of the near misses
+#: (docs/detector.md): no false alarm more, SNR >= 10 within 10 s 1 428 -> 1 428,
+#: 5 <= SNR < 10 385 -> 421, the 0.01 s grids' peaks 0.74-1.58 -> 0.63-1.18 of the level.
+MISFIT_SIGMAS = 0.5
+MISFIT_TOLERANCE = 0.1
 #: Relative error of the load forces where they cancel. The predicted signature is a sum of
 #: the load terms' parts c_j = φ_j θ̂_j. Where the three forces' parts (F_0, hinge, eq. (6))
 #: share a sign, the fit has seen their sum; where forces of opposite signs cancel (the
@@ -352,6 +363,7 @@ class TunedStatistic:
         self._cov = np.zeros(shape + (n, n))
         self._cov_load = self._cov[..., :N_LOAD, :N_LOAD]
         self._var_terms = (np.ones(shape)[()], np.ones(shape)[()])
+        self._misfit = zero
         self._usable = np.zeros(shape, dtype=bool)[()]
         self._rate = zero
         self._rate_choices: list[np.ndarray] = []
@@ -585,6 +597,7 @@ class TunedStatistic:
         cov, beta, var_eff, ref_a = (_pick(a, index, batch) for a in (cov, beta, var_eff, ref_a))
         s2 = np.where(np.isfinite(var_eff), var_eff, 1.0)
         self._var_terms = ((4.0 * s2)[()], (2.0 * s2 * s2)[()])
+        self._misfit = np.sqrt(np.maximum(s2 - (1.0 + MISFIT_TOLERANCE) * noise_var, 0.0))[()]
         theta = beta[..., :N_LOAD]
         info = np.linalg.inv(cov[..., :N_LOAD, :N_LOAD])
         chi2 = np.einsum('...i,...ij,...j->...', theta, info, theta) / var_eff
@@ -647,7 +660,8 @@ class TunedStatistic:
         cancelled_var = cancelled * cancelled
         load_sd = np.sqrt(np.maximum(
             np.vecdot(phi_load, np.matvec(self._cov_load, phi_load)), 0.0) + cancelled_var)
-        load = np.sign(load) * np.maximum(abs(load) - PREDICTION_SIGMAS * load_sd, 0.0)
+        load = np.sign(load) * np.maximum(
+            abs(load) - PREDICTION_SIGMAS * load_sd - MISFIT_SIGMAS * self._misfit, 0.0)
         nuisance = np.vecdot(phi[..., N_LOAD:], self._beta_nuisance)
         # With c = e_M - nuisance (eq. 26's error corrected for the model errors):
         # μ1 = c² - e_M² + σ², μ0 = (c - load)² - e_M² + σ² (from z ≈ e_y² - e_M²).

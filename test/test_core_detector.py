@@ -333,11 +333,12 @@ def test_missing_samples_change_nothing_but_themselves(flights):
 @pytest.mark.parametrize('lost_at', [21.5, 5.0])
 def test_a_lost_command_raises_no_flag_and_costs_no_detection(lost_at):
     """
-    The example roll at 0.1 s with one command lost: no flag, the detection unchanged.
+    The example roll at 0.1 s with one command lost: no flag before the fault, no later one.
 
     The Fault Model holds the command before over the gap, off by up to 0.6 mm, and
     the samples settle meanwhile. Before they did, the loss at 21.5 s raised the flag
-    at 21.9 s, before the fault, and the loss at 5 s delayed the detection by 3.3 s.
+    at 21.9 s, before the fault, and the loss at 5 s delayed the detection by 3.3 s (now
+    the reference without that sample flags it at 1.0 s instead of 1.9 s).
     """
     s = Scenario()                   # the plant simulator's flight: a roll, fault at 22 s
     fl = simulate_batch([s], A)[0]
@@ -355,7 +356,7 @@ def test_a_lost_command_raises_no_flag_and_costs_no_detection(lost_at):
     flags = np.array([bool(o.fault) for o in outs])
     intact = run_detector(make_detector(A, 'tuned', sample_period=TS), fl.t, fl.position,
                           fl.command, simulate_fault_model(A, fl.command, fl.t))
-    assert _first_flag(t, flags) == _first_flag(fl.t, intact['fault']) >= s.fault_time
+    assert s.fault_time <= _first_flag(t, flags) <= _first_flag(fl.t, intact['fault'])
 
 
 def test_a_lossy_link_does_not_keep_the_detector_settling():
@@ -567,6 +568,18 @@ def test_the_compression_regressor_fits_the_full_plant_under_the_velocity_sign_l
     assert _regressor_fit_rms(s, plant, None) < gain * _regressor_fit_rms(s, plant, without)
 
 
+def _tuned_on_nominal_twin(scenario, plant=None):
+    """Return a function that runs a new tuned detector on ``scenario``'s nominal flight."""
+    s = scenario.with_fault(-1.0)
+    fl = simulate_batch([s], A, plant)[0]
+    xm = simulate_fault_model(A, fl.command, fl.t)
+
+    def run():
+        det = make_detector(A, 'tuned', sample_period=s.sample_period)
+        return run_detector(det, fl.t, fl.position, fl.command, xm)
+    return run
+
+
 def test_forces_that_cancel_are_predicted_with_the_error_of_their_ratio(monkeypatch):
     """
     Random seed 277, condition 286 (nominal, 0.01 s, a 9.3 mm `steps` hinge flight, F_0 8 kN).
@@ -574,20 +587,37 @@ def test_forces_that_cancel_are_predicted_with_the_error_of_their_ratio(monkeypa
     In a 5.8 mm step at 35.6 s F_0's and the hinge moment's parts of the predicted signature
     cancelled to -109 µm where the flight had -15 µm at most; S reached 1.39 times the level and
     the rest after the step confirmed a false alarm. With the part they cancel as a prediction
-    error, S stays below the level; without it, the false alarm is back.
+    error, S stays below the level (0.72 times it); without it, S crosses the level (1.22 times
+    it, unconfirmed: the misfit margin holds it), and without the misfit margin too the false
+    alarm is back.
     """
-    s = random_scenarios(300, seed=277)[286].with_fault(-1.0)
-    fl = simulate_batch([s], A)[0]
-    xm = simulate_fault_model(A, fl.command, fl.t)
-
-    def run():
-        det = make_detector(A, 'tuned', sample_period=s.sample_period)
-        return run_detector(det, fl.t, fl.position, fl.command, xm)
-
+    run = _tuned_on_nominal_twin(random_scenarios(300, seed=277)[286])
     out = run()
     assert not out['fault'].any()
     assert np.nanmax(out['residual'] / out['level']) < 1.0
     monkeypatch.setattr(tuned_statistic, 'CANCELLATION_ERROR', 0.0)
+    out = run()
+    assert np.nanmax(out['residual'] / out['level']) > 1.0
+    monkeypatch.setattr(tuned_statistic, 'MISFIT_SIGMAS', 0.0)
+    assert run()['fault'].any()
+
+
+def test_a_reference_that_misses_the_flight_predicts_no_finer_signature(monkeypatch):
+    """
+    P12's 0.01 s paper grid, condition 318 (nominal; a 2.5 mm `mixed` eq. (6) flight at 15 kPa).
+
+    The reference's fit leaves about 16 µm RMS beyond the 20 µm noise (the plant's lags at
+    a reversal, which the regressors lack); as a stroke slows before a reversal the flight's
+    signature moves faster than the reference predicts. With the prediction shrunk by half
+    that misfit S stays below the level; with the prediction margin alone (0.1 of its own
+    standard deviation), the false alarm is back.
+    """
+    run = _tuned_on_nominal_twin(paper_grid(sample_period=0.01)[318],
+                                 PlantParameters(**battery.PLANTS['P12']))
+    out = run()
+    assert not out['fault'].any()
+    assert np.nanmax(out['residual'] / out['level']) < 1.0
+    monkeypatch.setattr(tuned_statistic, 'MISFIT_SIGMAS', 0.0)
     assert run()['fault'].any()
 
 
@@ -603,11 +633,11 @@ LONG_CROSSINGS = [
 
 def _confirmation_case(seed, condition, plant, monkeypatch):
     """
-    Return a nominal flight's detector, outputs and longest crossing, before two terms.
+    Return a nominal flight's detector, outputs and longest crossing, before three terms.
 
     With every guard the flight stays below the level. The outputs are the statistic's as it
-    was before the compression regressor and the cancelled forces' error (both of
-    2026-12-22), with which the flights of the confirmation's rules crossed the level.
+    was before the compression regressor, the cancelled forces' error and the misfit margin
+    (all of 2026-12-22), with which the flights of the confirmation's rules crossed the level.
     """
     s = random_scenarios(300, seed=seed)[condition].with_fault(-1.0)
     fl = simulate_batch([s], A, PlantParameters(**plant))[0]
@@ -617,6 +647,8 @@ def _confirmation_case(seed, condition, plant, monkeypatch):
     assert np.nanmax(out['residual'] / out['level']) < 1.0
     monkeypatch.setattr(tuned_statistic, 'COMPLIANCE_MAX_PERIOD', 0.0)
     monkeypatch.setattr(tuned_statistic, 'CANCELLATION_ERROR', 0.0)
+    monkeypatch.setattr(tuned_statistic, 'MISFIT_SIGMAS', 0.0)
+    monkeypatch.setattr(tuned_statistic, 'PREDICTION_SIGMAS', 0.5)
     det = make_detector(A, 'tuned', sample_period=s.sample_period)
     out = run_detector(det, fl.t, fl.position, fl.command, xm)
     above = (out['residual'] > out['level']) & (out['state'] != IDLE)
@@ -653,9 +685,11 @@ def test_rest_below_the_margin_does_not_count_towards_the_confirmation(monkeypat
 
 def test_a_disconnection_being_detected_is_held_out_of_the_reference():
     """
-    Paper grid at 0.1 s, condition 156 (SNR 6.2): held back, detected within 10 s.
+    Paper grid at 0.1 s, condition 156 (SNR 6.2): held back, detected within 10 s (5.9 s).
 
-    While the reference absorbed the disconnected flight it took 29.7 s.
+    While the reference absorbed the disconnected flight it took 29.7 s. Blocks recorded
+    before the fault join it until 3 s after (the reference delay); none recorded after it
+    joins before the flag.
     """
     s = paper_grid(sample_period=TS)[156]
     fl = simulate_batch([s], A)[0]
@@ -669,7 +703,7 @@ def test_a_disconnection_being_detected_is_held_out_of_the_reference():
             break
     assert s.fault_time < tk <= s.fault_time + 10.0
     # Nothing recorded after the fault joined the reference before the flag.
-    joined = np.asarray(data)[fl.t[:len(data)] >= s.fault_time + 5.0]
+    joined = np.asarray(data)[fl.t[:len(data)] >= s.fault_time + 3.5]
     assert joined.size > 10 and np.all(joined == joined[0])
 
 
