@@ -91,8 +91,9 @@ ALL_ROWS = (
     'random:241:P11 random:251 random:257 random:263:P13 random:269:P15 random:271 '
     'random:277 random:281:P12 random:283:P11 random:289 random:293 random:307 random:311 '
     'random:313 random:317 random:331 random:337 random:347:P12 random:349:P13 random:353 '
-    'random:359 random:367:P14 random:373 random:379:P12 random:383:P10 random:389 random:397'
-    ).split()
+    'random:359 random:367:P14 random:373 random:379:P12 random:383:P10 random:389 random:397 '
+    'random:401 random:409 random:419 random:421 random:431 random:433:P12 random:439:P13 '
+    'random:443:P16').split()
 
 #: The rows of loads that change during a flight (docs/results.md), run with the learnt
 #: load rate and with ``--air-data``.
