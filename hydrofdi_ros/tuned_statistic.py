@@ -123,6 +123,8 @@ PREDICTION_SIGMAS = 0.1
 #: (docs/detector.md): no false alarm more, SNR >= 10 within 10 s 1 428 -> 1 428,
 #: 5 <= SNR < 10 385 -> 421, the 0.01 s grids' peaks 0.74-1.58 -> 0.63-1.18 of the level.
 MISFIT_SIGMAS = 0.5
+#: The share of σ² beyond which σ_eff² counts as misfit: on a typical flight of our plant
+#: σ_eff² is about 1.03 σ² (the second-difference estimator's spread), so m = 0 there.
 MISFIT_TOLERANCE = 0.1
 #: Relative error of the load forces where they cancel. The predicted signature is a sum of
 #: the load terms' parts c_j = φ_j θ̂_j. Where the three forces' parts (F_0, hinge, eq. (6))

@@ -612,8 +612,7 @@ def test_a_reference_that_misses_the_flight_predicts_no_finer_signature(monkeypa
     that misfit S stays below the level; with the prediction margin alone (0.1 of its own
     standard deviation), the false alarm is back.
     """
-    run = _tuned_on_nominal_twin(paper_grid(sample_period=0.01)[318],
-                                 PlantParameters(**battery.PLANTS['P12']))
+    run = _tuned_on_nominal_twin(paper_grid(sample_period=0.01)[318], PlantParameters(**P12))
     out = run()
     assert not out['fault'].any()
     assert np.nanmax(out['residual'] / out['level']) < 1.0
