@@ -22,6 +22,13 @@ against its nominal twin, which has the same commands); the column
     python scripts/battery.py random:7 grid:0.01:P1 --out rows.jsonl
     python scripts/battery.py --all --lane 0 --lanes 2 --out lane0.jsonl
     python scripts/battery.py --falls --air-data --out falls.jsonl
+
+``--markdown FILE...`` runs nothing: it prints the rows of the files (a later
+line of a row replaces an earlier one) as the tables of docs/results.md, in
+the order of ``--all``, ``--falls`` or the specs (before ``--markdown``) when
+given.
+
+    python scripts/battery.py --markdown lane0.jsonl lane1.jsonl --all
 """
 from __future__ import annotations
 
@@ -109,6 +116,27 @@ FALLS = (
 #: evidence the column ``by_evidence`` counts (noise standard deviations).
 EVIDENCE_WINDOW = REQUIREMENT
 EVIDENCE_BANDS = ((0.0, 5.0), (5.0, 10.0), (10.0, 20.0), (20.0, math.inf))
+#: The SNR bins the evidence is counted in, and their names in the markdown tables.
+EVIDENCE_SNR_BINS = {(5.0, 10.0): '5 ≤ SNR < 10', (10.0, math.inf): 'SNR ≥ 10'}
+
+#: How the markdown tables name each plant parameter (SI value), in the docs' order.
+PLANT_LABELS = {
+    'servo_time_constant': lambda v: f'servo lag {v * 1e3:g} ms',
+    'bulk_modulus': lambda v: f'bulk modulus {round(v / 1e9, 3)} GPa',
+    'chamber_volume': lambda v: f'chamber {scientific(v)} m³',
+    'leakage': lambda v: f'leakage {v / PlantParameters().leakage:g}x',
+    'seal_friction': lambda v: f'seal friction {v:g} N',
+    'surface_mass': lambda v: f'surface {v:g} kg',
+    'rod_mass': lambda v: f'rod {v:g} kg',
+    'sensor_bias': lambda v: f'sensor bias {v * 1e6:+g} µm',
+    'sensor_scale': lambda v: f'sensor scale {v * 100:+g} %',
+    'load_rate': lambda v: (f"load {'falling' if v < 0 else 'rising'} {abs(v) * 100:g} %/s "
+                            f'(`load_rate={v:g}`)'),
+}
+#: The columns of the battery's table.
+BATTERY_COLUMNS = ('set', 'plant', 'false alarms', 'SNR ≥ 10 within 10 s',
+                   'mean / max t_d, SNR ≥ 10', '5 ≤ SNR < 10 within 10 s',
+                   'peak S/level before any fault, longest above')
 
 
 def parse_row(spec: str, n: int = 300) -> tuple[list, dict[str, float]]:
@@ -182,6 +210,13 @@ def within_requirement(runs: list[dict], alarm: str = 'alarm') -> int:
     return round((table['within_requirement_rate'] or 0.0) * table['faulty_runs'])
 
 
+def evidence_cells(runs: list[dict]) -> dict[tuple[tuple, tuple], list[dict]]:
+    """Return the faulty ``runs`` by SNR bin (SNR >= 5) and band of evidence, empty cells too."""
+    return {((lo, hi), (e_lo, e_hi)): [r for r in runs if r['faulty'] and lo <= r['snr'] < hi
+                                       and e_lo <= r['evidence'] < e_hi]
+            for lo, hi in EVIDENCE_SNR_BINS for e_lo, e_hi in EVIDENCE_BANDS}
+
+
 def by_evidence(runs: list[dict]) -> dict[str, str]:
     """
     Count the faulty runs with SNR >= 5 within 10 s, by SNR bin and band of evidence.
@@ -189,15 +224,12 @@ def by_evidence(runs: list[dict]) -> dict[str, str]:
     ``{'5-10, 10-20': '4/7'}``; with the bound, when scored, ``'4/7, bound 6'``.
     """
     table = {}
-    for lo, hi in ((5.0, 10.0), (10.0, math.inf)):
-        for e_lo, e_hi in EVIDENCE_BANDS:
-            cell = [r for r in runs if r['faulty'] and lo <= r['snr'] < hi
-                    and e_lo <= r['evidence'] < e_hi]
-            if cell:
-                text = f'{within_requirement(cell)}/{len(cell)}'
-                if 'bound' in cell[0]:
-                    text += f", bound {within_requirement(cell, 'bound')}"
-                table[f'{lo:g}-{hi:g}, {e_lo:g}-{e_hi:g}'] = text
+    for ((lo, hi), (e_lo, e_hi)), cell in evidence_cells(runs).items():
+        if cell:
+            text = f'{within_requirement(cell)}/{len(cell)}'
+            if 'bound' in cell[0]:
+                text += f", bound {within_requirement(cell, 'bound')}"
+            table[f'{lo:g}-{hi:g}, {e_lo:g}-{e_hi:g}'] = text
     return table
 
 
@@ -224,6 +256,126 @@ def summarise_row(spec: str, plant: dict, air_data: bool, runs: list[dict]) -> d
                 by_evidence=by_evidence(runs), runs=runs)
 
 
+def scientific(value: float) -> str:
+    """Write ``value`` as the docs do: ``1.4e-4``."""
+    exponent = math.floor(math.log10(value))
+    return f'{value / 10 ** exponent:g}e{exponent}'
+
+
+def row_key(row: dict) -> tuple[str, str, bool]:
+    """Return what makes a row the same row in another file: its spec, plant and air data."""
+    return row['spec'], json.dumps(row['plant'], sort_keys=True), row['air_data']
+
+
+def read_rows(paths: list[Path]) -> list[dict]:
+    """Read the rows of JSON lines files, a later line of a row replacing an earlier one."""
+    rows: dict[tuple[str, str, bool], dict] = {}
+    for path in paths:
+        for line in path.read_text().splitlines():
+            if line.strip():
+                row = json.loads(line)
+                rows[row_key(row)] = row    # keeps the place of the row's first line
+    return list(rows.values())
+
+
+def set_label(spec: str) -> str:
+    """Name a row's set as the docs do: ``random seed 7``, ``paper grid 0.01 s``."""
+    kind, value, *_ = spec.split(':')
+    return f'random seed {value}' if kind == 'random' else f'paper grid {value} s'
+
+
+def plant_label(row: dict) -> str:
+    """Name a row's plant as the docs do: ``ours``, ``P1: bulk modulus 0.6 GPa, ...``."""
+    name = next((part for part in row['spec'].split(':')[2:] if part in PLANTS), None)
+    named = PLANTS.get(name, {})
+    extra = {k: v for k, v in row['plant'].items() if named.get(k) != v}
+
+    def labels(values: dict[str, float]) -> str:
+        return ', '.join(PLANT_LABELS[k](values[k]) for k in PLANT_LABELS if k in values)
+
+    text = f'{name}: {labels(named)}' if name else 'ours'
+    if extra:
+        text += ('; ' if name else ', ') + labels(extra)
+    return text + (', air data' if row['air_data'] else '')
+
+
+def counts(cell: str) -> tuple[int, int]:
+    """Read a column's ``'18/19'`` or ``'0 / 600'``."""
+    hits, total = cell.split('/')
+    return int(hits), int(total)
+
+
+def summed(rows: list[dict], column: str) -> tuple[int, int]:
+    """Sum a column's counts over ``rows``."""
+    pairs = [counts(row[column]) for row in rows]
+    return sum(p[0] for p in pairs), sum(p[1] for p in pairs)
+
+
+def table(header: tuple[str, ...] | list[str], lines: list[list[str]]) -> str:
+    """Return a markdown table."""
+    return '\n'.join(f"| {' | '.join(cells)} |"
+                     for cells in [list(header), ['---'] * len(header), *lines])
+
+
+def battery_table(rows: list[dict]) -> str:
+    """Return the battery's table of ``rows``, false alarms in bold where there are any."""
+    return table(BATTERY_COLUMNS, [
+        [set_label(row['spec']), plant_label(row),
+         row['false_alarms'] if counts(row['false_alarms'])[0] == 0
+         else f"**{row['false_alarms']}**",
+         row['snr10'], row['mean_max'], row['snr5'], row['peak']] for row in rows])
+
+
+def totals(rows: list[dict]) -> str:
+    """Return the false alarms and the runs within 10 s summed over ``rows``."""
+    alarms, runs = summed(rows, 'false_alarms')
+
+    def share(column: str) -> str:
+        hits, total = summed(rows, column)
+        return f'{hits}/{total}' + (f' ({100 * hits / total:.1f} %)' if total else '')
+
+    hit_rows = sum(counts(row['false_alarms'])[0] > 0 for row in rows)
+    runs_text = f'{runs:,}'.replace(',', ' ')
+    return (f"{alarms} false alarm{'' if alarms == 1 else 's'} in {runs_text} runs, on {hit_rows} "
+            f"of {len(rows)} rows; SNR ≥ 10 within 10 s {share('snr10')}, "
+            f"5 ≤ SNR < 10 within 10 s {share('snr5')}")
+
+
+def evidence_tables(rows: list[dict]) -> str:
+    """Return the runs within 10 s by evidence, tuned / bound, summed over ``rows`` and per row."""
+    def cell(runs: list[dict], sep: str) -> str:
+        return (f"{within_requirement(runs)}{sep}{within_requirement(runs, 'bound')} "
+                f'of {len(runs)}' if runs else '-')
+
+    def band(lo: float, hi: float) -> str:
+        return f'< {hi:g}' if lo == 0.0 else f'≥ {lo:g}' if hi == math.inf else f'{lo:g}-{hi:g}'
+
+    cells = evidence_cells([r for row in rows for r in row['runs']])
+    summed_lines = [[f'{name} ({sum(len(cells[snr, b]) for b in EVIDENCE_BANDS)} runs)',
+                     *(cell(cells[snr, b], ' / ') for b in EVIDENCE_BANDS)]
+                    for snr, name in EVIDENCE_SNR_BINS.items()]
+    per_row = []
+    for row in rows:
+        label, row_cells = plant_label(row), evidence_cells(row['runs'])
+        per_row.append([set_label(row['spec']) + ('' if label == 'ours' else f', {label}'),
+                        *(', '.join(cell(row_cells[snr, b], '/') for b in EVIDENCE_BANDS)
+                          for snr in EVIDENCE_SNR_BINS)])
+    bands = [band(*b) for b in EVIDENCE_BANDS]
+    return (f'Runs within 10 s, tuned / bound, by evidence over {len(rows)} rows:\n\n'
+            + table(['SNR', f'evidence {bands[0]}', *bands[1:]], summed_lines)
+            + '\n\nPer row (same bands):\n\n'
+            + table(['row', *EVIDENCE_SNR_BINS.values()], per_row))
+
+
+def markdown(rows: list[dict]) -> str:
+    """Return the tables of ``rows`` (docs/results.md)."""
+    ours = [row for row in rows if not row['plant']]
+    text = (battery_table(rows) + f'\n\nTotal: {totals(rows)}.'
+            + (f' On our plant: {totals(ours)}.' if ours else ''))
+    scored = [row for row in rows if row['runs'] and 'bound' in row['runs'][0]]
+    return text + (f'\n\n{evidence_tables(scored)}' if scored else '')
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
     parser.add_argument('rows', nargs='*', help='row specs (module docstring)')
@@ -234,9 +386,22 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--plant', action='append', default=[], metavar='NAME=VALUE')
     parser.add_argument('--air-data', action='store_true')
     parser.add_argument('--bound', action='store_true', help='score the known-signature bound')
-    parser.add_argument('--out', type=Path, required=True, help='JSON lines, appended')
+    parser.add_argument('--out', type=Path, help='JSON lines, appended (required to run rows)')
+    parser.add_argument('--markdown', type=Path, nargs='+', metavar='FILE',
+                        help="print these JSON lines' rows as markdown tables, run nothing")
     args = parser.parse_args(argv)
     rows = (list(ALL_ROWS) if args.all else []) + (list(FALLS) if args.falls else []) + args.rows
+    if args.markdown:
+        read = read_rows(args.markdown)
+        have = {row['spec'] for row in read}
+        missing = [spec for spec in rows if spec not in have]
+        if missing:
+            parser.error(f"rows not in {' '.join(map(str, args.markdown))}: {' '.join(missing)}")
+        chosen = [row for spec in dict.fromkeys(rows) for row in read if row['spec'] == spec]
+        print(markdown(chosen if rows else read))
+        return 0
+    if args.out is None:
+        parser.error('the following arguments are required: --out (or --markdown)')
     if not rows:
         parser.error('no rows: give row specs, --all or --falls')
     extra = plant_overrides(args.plant)

@@ -412,26 +412,102 @@ def test_a_campaign_shows_each_batch_s_detector_outputs_to_its_observer():
     assert [seen[i][1] for i in range(len(scenarios))] == [sc.first_alarm_time for sc in scores]
 
 
+def _battery_run(i, faulty, alarm, snr, peak=0.5, above=0.0, evidence=None, bound=None):
+    """Make a run of scripts/battery.py's rows by hand (fault at 20 s)."""
+    return dict(index=i, condition=i // 2, faulty=faulty, fault_time=20.0 if faulty else None,
+                alarm=alarm, snr=snr, peak=peak, above=above, evidence=evidence, bound=bound)
+
+
+#: Hand-made runs of one row: 2 false alarms in 8 runs, SNR >= 10 within 10 s 1/2, 5-10 0/1.
+BATTERY_RUNS = [_battery_run(0, True, 22.0, 12.0, evidence=25.0, bound=21.0),   # detected in 2 s
+                _battery_run(1, False, None, 12.0),
+                _battery_run(2, True, 35.0, 30.0, evidence=8.0, bound=27.0),    # 15 s
+                _battery_run(3, False, 30.0, 30.0, 1.4, 0.6),                   # a false alarm
+                _battery_run(4, True, 19.0, 7.0, 1.2, 0.5, evidence=12.0, bound=25.0),  # early
+                _battery_run(5, False, None, 7.0),
+                _battery_run(6, True, None, 3.0, evidence=1.0),
+                _battery_run(7, False, None, 3.0)]
+
+
 def test_the_battery_script_s_columns():
     """scripts/battery.py: false alarms, the SNR bins within 10 s, mean / max, the peak."""
-    def run(i, faulty, alarm, snr, peak=0.5, above=0.0, evidence=None, bound=None):
-        return dict(index=i, condition=i // 2, faulty=faulty, fault_time=20.0 if faulty else None,
-                    alarm=alarm, snr=snr, peak=peak, above=above, evidence=evidence, bound=bound)
-
-    runs = [run(0, True, 22.0, 12.0, evidence=25.0, bound=21.0),       # detected in 2 s
-            run(1, False, None, 12.0),
-            run(2, True, 35.0, 30.0, evidence=8.0, bound=27.0),        # 15 s
-            run(3, False, 30.0, 30.0, 1.4, 0.6),                       # a false alarm
-            run(4, True, 19.0, 7.0, 1.2, 0.5, evidence=12.0, bound=25.0),  # flagged before
-            run(5, False, None, 7.0),
-            run(6, True, None, 3.0, evidence=1.0), run(7, False, None, 3.0)]
-    row = battery.summarise_row('random:7', {}, False, runs)
+    row = battery.summarise_row('random:7', {}, False, BATTERY_RUNS)
     assert row['false_alarms'] == '2 / 8'
     assert row['snr10'] == '1/2' and row['mean_max'] == '8.50 / 15.00 s'
     assert row['snr5'] == '0/1'
     assert row['peak'] == '1.40 (condition 1), 0.60 s (condition 1)'
     assert row['by_evidence'] == {'5-10, 10-20': '0/1, bound 1', '10-inf, 5-10': '0/1, bound 1',
                                   '10-inf, 20-inf': '1/1, bound 1'}
+
+
+def _markdown_rows(tmp_path: Path) -> Path:
+    """Write rows of random:7 (ours) and grid:0.01:P12 to JSON lines: an old P12 row, then new."""
+    p12 = battery.PLANTS['P12']
+    old_p12 = battery.summarise_row('grid:0.01:P12', p12, False, [
+        _battery_run(0, True, 40.0, 12.0, evidence=15.0, bound=21.0),      # 20 s: late
+        _battery_run(1, False, 5.0, 12.0),                                 # a false alarm
+        _battery_run(2, True, None, 6.0, evidence=3.0), _battery_run(3, False, None, 6.0)])
+    new_p12 = battery.summarise_row('grid:0.01:P12', p12, False, [
+        _battery_run(0, True, 23.0, 12.0, evidence=15.0, bound=21.0),      # 3 s
+        _battery_run(1, False, None, 12.0),
+        _battery_run(2, True, None, 6.0, evidence=3.0), _battery_run(3, False, None, 6.0)])
+    ours = battery.summarise_row('random:7', {}, False, BATTERY_RUNS)
+    path = tmp_path / 'rows.jsonl'
+    path.write_text(''.join(json.dumps(row) + '\n' for row in (old_p12, ours, new_p12)))
+    return path
+
+
+def test_the_battery_s_markdown_tables(tmp_path: Path, capsys):
+    """--markdown: the battery's table, its totals and the evidence tables, from JSON lines."""
+    path = _markdown_rows(tmp_path)
+    assert battery.main(['--markdown', str(path)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    p12 = ('P12: servo lag 1.5 ms, bulk modulus 0.5 GPa, chamber 1.2e-4 m³, seal friction 500 N, '
+           'rod 30 kg')
+    # The later P12 line replaces the earlier, in the earlier's place.
+    assert lines[:4] == [
+        '| set | plant | false alarms | SNR ≥ 10 within 10 s | mean / max t_d, SNR ≥ 10 '
+        '| 5 ≤ SNR < 10 within 10 s | peak S/level before any fault, longest above |',
+        '|' + ' --- |' * 7,
+        f'| paper grid 0.01 s | {p12} | 0 / 4 | 1/1 | 3.00 / 3.00 s | 0/1 | 0.50 |',
+        '| random seed 7 | ours | **2 / 8** | 1/2 | 8.50 / 15.00 s | 0/1 '
+        '| 1.40 (condition 1), 0.60 s (condition 1) |']
+    assert lines[5] == ('Total: 2 false alarms in 12 runs, on 1 of 2 rows; SNR ≥ 10 within 10 s '
+                        '2/3 (66.7 %), 5 ≤ SNR < 10 within 10 s 0/2 (0.0 %). On our plant: '
+                        '2 false alarms in 8 runs, on 1 of 1 rows; SNR ≥ 10 within 10 s 1/2 '
+                        '(50.0 %), 5 ≤ SNR < 10 within 10 s 0/1 (0.0 %).')
+    # Within 10 s, tuned / bound of the runs, by evidence: < 5, 5-10, 10-20, >= 20.
+    assert '| SNR | evidence < 5 | 5-10 | 10-20 | ≥ 20 |' in lines
+    assert '| 5 ≤ SNR < 10 (2 runs) | 0 / 0 of 1 | - | 0 / 1 of 1 | - |' in lines
+    assert '| SNR ≥ 10 (3 runs) | - | 0 / 1 of 1 | 1 / 1 of 1 | 1 / 1 of 1 |' in lines
+    assert f'| paper grid 0.01 s, {p12} | 0/0 of 1, -, -, - | -, -, 1/1 of 1, - |' in lines
+    assert '| random seed 7 | -, -, 0/1 of 1, - | -, 0/1 of 1, -, 1/1 of 1 |' in lines
+
+
+def test_the_battery_s_plant_labels():
+    """The plant column names a row's plant, its other parameters after it, and the air data."""
+    def label(spec, plant, air_data=False):
+        return battery.plant_label(dict(spec=spec, plant=plant, air_data=air_data))
+
+    assert label('random:7:P2', battery.PLANTS['P2']) == 'P2: leakage 10x'
+    assert label('random:7:+3e-5', {'sensor_bias': 3e-5}) == 'ours, sensor bias +30 µm'
+    assert label('random:7:P1:load_rate=-0.01', {**battery.PLANTS['P1'], 'load_rate': -0.01},
+                 air_data=True) == ('P1: bulk modulus 0.6 GPa, seal friction 300 N; load falling '
+                                    '1 %/s (`load_rate=-0.01`), air data')
+
+
+def test_the_battery_s_markdown_in_the_specs_order(tmp_path: Path, capsys):
+    """--markdown: the specs' order, the specs missing named; --out required otherwise."""
+    path = _markdown_rows(tmp_path)
+    with pytest.raises(SystemExit):
+        battery.main(['random:7', 'random:11', '--markdown', str(path)])
+    assert capsys.readouterr().err.rstrip().endswith(f'rows not in {path}: random:11')
+    battery.main(['random:7', 'grid:0.01:P12', '--markdown', str(path)])
+    assert [line.split(' | ')[0] for line in capsys.readouterr().out.splitlines()[2:4]] == [
+        '| random seed 7', '| paper grid 0.01 s']
+    with pytest.raises(SystemExit):
+        battery.main(['random:7'])
+    assert '--out' in capsys.readouterr().err
 
 
 def test_the_battery_s_evidence_is_what_the_fault_changes_after_it():
