@@ -26,9 +26,10 @@ against its nominal twin, which has the same commands); the column
 ``--markdown FILE...`` runs nothing: it prints the rows of the files (a later
 line of a row replaces an earlier one) as the tables of docs/results.md, in
 the order of ``--all``, ``--falls`` or the specs (before ``--markdown``) when
-given.
+given; with ``--compare OLD...``, each row's columns before and after instead.
 
     python scripts/battery.py --markdown lane0.jsonl lane1.jsonl --all
+    python scripts/battery.py --markdown new.jsonl --compare old.jsonl
 """
 from __future__ import annotations
 
@@ -367,8 +368,34 @@ def evidence_tables(rows: list[dict]) -> str:
             + table(['row', *EVIDENCE_SNR_BINS.values()], per_row))
 
 
-def markdown(rows: list[dict]) -> str:
-    """Return the tables of ``rows`` (docs/results.md)."""
+def comparison(rows: list[dict], old_rows: list[dict]) -> str:
+    """Return each of ``rows`` before (``old_rows``) and after, and the sums over them."""
+    old = {row_key(row): row for row in old_rows}
+    pairs = [(old[row_key(row)], row) for row in rows if row_key(row) in old]
+    lines, shorter, longer = [], 0, 0
+    for before, after in pairs:
+        means = [row['mean_max'].split(' / ')[0] for row in (before, after)]
+        if '-' not in means:
+            shorter += float(means[1]) < float(means[0])
+            longer += float(means[1]) > float(means[0])
+        lines.append([set_label(after['spec']), plant_label(after),
+                      *(f'{before[c]} → {after[c]}' for c in ('false_alarms', 'snr10')),
+                      ' → '.join(means) + ' s', f"{before['snr5']} → {after['snr5']}"])
+    sums = [' → '.join('{}/{}'.format(*summed(side, c)) for side in zip(*pairs)) if pairs else '-'
+            for c in ('false_alarms', 'snr10', 'snr5')]
+    return (table(['set', 'plant', 'false alarms', 'SNR ≥ 10 within 10 s', 'mean t_d, SNR ≥ 10',
+                   '5 ≤ SNR < 10 within 10 s'], lines)
+            + f'\n\n{len(pairs)} rows: false alarms {sums[0]}, SNR ≥ 10 within 10 s {sums[1]}, '
+            f'5 ≤ SNR < 10 within 10 s {sums[2]}; the SNR ≥ 10 mean shorter on {shorter} rows, '
+            f'longer on {longer}'
+            + (f'; {len(rows) - len(pairs)} rows not in the old files' if len(pairs) < len(rows)
+               else ''))
+
+
+def markdown(rows: list[dict], old_rows: list[dict] | None = None) -> str:
+    """Return the tables of ``rows`` (docs/results.md), or their comparison with ``old_rows``."""
+    if old_rows is not None:
+        return comparison(rows, old_rows)
     ours = [row for row in rows if not row['plant']]
     text = (battery_table(rows) + f'\n\nTotal: {totals(rows)}.'
             + (f' On our plant: {totals(ours)}.' if ours else ''))
@@ -389,8 +416,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--out', type=Path, help='JSON lines, appended (required to run rows)')
     parser.add_argument('--markdown', type=Path, nargs='+', metavar='FILE',
                         help="print these JSON lines' rows as markdown tables, run nothing")
+    parser.add_argument('--compare', type=Path, nargs='+', metavar='OLD',
+                        help='with --markdown: each row before (these files) and after')
     args = parser.parse_args(argv)
     rows = (list(ALL_ROWS) if args.all else []) + (list(FALLS) if args.falls else []) + args.rows
+    if args.compare and not args.markdown:
+        parser.error('--compare needs --markdown')
     if args.markdown:
         read = read_rows(args.markdown)
         have = {row['spec'] for row in read}
@@ -398,7 +429,8 @@ def main(argv: list[str] | None = None) -> int:
         if missing:
             parser.error(f"rows not in {' '.join(map(str, args.markdown))}: {' '.join(missing)}")
         chosen = [row for spec in dict.fromkeys(rows) for row in read if row['spec'] == spec]
-        print(markdown(chosen if rows else read))
+        print(markdown(chosen if rows else read,
+                       read_rows(args.compare) if args.compare else None))
         return 0
     if args.out is None:
         parser.error('the following arguments are required: --out (or --markdown)')

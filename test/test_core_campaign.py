@@ -510,6 +510,23 @@ def test_the_battery_s_markdown_in_the_specs_order(tmp_path: Path, capsys):
     assert '--out' in capsys.readouterr().err
 
 
+def test_the_battery_s_markdown_compares_rows_before_and_after(tmp_path: Path, capsys):
+    """--markdown NEW --compare OLD: each row in both, before -> after, and the sums."""
+    path = _markdown_rows(tmp_path)
+    old = tmp_path / 'old.jsonl'
+    old.write_text(path.read_text().splitlines()[0] + '\n')      # the old P12 row alone
+    battery.main(['--markdown', str(path), '--compare', str(old)])
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[2].startswith('| paper grid 0.01 s | P12: ')
+    assert lines[2].endswith('| 1 / 4 → 0 / 4 | 0/1 → 1/1 | 20.00 → 3.00 s | 0/1 → 0/1 |')
+    assert lines[3:] == ['', '1 rows: false alarms 1/4 → 0/4, SNR ≥ 10 within 10 s 0/1 → 1/1, '
+                         '5 ≤ SNR < 10 within 10 s 0/1 → 0/1; the SNR ≥ 10 mean shorter on 1 '
+                         'rows, longer on 0; 1 rows not in the old files']
+    with pytest.raises(SystemExit):
+        battery.main(['--compare', str(old), '--out', str(tmp_path / 'rows.jsonl')])
+    assert '--compare needs --markdown' in capsys.readouterr().err
+
+
 def test_the_battery_s_evidence_is_what_the_fault_changes_after_it():
     """A faulty run's evidence: its flight against its nominal twin, over 10 s after the fault."""
     row = battery.run_row('random:1', {}, False, n=2)      # one flight at 0.01 s, one at 0.1 s
