@@ -218,18 +218,6 @@ RATE_DELAY = 5.0
 RATE_EVIDENCE = 10.0
 RATE_MIN_DATA = 20.0
 RATE_OUTLIER = 3.0
-#: Caution: the rate in use is the rate of least cost (prior included) where that is steeper
-#: than the one chosen, by at most RATE_CAUTION_STEPS grid steps, with the same delay and not
-#: while a detection may be in progress. The gate on a switch (RATE_EVIDENCE, without the best
-#: block) keeps model error from being learnt as a fall, but a fall the costs favour for tens
-#: of seconds before one is chosen left the reference predicting the load of the flight's first
-#: half: under a fall of 1 %/s the paper grid at 0.01 s, condition 142, stayed above the level
-#: for 17.8 s (a false alarm). Cautious, a smaller load is predicted while the evidence builds.
-#: Its cost is bounded by the step: with no bound the least cost's -2 %/s, learnt from one
-#: block of model error (random seed 151, condition 132, above), took that detection 2.3 ->
-#: 13.5 s; one step, 2.4 s. Measured on the load-rate rows and 27 rows of constant loads
-#: (docs/detector.md, the load rate).
-RATE_CAUTION_STEPS = 1
 ZERO_RATE = len(RATE_GRID) - 1
 #: Robust noise estimate: mean |second difference| of x - x_M, each clipped at CLIP times it.
 CLIP = 5.0
@@ -386,7 +374,6 @@ class TunedStatistic:
         self._pred_loss = np.zeros(shape + rates)
         self._pred_best = np.zeros(shape + rates * 2)
         self._chosen = np.full(shape, self.zero_rate)[()]
-        self._cautious = np.full(shape, self.zero_rate)[()]
         self._cusum = zero
         self._drift = zero
 
@@ -605,14 +592,7 @@ class TunedStatistic:
                 - _pick(_pick(self._pred_best, best, batch), chosen, batch))
         switch = np.isfinite(self._var_zero) & (gain > RATE_EVIDENCE) & ~detecting
         self._chosen = np.where(switch, best, chosen)[()]
-        # In use: the rate of least cost where it is steeper than the one chosen, by at most
-        # RATE_CAUTION_STEPS (see RATE_CAUTION_STEPS), and as for the choice, not while a
-        # detection may be in progress.
-        cautious = np.minimum(self._chosen,
-                              np.maximum(best, self._chosen - RATE_CAUTION_STEPS))
-        self._cautious = np.where(np.isfinite(self._var_zero) & ~detecting, cautious,
-                                  self._cautious)[()]
-        self._rate_choices.append(self._cautious)
+        self._rate_choices.append(self._chosen)
         index = (self._rate_choices.pop(0) if len(self._rate_choices) > self.rate_delay_blocks
                  else np.full(self._shape, self.zero_rate))
         self._rate = self.rate_grid[index][()]

@@ -730,33 +730,24 @@ def test_a_falling_load_is_followed_and_a_constant_one_is_not():
             assert rates[fl.t >= 40.0][0] == 0.0 and np.all(rates >= RATE_GRID[-2])
 
 
-def test_one_block_does_not_make_a_load_trend(monkeypatch):
+def test_one_block_does_not_make_a_load_trend():
     """
     Random seed 151, condition 132 (a 9.6 mm `ramps` flight at 0.01 s, SNR 21), a constant load.
 
     One block recorded 12 s before the fault saved 28 at a fall of 2 %/s. Chosen on that
     block alone, the rate came into use 0.8 s after the fault and took the detection from
-    2.3 s to 13.4 s; without its best block the saving is below the gate, and no rate is
-    chosen. The rate in use is then at most one step of caution steeper (RATE_CAUTION_STEPS):
-    the detection stays within 10 s. Without that bound it took the least cost's -2 %/s, and
-    the detection 13.5 s.
+    2.3 s to 13.4 s; without its best block the saving is below the gate, and no rate is learnt.
     """
     s = random_scenarios(300, seed=151)[132]
     fl = simulate_batch([s], A)[0]
     xm = simulate_fault_model(A, fl.command, fl.t)
-
-    def first_alarm(caution_steps):
-        monkeypatch.setattr(tuned_statistic, 'RATE_CAUTION_STEPS', caution_steps)
-        det = make_detector(A, 'tuned', sample_period=s.sample_period)
-        for tk, x, u, m in zip(fl.t, fl.position, fl.command, xm):
-            out = det.update(float(tk), x, u, m)
-            assert det._stat._chosen == det._stat.zero_rate
-            assert det._stat._rate >= RATE_GRID[max(len(RATE_GRID) - 1 - caution_steps, 0)]
-            if out.fault:
-                return tk - s.fault_time
-        return np.inf
-    assert 0.0 < first_alarm(tuned_statistic.RATE_CAUTION_STEPS) <= 10.0
-    assert first_alarm(len(RATE_GRID)) > 10.0
+    det = make_detector(A, 'tuned', sample_period=s.sample_period)
+    for tk, x, u, m in zip(fl.t, fl.position, fl.command, xm):
+        out = det.update(float(tk), x, u, m)
+        assert det._stat._rate == 0.0
+        if out.fault:
+            break
+    assert s.fault_time < tk <= s.fault_time + 10.0
 
 
 def test_a_learnt_fall_stays_while_the_load_goes_on_falling():
@@ -779,23 +770,6 @@ def test_a_learnt_fall_stays_while_the_load_goes_on_falling():
     learnt = np.flatnonzero(rates < 0.0)
     assert learnt.size and np.all(rates[learnt[0]:] < 0.0)
     assert np.nanmax(ratio) < 1.0
-
-
-def test_a_fall_the_data_favour_is_used_before_it_is_chosen(monkeypatch):
-    """
-    The paper grid at 0.01 s, condition 142 (nominal), the load falling 1 %/s.
-
-    The rates' costs favoured a fall long before one saved enough to be chosen; at ρ = 0 the
-    reference predicted the load of the flight's first half and S stayed above the level for
-    17.8 s, a false alarm. With the rate of least cost in use one step ahead of the chosen one
-    (RATE_CAUTION_STEPS), S stays below the level (0.68 times it).
-    """
-    run = _tuned_on_nominal_twin(paper_grid(sample_period=0.01)[142],
-                                 PlantParameters(load_rate=-0.01))
-    out = run()
-    assert np.nanmax(out['residual'] / out['level']) < 1.0
-    monkeypatch.setattr(tuned_statistic, 'RATE_CAUTION_STEPS', 0)
-    assert run()['fault'].any()
 
 
 def test_seen_region_is_per_direction_widened_and_ignores_slow_samples():
@@ -889,14 +863,8 @@ def test_confirmation_margin_built_in_per_sample_period(ts, built_in):
         assert det._stat.confirmation_margin == expected
 
 
-def test_air_data_at_a_constant_dynamic_pressure_changes_no_decision(flights, monkeypatch):
-    """
-    With q constant, the load scaled by q gives the fit without air data (to rounding).
-
-    Without air data no rate is chosen on these flights, but the rate in use may take a step
-    of caution (RATE_CAUTION_STEPS): without it, the two fits are the same.
-    """
-    monkeypatch.setattr(tuned_statistic, 'RATE_CAUTION_STEPS', 0)
+def test_air_data_at_a_constant_dynamic_pressure_changes_no_decision(flights):
+    """With q constant, the load scaled by q gives the fit without air data (to rounding)."""
     f, xm = flights
     rows = [0, 1, 2, 3, 4]
     plain = run_detector(make_detector(A, 'tuned', sample_period=TS), f.t, f.position[rows],
@@ -935,7 +903,7 @@ def test_air_data_removes_the_false_alarm_of_a_falling_load():
     """
     Random seed 7, condition 99, the load falling 1.5 %/s (to 10 % of it at 60 s).
 
-    With the load's rate learnt from the rod, a false alarm at 38.5 s (docs/results.md);
+    With the load's rate learnt from the rod, a false alarm at 38.3 s (docs/results.md);
     with the dynamic pressure measured, none.
     """
     s = random_scenarios(300, seed=7)[99]
