@@ -55,7 +55,9 @@ def test_disconnection_is_detected_within_10_s_and_latched(start_node, probe):
 
 def test_plant_waits_for_the_pipeline_and_says_for_what(start_node, probe):
     positions: list[JointState] = []
+    energy: list[Float64] = []
     probe.create_subscription(JointState, 'actuator/position', positions.append, SIGNAL_QOS)
+    probe.create_subscription(Float64, 'detector/energy_difference', energy.append, SIGNAL_QOS)
     plant = start_node('plant_simulator', '-p', 'time_scale:=0.0', '-p', 'duration:=5.0',
                        '-p', 'wait_for_pipeline:=true')
     spin_until(probe, lambda: False, 4.0)
@@ -69,6 +71,9 @@ def test_plant_waits_for_the_pipeline_and_says_for_what(start_node, probe):
     assert 'pipeline matched: the flight starts' in log, log
     # This probe does not report its matching: it had the grace, and every sample.
     assert spin_until(probe, lambda: len(positions) == 50, 10), len(positions)
+    # The detector takes the burst from its queue in its own time: stopped before it has
+    # published its 50 outputs, it reported 0 samples on a loaded machine.
+    assert spin_until(probe, lambda: len(energy) == 50, 30), detector.output()
     assert detector.stop() == 0
     assert 'samples 50; bad 0' in detector.output(), detector.output()
 
