@@ -26,10 +26,12 @@ against its nominal twin, which has the same commands); the column
 ``--markdown FILE...`` runs nothing: it prints the rows of the files (a later
 line of a row replaces an earlier one) as the tables of docs/results.md, in
 the order of ``--all``, ``--falls`` or the specs (before ``--markdown``) when
-given; with ``--compare OLD...``, each row's columns before and after instead.
+given; with ``--compare OLD...``, each row's columns before and after instead; with
+``--targets``, per target of the issue, the rows that meet it and those that do not.
 
     python scripts/battery.py --markdown lane0.jsonl lane1.jsonl --all
     python scripts/battery.py --markdown new.jsonl --compare old.jsonl
+    python scripts/battery.py --markdown lane0.jsonl lane1.jsonl --all --targets
 """
 from __future__ import annotations
 
@@ -134,6 +136,11 @@ PLANT_LABELS = {
     'load_rate': lambda v: (f"load {'falling' if v < 0 else 'rising'} {abs(v) * 100:g} %/s "
                             f'(`load_rate={v:g}`)'),
 }
+#: The issue's targets over SNR >= 10 (mean and max detection time, s) and 5 <= SNR < 10 (share
+#: within 10 s).
+TARGET_MEAN = 3.9
+TARGET_MAX = 8.7
+TARGET_SHARE = 0.95
 #: The columns of the battery's table.
 BATTERY_COLUMNS = ('set', 'plant', 'false alarms', 'SNR ≥ 10 within 10 s',
                    'mean / max t_d, SNR ≥ 10', '5 ≤ SNR < 10 within 10 s',
@@ -285,18 +292,24 @@ def set_label(spec: str) -> str:
     return f'random seed {value}' if kind == 'random' else f'paper grid {value} s'
 
 
-def plant_label(row: dict) -> str:
-    """Name a row's plant as the docs do: ``ours``, ``P1: bulk modulus 0.6 GPa, ...``."""
+def plant_parts(row: dict) -> tuple[str | None, list[str], list[str]]:
+    """Return a row's plant name, its parameters' labels, and those of the parameters added."""
     name = next((part for part in row['spec'].split(':')[2:] if part in PLANTS), None)
     named = PLANTS.get(name, {})
     extra = {k: v for k, v in row['plant'].items() if named.get(k) != v}
 
-    def labels(values: dict[str, float]) -> str:
-        return ', '.join(PLANT_LABELS[k](values[k]) for k in PLANT_LABELS if k in values)
+    def labels(values: dict[str, float]) -> list[str]:
+        return [PLANT_LABELS[k](values[k]) for k in PLANT_LABELS if k in values]
 
-    text = f'{name}: {labels(named)}' if name else 'ours'
+    return name, labels(named), labels(extra)
+
+
+def plant_label(row: dict) -> str:
+    """Name a row's plant as the docs do: ``ours``, ``P1: bulk modulus 0.6 GPa, ...``."""
+    name, named, extra = plant_parts(row)
+    text = f"{name}: {', '.join(named)}" if name else 'ours'
     if extra:
-        text += ('; ' if name else ', ') + labels(extra)
+        text += ('; ' if name else ', ') + ', '.join(extra)
     return text + (', air data' if row['air_data'] else '')
 
 
@@ -310,6 +323,16 @@ def summed(rows: list[dict], column: str) -> tuple[int, int]:
     """Sum a column's counts over ``rows``."""
     pairs = [counts(row[column]) for row in rows]
     return sum(p[0] for p in pairs), sum(p[1] for p in pairs)
+
+
+def plural(n: int, word: str) -> str:
+    """Return ``'1 row'``, ``'2 rows'``."""
+    return f"{n} {word}{'' if n == 1 else 's'}"
+
+
+def thousands(n: int) -> str:
+    """Write ``n`` as the docs do: ``75 744``."""
+    return f'{n:,}'.replace(',', ' ')
 
 
 def table(header: tuple[str, ...] | list[str], lines: list[list[str]]) -> str:
@@ -336,9 +359,8 @@ def totals(rows: list[dict]) -> str:
         return f'{hits}/{total}' + (f' ({100 * hits / total:.1f} %)' if total else '')
 
     hit_rows = sum(counts(row['false_alarms'])[0] > 0 for row in rows)
-    runs_text = f'{runs:,}'.replace(',', ' ')
-    return (f"{alarms} false alarm{'' if alarms == 1 else 's'} in {runs_text} runs, on {hit_rows} "
-            f"of {len(rows)} rows; SNR ≥ 10 within 10 s {share('snr10')}, "
+    return (f"{plural(alarms, 'false alarm')} in {thousands(runs)} runs, on {hit_rows} "
+            f"of {plural(len(rows), 'row')}; SNR ≥ 10 within 10 s {share('snr10')}, "
             f"5 ≤ SNR < 10 within 10 s {share('snr5')}")
 
 
@@ -368,6 +390,63 @@ def evidence_tables(rows: list[dict]) -> str:
             + table(['row', *EVIDENCE_SNR_BINS.values()], per_row))
 
 
+def short_label(row: dict) -> str:
+    """Name a row in a list: ``seed 7``, ``grid 0.01 s P12``, ``seed 7 (sensor bias +30 µm)``."""
+    kind, value, *_ = row['spec'].split(':')
+    name, _, extra = plant_parts(row)
+    extra += ['air data'] if row['air_data'] else []
+    return (f'seed {value}' if kind == 'random' else f'grid {value} s') + (
+        f' {name}' if name else '') + (f" ({', '.join(extra)})" if extra else '')
+
+
+def mean_max(row: dict) -> tuple[float, float] | None:
+    """Read a row's SNR >= 10 mean and max detection time (s), None without a detection."""
+    return None if row['mean_max'] == '-' else tuple(
+        float(v) for v in row['mean_max'].removesuffix(' s').split(' / '))
+
+
+def targets(rows: list[dict]) -> str:
+    """Return, per target of the issue, the rows that meet it and those that do not."""
+    def listed(chosen: list[dict], cell) -> str:
+        return ', '.join(f'{short_label(row)} {cell(row)}' for row in chosen) or 'none'
+
+    def share(column: str, chosen: list[dict]) -> str:
+        hits, total = summed(chosen, column)
+        return f'{hits}/{total}' + (f' ({100 * hits / total:.1f} %)' if total else '')
+
+    def column_target(column: str, met, name: str) -> str:
+        good = [row for row in rows if met(*counts(row[column]))]
+        bad = [row for row in rows if not met(*counts(row[column]))]
+        ours = [row for row in rows if not row['plant']]
+        return (f"- **{name}**: met on {len(good)} of {plural(len(rows), 'row')} "
+                f"({listed(good, lambda row: row[column])}); over all rows {share(column, rows)}"
+                + (f', on our plant {share(column, ours)}' if ours else '')
+                + f'. Not met: {listed(bad, lambda row: row[column])}.')
+
+    alarms = [row for row in rows if counts(row['false_alarms'])[0] > 0]
+    hits, runs = summed(rows, 'false_alarms')
+    lines = [f"- **0 false alarms**: met on {len(rows) - len(alarms)} of "
+             f"{plural(len(rows), 'row')} ({plural(hits, 'false alarm')} in "
+             f'{thousands(runs)} runs). Not met: '
+             f"{listed(alarms, lambda row: row['false_alarms'])}.",
+             column_target('snr10', lambda hits, total: hits == total,
+                           '100 % of SNR ≥ 10 within 10 s'),
+             column_target('snr5', lambda hits, total: hits >= TARGET_SHARE * total,
+                           f'≥ {100 * TARGET_SHARE:g} % of 5 ≤ SNR < 10 within 10 s')]
+    timed = sorted((row for row in rows if mean_max(row)), key=lambda row: mean_max(row))
+    for i, limit, name in ((0, TARGET_MEAN, 'mean'), (1, TARGET_MAX, 'max')):
+        good = [row for row in timed if mean_max(row)[i] <= limit]
+        bad = sorted((row for row in timed if mean_max(row)[i] > limit),
+                     key=lambda row: mean_max(row)[i])
+        cell = (lambda row, i=i: f'{mean_max(row)[i]:.2f} s')
+        lines.append(f"- **{name} ≤ {limit:g} s over SNR ≥ 10**: met on {len(good)} of "
+                     f"{plural(len(rows), 'row')} ({listed(good, cell)}). Not met: "
+                     f'{listed(bad, cell)}'
+                     + (f"; no detection on {plural(len(rows) - len(timed), 'row')}"
+                        if len(timed) < len(rows) else '') + '.')
+    return '\n'.join(lines)
+
+
 def comparison(rows: list[dict], old_rows: list[dict]) -> str:
     """Return each of ``rows`` before (``old_rows``) and after, and the sums over them."""
     old = {row_key(row): row for row in old_rows}
@@ -385,17 +464,25 @@ def comparison(rows: list[dict], old_rows: list[dict]) -> str:
             for c in ('false_alarms', 'snr10', 'snr5')]
     return (table(['set', 'plant', 'false alarms', 'SNR ≥ 10 within 10 s', 'mean t_d, SNR ≥ 10',
                    '5 ≤ SNR < 10 within 10 s'], lines)
-            + f'\n\n{len(pairs)} rows: false alarms {sums[0]}, SNR ≥ 10 within 10 s {sums[1]}, '
-            f'5 ≤ SNR < 10 within 10 s {sums[2]}; the SNR ≥ 10 mean shorter on {shorter} rows, '
-            f'longer on {longer}'
-            + (f'; {len(rows) - len(pairs)} rows not in the old files' if len(pairs) < len(rows)
-               else ''))
+            + f"\n\n{plural(len(pairs), 'row')}: false alarms {sums[0]}, SNR ≥ 10 within 10 s "
+            f"{sums[1]}, 5 ≤ SNR < 10 within 10 s {sums[2]}; the SNR ≥ 10 mean shorter on "
+            f"{plural(shorter, 'row')}, longer on {longer}"
+            + (f"; {plural(len(rows) - len(pairs), 'row')} not in the old files"
+               if len(pairs) < len(rows) else ''))
 
 
-def markdown(rows: list[dict], old_rows: list[dict] | None = None) -> str:
-    """Return the tables of ``rows`` (docs/results.md), or their comparison with ``old_rows``."""
+def markdown(rows: list[dict], old_rows: list[dict] | None = None,
+             by_target: bool = False) -> str:
+    """
+    Return the tables of ``rows`` (docs/results.md).
+
+    Or their comparison with ``old_rows``, or (``by_target``) their standing against each
+    target of the issue.
+    """
     if old_rows is not None:
         return comparison(rows, old_rows)
+    if by_target:
+        return targets(rows)
     ours = [row for row in rows if not row['plant']]
     text = (battery_table(rows) + f'\n\nTotal: {totals(rows)}.'
             + (f' On our plant: {totals(ours)}.' if ours else ''))
@@ -418,10 +505,13 @@ def main(argv: list[str] | None = None) -> int:
                         help="print these JSON lines' rows as markdown tables, run nothing")
     parser.add_argument('--compare', type=Path, nargs='+', metavar='OLD',
                         help='with --markdown: each row before (these files) and after')
+    parser.add_argument('--targets', action='store_true',
+                        help="with --markdown: the rows that meet each of the issue's targets")
     args = parser.parse_args(argv)
     rows = (list(ALL_ROWS) if args.all else []) + (list(FALLS) if args.falls else []) + args.rows
-    if args.compare and not args.markdown:
-        parser.error('--compare needs --markdown')
+    for option in ('compare', 'targets'):
+        if getattr(args, option) and not args.markdown:
+            parser.error(f'--{option} needs --markdown')
     if args.markdown:
         read = read_rows(args.markdown)
         have = {row['spec'] for row in read}
@@ -430,7 +520,7 @@ def main(argv: list[str] | None = None) -> int:
             parser.error(f"rows not in {' '.join(map(str, args.markdown))}: {' '.join(missing)}")
         chosen = [row for spec in dict.fromkeys(rows) for row in read if row['spec'] == spec]
         print(markdown(chosen if rows else read,
-                       read_rows(args.compare) if args.compare else None))
+                       read_rows(args.compare) if args.compare else None, args.targets))
         return 0
     if args.out is None:
         parser.error('the following arguments are required: --out (or --markdown)')

@@ -474,7 +474,7 @@ def test_the_battery_s_markdown_tables(tmp_path: Path, capsys):
         '| 1.40 (condition 1), 0.60 s (condition 1) |']
     assert lines[5] == ('Total: 2 false alarms in 12 runs, on 1 of 2 rows; SNR ≥ 10 within 10 s '
                         '2/3 (66.7 %), 5 ≤ SNR < 10 within 10 s 0/2 (0.0 %). On our plant: '
-                        '2 false alarms in 8 runs, on 1 of 1 rows; SNR ≥ 10 within 10 s 1/2 '
+                        '2 false alarms in 8 runs, on 1 of 1 row; SNR ≥ 10 within 10 s 1/2 '
                         '(50.0 %), 5 ≤ SNR < 10 within 10 s 0/1 (0.0 %).')
     # Within 10 s, tuned / bound of the runs, by evidence: < 5, 5-10, 10-20, >= 20.
     assert '| SNR | evidence < 5 | 5-10 | 10-20 | ≥ 20 |' in lines
@@ -519,12 +519,36 @@ def test_the_battery_s_markdown_compares_rows_before_and_after(tmp_path: Path, c
     lines = capsys.readouterr().out.splitlines()
     assert lines[2].startswith('| paper grid 0.01 s | P12: ')
     assert lines[2].endswith('| 1 / 4 → 0 / 4 | 0/1 → 1/1 | 20.00 → 3.00 s | 0/1 → 0/1 |')
-    assert lines[3:] == ['', '1 rows: false alarms 1/4 → 0/4, SNR ≥ 10 within 10 s 0/1 → 1/1, '
+    assert lines[3:] == ['', '1 row: false alarms 1/4 → 0/4, SNR ≥ 10 within 10 s 0/1 → 1/1, '
                          '5 ≤ SNR < 10 within 10 s 0/1 → 0/1; the SNR ≥ 10 mean shorter on 1 '
-                         'rows, longer on 0; 1 rows not in the old files']
+                         'row, longer on 0; 1 row not in the old files']
     with pytest.raises(SystemExit):
         battery.main(['--compare', str(old), '--out', str(tmp_path / 'rows.jsonl')])
     assert '--compare needs --markdown' in capsys.readouterr().err
+
+
+def test_the_battery_s_markdown_by_target(tmp_path: Path, capsys):
+    """--markdown --targets: per target of the issue, the rows that meet it and the others."""
+    path = _markdown_rows(tmp_path)
+    with pytest.raises(SystemExit):
+        battery.main(['--targets', '--out', str(tmp_path / 'rows.jsonl')])
+    assert '--targets needs --markdown' in capsys.readouterr().err
+    assert battery.main(['--markdown', str(path), '--targets']) == 0
+    assert capsys.readouterr().out.splitlines() == [
+        '- **0 false alarms**: met on 1 of 2 rows (2 false alarms in 12 runs). '
+        'Not met: seed 7 2 / 8.',
+        '- **100 % of SNR ≥ 10 within 10 s**: met on 1 of 2 rows (grid 0.01 s P12 1/1); over all '
+        'rows 2/3 (66.7 %), on our plant 1/2 (50.0 %). Not met: seed 7 1/2.',
+        '- **≥ 95 % of 5 ≤ SNR < 10 within 10 s**: met on 0 of 2 rows (none); over all rows '
+        '0/2 (0.0 %), on our plant 0/1 (0.0 %). Not met: grid 0.01 s P12 0/1, seed 7 0/1.',
+        '- **mean ≤ 3.9 s over SNR ≥ 10**: met on 1 of 2 rows (grid 0.01 s P12 3.00 s). '
+        'Not met: seed 7 8.50 s.',
+        '- **max ≤ 8.7 s over SNR ≥ 10**: met on 1 of 2 rows (grid 0.01 s P12 3.00 s). '
+        'Not met: seed 7 15.00 s.']
+    row = dict(spec='random:7:P1:load_rate=-0.01', air_data=True,
+               plant={**battery.PLANTS['P1'], 'load_rate': -0.01})
+    assert battery.short_label(row) == ('seed 7 P1 (load falling 1 %/s (`load_rate=-0.01`), '
+                                        'air data)')
 
 
 def test_the_battery_s_evidence_is_what_the_fault_changes_after_it():
