@@ -103,7 +103,8 @@ ALL_ROWS = (
     'random:313 random:317 random:331 random:337 random:347:P12 random:349:P13 random:353 '
     'random:359 random:367:P14 random:373 random:379:P12 random:383:P10 random:389 random:397 '
     'random:401 random:409 random:419 random:421 random:431 random:433:P12 random:439:P13 '
-    'random:443:P16').split()
+    'random:443:P16 random:449 random:457 random:461 random:463 random:467:P11 random:479:P14'
+    ).split()
 
 #: The rows of loads that change during a flight (docs/results.md), run with the learnt
 #: load rate and with ``--air-data``.
@@ -433,11 +434,11 @@ def targets(rows: list[dict]) -> str:
                            '100 % of SNR ≥ 10 within 10 s'),
              column_target('snr5', lambda hits, total: hits >= TARGET_SHARE * total,
                            f'≥ {100 * TARGET_SHARE:g} % of 5 ≤ SNR < 10 within 10 s')]
-    timed = sorted((row for row in rows if mean_max(row)), key=lambda row: mean_max(row))
+    timed = [row for row in rows if mean_max(row)]
     for i, limit, name in ((0, TARGET_MEAN, 'mean'), (1, TARGET_MAX, 'max')):
-        good = [row for row in timed if mean_max(row)[i] <= limit]
-        bad = sorted((row for row in timed if mean_max(row)[i] > limit),
-                     key=lambda row: mean_max(row)[i])
+        ranked = sorted(timed, key=lambda row: mean_max(row)[i])
+        good = [row for row in ranked if mean_max(row)[i] <= limit]
+        bad = [row for row in ranked if mean_max(row)[i] > limit]
         cell = (lambda row, i=i: f'{mean_max(row)[i]:.2f} s')
         lines.append(f"- **{name} ≤ {limit:g} s over SNR ≥ 10**: met on {len(good)} of "
                      f"{plural(len(rows), 'row')} ({listed(good, cell)}). Not met: "
