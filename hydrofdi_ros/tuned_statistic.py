@@ -50,9 +50,10 @@ Test: with m_k = ψ_L,kᵀ θ̂ the predicted load energy signature and
 "disconnected" (θ = 0) against "connected as in the reference" is
 l_k = w_k m_k (m_k / 2 - ε_k), w_k = 1/(4 e_M² σ² + 2σ⁴), and the CUSUM
 S_k = max(0, S_{k-1} + l_k) raises the raw alarm above the threshold h.
-The prediction's uncertainty (shrinking m_k towards 0, and in w_k) is the
-reference's Cov(θ̂) and, where the load forces' parts cancel, a fraction of
-the part they cancel (model error biases their ratio; CANCELLATION_ERROR).
+The prediction's uncertainty (in w_k) is the reference's Cov(θ̂) and, where
+the load forces' parts cancel, a fraction of the part they cancel (model
+error biases their ratio; CANCELLATION_ERROR); m_k is shrunk towards 0 by
+half the reference's misfit (MISFIT_SIGMAS).
 A raw alarm that has held for the confirmation time raises the flag only
 with S at least ``confirmation_margin`` times the level (1.25 at 0.01 s),
 and a sample the test leaves out counts towards that time only with S there.
@@ -110,9 +111,13 @@ PRIOR_STD = np.array([1e-4, 2e4, 4e4, 4e4, 0.05, 1e3, 5.0])
 #: (paper grid at 0.1 s: SNR >= 10 within 10 s 28 -> 30 of 34, mean 4.94 -> 3.75 s).
 A_MAX = 3.0
 HUBER = 2.0
-#: The load prediction is used only beyond this many of its own standard
-#: deviations, so a reference never extrapolates to motions it has not seen ...
-PREDICTION_SIGMAS = 0.1
+#: The load prediction is used only beyond this many of its own standard deviations (Cov(θ̂)
+#: and the cancelled forces' error, which stay in the test's variance) ... 0 since 2026-12-23:
+#: beside the misfit margin, 0.1 only cost evidence (on the whole battery, 130 rows: no false
+#: alarm more, 5 <= SNR < 10 within 10 s 1 738 -> 1 818 of 4 519, SNR >= 10 4 124 -> 4 144 of
+#: 5 035, the highest S before a fault up by at most 0.17 of the level; docs/detector.md). It
+#: stays a constant: the statistic before 2026-12-22's terms (0.5) is rebuilt from it in a test.
+PREDICTION_SIGMAS = 0.0
 #: ... and beyond this many times the reference's misfit: the RMS of what its fit left
 #: beyond the sensor noise, sqrt(σ_eff² - (1 + MISFIT_TOLERANCE)·σ²) (σ from second
 #: differences; the tolerance absorbs that estimator's few per cent). A fit that misses the
@@ -132,12 +137,12 @@ MISFIT_TOLERANCE = 0.1
 #: offset F_0 against the hinge moment at some deflection), the sum rests on the ratio of
 #: their coefficients, which the model errors the signature model lacks (the exponent α,
 #: friction) bias beyond Cov(θ̂). So the part they cancel, Σ_j |c_j| - |Σ_j c_j| over the
-#: forces, times CANCELLATION_ERROR is a standard deviation of the prediction, in its shrink
-#: (PREDICTION_SIGMAS) and in the test's variance. Random seed 277, condition 286 (a 9.3 mm
-#: hinge `steps` flight, 0.01 s): in a 5.8 mm step F_0's -167 µm, the hinge's +82 and
-#: eq. (6)'s -22 predicted -109 µm where the flight had -15 at most, and S went to 1.39
-#: times the level before a rest, which then confirmed it (a false alarm); with 0.15, 0.2
-#: and 0.3, at most 0.83, 0.63 and 0.37 times it. The constant (a sensor bias, the droop
+#: forces, times CANCELLATION_ERROR is a standard deviation of the prediction, in the test's
+#: variance (and in its shrink, PREDICTION_SIGMAS, while that was 0.1). Random seed 277,
+#: condition 286 (a 9.3 mm hinge `steps` flight, 0.01 s): in a 5.8 mm step F_0's -167 µm, the
+#: hinge's +82 and eq. (6)'s -22 predicted -109 µm where the flight had -15 at most, and S
+#: went to 1.39 times the level before a rest, which then confirmed it (a false alarm); with
+#: 0.15, 0.2 and 0.3, at most 0.83, 0.63 and 0.37 times it. The constant (a sensor bias, the droop
 #: under F_0) is not a force whose ratio model error biases: counted in, a -30 µm sensor
 #: bias cost random seed 7 half its SNR >= 10 runs within 10 s (docs/detector.md).
 CANCELLATION_ERROR = 0.2
