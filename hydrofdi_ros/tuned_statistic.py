@@ -665,10 +665,11 @@ class TunedStatistic:
         forces = contribution[..., 1:]
         cancelled = CANCELLATION_ERROR * (abs(forces).sum(axis=-1) - abs(forces.sum(axis=-1)))
         cancelled_var = cancelled * cancelled
-        load_sd = np.sqrt(np.maximum(
-            np.vecdot(phi_load, np.matvec(self._cov_load, phi_load)), 0.0) + cancelled_var)
-        load = np.sign(load) * np.maximum(
-            abs(load) - PREDICTION_SIGMAS * load_sd - MISFIT_SIGMAS * self._misfit, 0.0)
+        margin = MISFIT_SIGMAS * self._misfit
+        if PREDICTION_SIGMAS:       # 0 built in: then the prediction's own sd is not needed here
+            margin = margin + PREDICTION_SIGMAS * np.sqrt(np.maximum(
+                np.vecdot(phi_load, np.matvec(self._cov_load, phi_load)), 0.0) + cancelled_var)
+        load = np.sign(load) * np.maximum(abs(load) - margin, 0.0)
         nuisance = np.vecdot(phi[..., N_LOAD:], self._beta_nuisance)
         # With c = e_M - nuisance (eq. 26's error corrected for the model errors):
         # μ1 = c² - e_M² + σ², μ0 = (c - load)² - e_M² + σ² (from z ≈ e_y² - e_M²).

@@ -326,6 +326,12 @@ def summed(rows: list[dict], column: str) -> tuple[int, int]:
     return sum(p[0] for p in pairs), sum(p[1] for p in pairs)
 
 
+def share(rows: list[dict], column: str) -> str:
+    """Return a column's counts summed over ``rows``, with their share: ``'18/19 (94.7 %)'``."""
+    hits, total = summed(rows, column)
+    return f'{hits}/{total}' + (f' ({100 * hits / total:.1f} %)' if total else '')
+
+
 def plural(n: int, word: str) -> str:
     """Return ``'1 row'``, ``'2 rows'``."""
     return f"{n} {word}{'' if n == 1 else 's'}"
@@ -354,15 +360,10 @@ def battery_table(rows: list[dict]) -> str:
 def totals(rows: list[dict]) -> str:
     """Return the false alarms and the runs within 10 s summed over ``rows``."""
     alarms, runs = summed(rows, 'false_alarms')
-
-    def share(column: str) -> str:
-        hits, total = summed(rows, column)
-        return f'{hits}/{total}' + (f' ({100 * hits / total:.1f} %)' if total else '')
-
     hit_rows = sum(counts(row['false_alarms'])[0] > 0 for row in rows)
     return (f"{plural(alarms, 'false alarm')} in {thousands(runs)} runs, on {hit_rows} "
-            f"of {plural(len(rows), 'row')}; SNR ≥ 10 within 10 s {share('snr10')}, "
-            f"5 ≤ SNR < 10 within 10 s {share('snr5')}")
+            f"of {plural(len(rows), 'row')}; SNR ≥ 10 within 10 s {share(rows, 'snr10')}, "
+            f"5 ≤ SNR < 10 within 10 s {share(rows, 'snr5')}")
 
 
 def evidence_tables(rows: list[dict]) -> str:
@@ -411,17 +412,13 @@ def targets(rows: list[dict]) -> str:
     def listed(chosen: list[dict], cell) -> str:
         return ', '.join(f'{short_label(row)} {cell(row)}' for row in chosen) or 'none'
 
-    def share(column: str, chosen: list[dict]) -> str:
-        hits, total = summed(chosen, column)
-        return f'{hits}/{total}' + (f' ({100 * hits / total:.1f} %)' if total else '')
-
     def column_target(column: str, met, name: str) -> str:
         good = [row for row in rows if met(*counts(row[column]))]
         bad = [row for row in rows if not met(*counts(row[column]))]
         ours = [row for row in rows if not row['plant']]
         return (f"- **{name}**: met on {len(good)} of {plural(len(rows), 'row')} "
-                f"({listed(good, lambda row: row[column])}); over all rows {share(column, rows)}"
-                + (f', on our plant {share(column, ours)}' if ours else '')
+                f"({listed(good, lambda row: row[column])}); over all rows {share(rows, column)}"
+                + (f', on our plant {share(ours, column)}' if ours else '')
                 + f'. Not met: {listed(bad, lambda row: row[column])}.')
 
     alarms = [row for row in rows if counts(row['false_alarms'])[0] > 0]
