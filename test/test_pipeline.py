@@ -3,14 +3,16 @@ from __future__ import annotations
 
 import re
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from hydrofdi_ros.nodes.common import SIGNAL_QOS
 from hydrofdi_ros.nodes.plant_simulator import pipeline_present
-from hydrofdi_ros.nodes.status import topic_ends, unmatched_links
+from hydrofdi_ros.nodes.status import matched_counts, topic_ends, unmatched_links
 
 from conftest import spin_until
+from test_detector_node import counters
 
 DURATION = 35.0
 SAMPLE_PERIOD = 0.1
@@ -55,9 +57,10 @@ def test_disconnection_is_detected_within_10_s_and_latched(start_node, probe):
 
 def test_plant_waits_for_the_pipeline_and_says_for_what(start_node, probe):
     positions: list[JointState] = []
-    energy: list[Float64] = []
+    statuses: list[DiagnosticStatus] = []
     probe.create_subscription(JointState, 'actuator/position', positions.append, SIGNAL_QOS)
-    probe.create_subscription(Float64, 'detector/energy_difference', energy.append, SIGNAL_QOS)
+    probe.create_subscription(DiagnosticArray, '/diagnostics',
+                              lambda m: statuses.extend(m.status), 100)
     plant = start_node('plant_simulator', '-p', 'time_scale:=0.0', '-p', 'duration:=5.0',
                        '-p', 'wait_for_pipeline:=true')
     spin_until(probe, lambda: False, 4.0)
@@ -72,8 +75,12 @@ def test_plant_waits_for_the_pipeline_and_says_for_what(start_node, probe):
     # This probe does not report its matching: it had the grace, and every sample.
     assert spin_until(probe, lambda: len(positions) == 50, 10), len(positions)
     # The detector takes the burst from its queue in its own time: stopped before it has
-    # published its 50 outputs, it reported 0 samples on a loaded machine.
-    assert spin_until(probe, lambda: len(energy) == 50, 30), detector.output()
+    # taken all 50, it reported 0 samples on a loaded machine. Its own count says when, not
+    # this probe's copy of its outputs: the plant waits for the pipeline's links, not for the
+    # probe's, and CI once lost the first outputs sent before that link had matched.
+    assert spin_until(probe, lambda: any(
+        matched_counts(s)[0] == '/detector' and counters(s).get('samples') == '50'
+        for s in statuses), 30), [counters(s) for s in statuses[-2:]]
     assert detector.stop() == 0
     assert 'samples 50; bad 0' in detector.output(), detector.output()
 
