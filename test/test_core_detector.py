@@ -24,7 +24,7 @@ from hydrofdi_ros.paper_statistic import PaperStatistic
 from hydrofdi_ros.parameters import ActuatorParameters
 from hydrofdi_ros.plant import PlantParameters
 from hydrofdi_ros.scenario import Scenario, simulate_batch
-from hydrofdi_ros.seen_region import SeenRegion, block_range
+from hydrofdi_ros.seen_region import SEEN_MARGIN, SeenRegion, block_range
 from hydrofdi_ros import tuned_statistic
 from hydrofdi_ros.tuned_statistic import N_LOAD, N_REG, RATE_GRID
 
@@ -773,12 +773,13 @@ def test_a_learnt_fall_stays_while_the_load_goes_on_falling():
 
 
 def test_seen_region_is_per_direction_widened_and_ignores_slow_samples():
-    """Positions seen moving up do not count for moving down; 10 % margin; slow: always in."""
+    """Positions seen moving up do not count for moving down; SEEN_MARGIN; slow: always in."""
     region = SeenRegion((), blocks=2)
     xbar = np.array([1e-3, 2e-3, 3e-3, 2e-3])
     v = np.array([5e-3, 5e-3, 5e-3, 1e-4])                 # up, up, up, slow
     region.add(block_range(np.ones(4, dtype=bool), xbar, v))
-    assert region.contains(3.1e-3, 5e-3) and not region.contains(3.3e-3, 5e-3)
+    edge = 3e-3 + SEEN_MARGIN * 2e-3                        # the range's length is 2 mm
+    assert region.contains(edge - 1e-4, 5e-3) and not region.contains(edge + 1e-4, 5e-3)
     assert not region.contains(2e-3, -5e-3)                # never seen moving down
     assert region.contains(9e-3, 1e-4) and region.contains(9e-3, -1e-4)   # slow
     region.add(block_range(np.ones(1, dtype=bool), np.array([-1e-3]), np.array([-5e-3])))
