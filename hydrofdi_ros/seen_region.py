@@ -16,7 +16,10 @@ the reference's samples moving faster than SEEN_SPEED that way, widened by
 SEEN_MARGIN of its length on each side, and the speeds from SEEN_SPEED to the
 fastest of them, widened by SPEED_MARGIN of that interval (about twice the
 fastest). It is kept per 1 s block of the reference, for a fixed number of
-blocks (the reference's memory), so that it forgets with the reference.
+blocks (the reference's memory), so that it forgets with the reference. Within
+OFFSET_MARGIN of the positions (the speeds as above) a motion beyond the region
+is still tested, against the part of the load that does not depend on the
+position.
 """
 from __future__ import annotations
 
@@ -26,6 +29,10 @@ import numpy as np
 SEEN_SPEED = 1e-3
 #: Widening of each direction's position interval, as a fraction of its length.
 SEEN_MARGIN = 0.1
+#: Widening of each direction's position interval (as a fraction of its length) within which a
+#: motion beyond the region is still tested, against the load's position-independent part
+#: only (see tuned_statistic.POSITION_LOAD_ERROR); SEEN_MARGIN turns that off.
+OFFSET_MARGIN = 0.5
 #: Widening of each direction's speed interval (SEEN_SPEED to the fastest seen), as a
 #: fraction of its length. 0.1 cost detections on our plant's random seeds 7 and 17 (SNR
 #: >= 10 within 10 s 19 -> 18 of 19, 14 -> 13 of 16: post-fault strokes faster than any
@@ -59,7 +66,7 @@ class SeenRegion:
         # Per block, newest last: (lo, hi, fastest) up, then (lo, hi, fastest) down.
         empty = np.reshape(EMPTY, (6,) + (1,) * len(shape))
         self._blocks = np.repeat(empty[None], blocks, axis=0) + np.zeros(shape)
-        self.bounds = tuple(self._blocks[0])
+        self.bounds = self.offset_bounds = tuple(self._blocks[0])
 
     def add(self, block: tuple) -> None:
         """Add a block that joins the reference (from :func:`block_range`); drop the oldest."""
@@ -67,15 +74,21 @@ class SeenRegion:
         self._blocks[-1] = block
         lows, highs = self._blocks[:, 0::3].min(axis=0), self._blocks[:, 1::3].max(axis=0)
         fastest = self._blocks[:, 2::3].max(axis=0)
-        margin = SEEN_MARGIN * (highs - lows)
-        (lo_up, lo_down), (hi_up, hi_down) = lows - margin, highs + margin
         fast_up, fast_down = fastest + SPEED_MARGIN * (fastest - SEEN_SPEED)
-        self.bounds = (lo_up[()], hi_up[()], fast_up[()], lo_down[()], hi_down[()],
-                       fast_down[()])
+        self.bounds, self.offset_bounds = (
+            (lo_up[()], hi_up[()], fast_up[()], lo_down[()], hi_down[()], fast_down[()])
+            for (lo_up, lo_down), (hi_up, hi_down) in (
+                (lows - m * (highs - lows), highs + m * (highs - lows))
+                for m in (SEEN_MARGIN, OFFSET_MARGIN)))
 
-    def contains(self, xbar: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Return whether the motion (position x̄, speed v) lies in the region (or is slow)."""
-        lo_up, hi_up, fast_up, lo_down, hi_down, fast_down = self.bounds
+    def contains(self, xbar: np.ndarray, v: np.ndarray, offset: bool = False) -> np.ndarray:
+        """
+        Return whether the motion (position x̄, speed v) lies in the region (or is slow).
+
+        With ``offset``, in the region widened by OFFSET_MARGIN instead.
+        """
+        lo_up, hi_up, fast_up, lo_down, hi_down, fast_down = (
+            self.offset_bounds if offset else self.bounds)
         inside_up = (xbar >= lo_up) & (xbar <= hi_up) & (v <= fast_up)
         inside_down = (xbar >= lo_down) & (xbar <= hi_down) & (-v <= fast_down)
         return (inside_up | (v <= SEEN_SPEED)) & (inside_down | (v >= -SEEN_SPEED))

@@ -40,10 +40,11 @@ it significant, but it stays after a disconnection), and made of at least
 significant yet extrapolate wrongly to the next), made of motion both ways
 (see MAX_OFFSET_FLOW_CORRELATION), and is shrunk by (1 - 4/χ²). A moving
 sample is tested only where the reference has seen the rod move the same way
-(:mod:`.seen_region`). While S is above a quarter of the level, the blocks
-recorded in motion since S last left zero are held back from the reference
-(at most 10 s), so that a disconnection being detected is not learnt as a
-load gone.
+(:mod:`.seen_region`), and a little beyond the positions seen, against the
+load's position-independent part alone (POSITION_LOAD_ERROR). While S is
+above a quarter of the level, the blocks recorded in motion since S last left
+zero are held back from the reference (at most 10 s), so that a disconnection
+being detected is not learnt as a load gone.
 
 Test: with m_k = ψ_L,kᵀ θ̂ the predicted load energy signature and
 ε_k = z_k - (nuisance prediction), the log-likelihood ratio of
@@ -153,6 +154,18 @@ CANCELLATION_ERROR = 0.2
 #: tried). That flight's reference had small steps back: correlation 0.89; at 0.8, the
 #: direction seen least holds at least about a tenth of the motion energy.
 MAX_OFFSET_FLOW_CORRELATION = 0.8
+#: Beyond the seen positions (but within OFFSET_MARGIN of them, :mod:`.seen_region`) a
+#: moving sample is tested against the load's position-independent part only, the constant
+#: and F_0, and only where that part has the sign of the whole prediction (the smaller of
+#: the two, in size); the position-dependent parts (hinge stiffness, eq. (6)), which the fit
+#: extrapolates there, count as a standard deviation of the prediction, POSITION_LOAD_ERROR
+#: times their sum. F_0's signature depends on the speed alone, and the seen speeds bound it.
+#: On the whole battery (130 rows, against leaving those samples out): no false alarm more,
+#: SNR >= 10 within 10 s 4 144 -> 4 176 of 5 035, 5 <= SNR < 10 1 818 -> 1 845 of 4 519, no new
+#: crossing of the level, the highest S before a fault up by at most 0.33 of it (random seed
+#: 193, condition 137: 36-52 µm predicted beyond, about 15 µm flown). At 1, with OFFSET_MARGIN
+#: 1: P10's seed 61, condition 104 (nominal) 0.54 -> 1.20 times the level for 2.5 s.
+POSITION_LOAD_ERROR = 2.0
 #: Evidence floor of the threshold: the raw alarm needs S above EVIDENCE_TIME seconds of
 #: the drift the reference predicts once disconnected (a²/2 per sample with a at most
 #: FLOOR_SEPARATION, an exponential mean over EVIDENCE_MEMORY seconds of the samples the
@@ -637,11 +650,13 @@ class TunedStatistic:
         # Near rest (|e_M| below ``tracking_threshold``) a sample adds no evidence: there the
         # rod sits in friction and the valve's null region, which the signature model lacks.
         tracking = abs(e_m) > self.tracking_threshold
-        # ... nor where the reference has not seen the motion (see .seen_region), nor while the
-        # samples settle after a gap (see settle()), which the reference does not take either.
+        # ... nor where the reference has not seen the motion (see .seen_region; beyond its
+        # positions, see POSITION_LOAD_ERROR), nor while the samples settle after a gap (see
+        # settle()), which the reference does not take either.
         if self._settling:
             self._settling = False
             tracking = tracking & False     # none, in the batch's shape
+            beyond = tracking
         else:
             row = self._buf[self._blk_n]
             n = self.n_reg
@@ -649,7 +664,9 @@ class TunedStatistic:
             row[..., n] = x - x_m
             row[..., n + 1] = tracking
             row[..., n + 2], row[..., n + 3] = self._motion
-            tracking = tracking & self._seen.contains(*self._motion)
+            seen = self._seen.contains(*self._motion)
+            beyond = tracking & ~seen & self._seen.contains(*self._motion, offset=True)
+            tracking = tracking & (seen | beyond)
             self._blk_n += 1
             if self._blk_n == self.block_len:
                 self._push_block()
@@ -660,11 +677,17 @@ class TunedStatistic:
         phi_load = phi[..., :N_LOAD]
         contribution = phi_load * self._theta
         load = contribution.sum(axis=-1)
+        # Beyond the seen positions: the position-independent part where it agrees with the
+        # whole, the smaller of the two; the rest is unknown (see POSITION_LOAD_ERROR).
+        offset = contribution[..., 0] + contribution[..., F0]
+        restricted = np.sign(load) * np.minimum(abs(load), abs(offset)) * (load * offset > 0.0)
+        load = load + beyond * (restricted - load)
+        unknown = beyond * POSITION_LOAD_ERROR * (contribution[..., 2] + contribution[..., 3])
         # The part of the forces' prediction that they cancel, as a standard deviation (see
-        # CANCELLATION_ERROR), in the prediction's and in the test's variance.
+        # CANCELLATION_ERROR), and the unknown part, in the prediction's and the test's variance.
         forces = contribution[..., 1:]
         cancelled = CANCELLATION_ERROR * (abs(forces).sum(axis=-1) - abs(forces.sum(axis=-1)))
-        cancelled_var = cancelled * cancelled
+        cancelled_var = cancelled * cancelled + unknown * unknown
         margin = MISFIT_SIGMAS * self._misfit
         if PREDICTION_SIGMAS:       # 0 built in: then the prediction's own sd is not needed here
             margin = margin + PREDICTION_SIGMAS * np.sqrt(np.maximum(

@@ -24,8 +24,8 @@ from hydrofdi_ros.paper_statistic import PaperStatistic
 from hydrofdi_ros.parameters import ActuatorParameters
 from hydrofdi_ros.plant import PlantParameters
 from hydrofdi_ros.scenario import Scenario, simulate_batch
-from hydrofdi_ros.seen_region import SEEN_MARGIN, SeenRegion, block_range
-from hydrofdi_ros import tuned_statistic
+from hydrofdi_ros.seen_region import OFFSET_MARGIN, SEEN_MARGIN, SeenRegion, block_range
+from hydrofdi_ros import seen_region, tuned_statistic
 from hydrofdi_ros.tuned_statistic import N_LOAD, N_REG, RATE_GRID
 
 from battery_script import battery
@@ -602,6 +602,27 @@ def test_forces_that_cancel_are_predicted_with_the_error_of_their_ratio(monkeypa
     assert run()['fault'].any()
 
 
+def test_steps_beyond_the_seen_positions_are_tested_against_the_offset(monkeypatch):
+    """
+    Paper grid at 0.01 s, condition 3 (faulty, SNR 13.8; 2.5 mm `steps`, F_0 -13 kN, 3 kPa).
+
+    After the fault the steps go 1.6 mm beyond the positions the reference had seen moving
+    that way. Tested there against the load's position-independent part (F_0 and the
+    constant) the flight is flagged 4.6 s after the fault; left out, 12.7 s after it.
+    """
+    s = paper_grid(sample_period=0.01)[3]
+    fl = simulate_batch([s], A)[0]
+    xm = simulate_fault_model(A, fl.command, fl.t)
+
+    def delay():
+        det = make_detector(A, 'tuned', sample_period=s.sample_period)
+        flag = _first_flag(fl.t, run_detector(det, fl.t, fl.position, fl.command, xm)['fault'])
+        return flag - s.fault_time
+    assert 0.0 < delay() < 10.0
+    monkeypatch.setattr(seen_region, 'OFFSET_MARGIN', SEEN_MARGIN)
+    assert delay() > 10.0
+
+
 def test_a_reference_that_misses_the_flight_predicts_no_finer_signature(monkeypatch):
     """
     P12's 0.01 s paper grid, condition 318 (nominal; a 2.5 mm `mixed` eq. (6) flight at 15 kPa).
@@ -684,7 +705,7 @@ def test_rest_below_the_margin_does_not_count_towards_the_confirmation(monkeypat
 
 def test_a_disconnection_being_detected_is_held_out_of_the_reference():
     """
-    Paper grid at 0.1 s, condition 156 (SNR 6.2): held back, detected within 10 s (5.9 s).
+    Paper grid at 0.1 s, condition 156 (SNR 6.2): held back, detected within 10 s (5.6 s).
 
     While the reference absorbed the disconnected flight it took 29.7 s. Blocks recorded
     before the fault join it until 3 s after (the reference delay); none recorded after it
@@ -773,14 +794,18 @@ def test_a_learnt_fall_stays_while_the_load_goes_on_falling():
 
 
 def test_seen_region_is_per_direction_widened_and_ignores_slow_samples():
-    """Positions seen moving up do not count for moving down; SEEN_MARGIN; slow: always in."""
+    """Positions seen moving up do not count for moving down; the margins; slow: always in."""
     region = SeenRegion((), blocks=2)
     xbar = np.array([1e-3, 2e-3, 3e-3, 2e-3])
     v = np.array([5e-3, 5e-3, 5e-3, 1e-4])                 # up, up, up, slow
     region.add(block_range(np.ones(4, dtype=bool), xbar, v))
     edge = 3e-3 + SEEN_MARGIN * 2e-3                        # the range's length is 2 mm
     assert region.contains(edge - 1e-4, 5e-3) and not region.contains(edge + 1e-4, 5e-3)
+    wide = 3e-3 + OFFSET_MARGIN * 2e-3                      # tested against the offset alone
+    assert region.contains(wide - 1e-4, 5e-3, offset=True)
+    assert not region.contains(wide + 1e-4, 5e-3, offset=True)
     assert not region.contains(2e-3, -5e-3)                # never seen moving down
+    assert not region.contains(2e-3, -5e-3, offset=True)
     assert region.contains(9e-3, 1e-4) and region.contains(9e-3, -1e-4)   # slow
     region.add(block_range(np.ones(1, dtype=bool), np.array([-1e-3]), np.array([-5e-3])))
     assert region.contains(-1e-3, -5e-3) and region.contains(2e-3, 5e-3)
