@@ -665,7 +665,9 @@ class TunedStatistic:
             row[..., n + 1] = tracking
             row[..., n + 2], row[..., n + 3] = self._motion
             seen = self._seen.contains(*self._motion)
-            beyond = tracking & ~seen & self._seen.contains(*self._motion, offset=True)
+            beyond = tracking & ~seen
+            if beyond.any():            # rare: the wider region is checked only then
+                beyond = beyond & self._seen.contains(*self._motion, offset=True)
             tracking = tracking & (seen | beyond)
             self._blk_n += 1
             if self._blk_n == self.block_len:
@@ -677,17 +679,21 @@ class TunedStatistic:
         phi_load = phi[..., :N_LOAD]
         contribution = phi_load * self._theta
         load = contribution.sum(axis=-1)
-        # Beyond the seen positions: the position-independent part where it agrees with the
-        # whole, the smaller of the two; the rest is unknown (see POSITION_LOAD_ERROR).
-        offset = contribution[..., 0] + contribution[..., F0]
-        restricted = np.sign(load) * np.minimum(abs(load), abs(offset)) * (load * offset > 0.0)
-        load = load + beyond * (restricted - load)
-        unknown = beyond * POSITION_LOAD_ERROR * (contribution[..., 2] + contribution[..., 3])
         # The part of the forces' prediction that they cancel, as a standard deviation (see
-        # CANCELLATION_ERROR), and the unknown part, in the prediction's and the test's variance.
+        # CANCELLATION_ERROR), in the prediction's and in the test's variance.
         forces = contribution[..., 1:]
         cancelled = CANCELLATION_ERROR * (abs(forces).sum(axis=-1) - abs(forces.sum(axis=-1)))
-        cancelled_var = cancelled * cancelled + unknown * unknown
+        cancelled_var = cancelled * cancelled
+        if beyond.any():
+            # Beyond the seen positions: the position-independent part where it agrees with
+            # the whole, the smaller of the two; the position-dependent parts are unknown, a
+            # standard deviation in the same variance (see POSITION_LOAD_ERROR).
+            offset = contribution[..., :F0 + 1].sum(axis=-1)
+            agree = load * offset > 0.0
+            load = load + beyond * (np.sign(load) * np.minimum(abs(load), abs(offset)) * agree
+                                    - load)
+            unknown = beyond * POSITION_LOAD_ERROR * contribution[..., F0 + 1:].sum(axis=-1)
+            cancelled_var = cancelled_var + unknown * unknown
         margin = MISFIT_SIGMAS * self._misfit
         if PREDICTION_SIGMAS:       # 0 built in: then the prediction's own sd is not needed here
             margin = margin + PREDICTION_SIGMAS * np.sqrt(np.maximum(
