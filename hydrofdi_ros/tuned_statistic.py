@@ -15,7 +15,8 @@ Signature model: linearising eq. (17) in the load, a force F adds
 -|v| F / (2 S ΔP_ext) to the rod speed, and the actuator loop filters the
 speed error with its gain K: dδ/dt = -K δ + g. Load regressors (what a
 disconnection removes) are the loop-filtered responses s_j to g_j for
-F = F_0 (|v|), the hinge stiffness (x|v|) and the eq. (6) form (|x| v), and a
+F = F_0 (|v|), the hinge stiffness (x|v|) and the eq. (6) form (|x| v), their
+second-order cross terms with F_0 (x v and |x||v|, SECOND_ORDER), and a
 constant (a sensor or valve null bias, or the leakage droop under F_0): over a
 flight without rest it is one with F_0's one-signed signature, so it goes with
 the load, whose prediction a disconnection takes away; as a nuisance, the split
@@ -73,12 +74,12 @@ from .seen_region import EMPTY, SeenRegion, block_range, merge_ranges
 from .statistic import StatisticOutput
 from .window import SlidingSum
 
-#: Regressors: the constant and three load terms (columns 0-3), then the nuisance terms: the
-#: oil column's compression (column 4, at sample periods below COMPLIANCE_MAX_PERIOD only),
-#: the flow gain, viscous friction and lag; all but the constant are loop-filtered (see
-#: _regressors). N_REG counts them without the compression.
-N_LOAD = 4
-N_REG = 7
+#: Regressors: the constant, three load forces and their two second-order terms (columns
+#: 0-5), then the nuisance terms: the oil column's compression (column 6, at sample periods
+#: below COMPLIANCE_MAX_PERIOD only), the flow gain, viscous friction and lag; all but the
+#: constant are loop-filtered (see _regressors). N_REG counts them without the compression.
+N_LOAD = 6
+N_REG = 9
 F0 = 1
 #: The oil column's compression under eq. (6)'s velocity-sign load, K|x|^α sgn(v): it swings
 #: by 2K|x|^α at each reversal, the column (stiffness 2βS²/V) gives way by that over its
@@ -94,6 +95,27 @@ F0 = 1
 COMPLIANCE_SPEED = 1e-3
 COMPLIANCE_PRIOR = 0.05
 COMPLIANCE_MAX_PERIOD = 0.05
+#: Second order in the load (columns SECOND_ORDER on): eq. (17) gives the loaded speed
+#: v·sqrt(1 - sgn(v) F/(SΔP)) = v·(1 - sgn(v) F/(2SΔP) - F²/(8S²ΔP²) - ...), and the first-order
+#: regressors keep the first term. Loads of the envelope reach F/(SΔP) = 0.7 (13 kN of F_0
+#: and 20 kN of hinge moment at 10 mm against 47 kN of stall force), where the square is no
+#: longer small. Its cross term with F_0, 2F_0·(load at x), forces -x v F_0 k/(4S²ΔP²) with
+#: the hinge moment k x and -|x||v| F_0 K/(4S²ΔP²) with eq. (6)'s K|x| sgn v: regressors of
+#: x v and |x||v|, coefficients F_0·(load at 10 mm)/(2SΔP), a disconnection removes them.
+#: F_0² goes into the flow gain's v, k² x² into x² v (measured: little). On a noise-free
+#: nominal flight, the whole flight fitted: random seed 7, condition 224 (8.9 mm hinge `steps`,
+#: F_0 -12.9 kN, 12.4 kPa) 35.0 -> 14.5 µm RMS left of its 213 µm signature; condition 180 (an
+#: 8.2 mm hinge roll at 0.1 s) 14.0 -> 3.7 µm; condition 274 (a 6.6 mm eq. (6) roll) 3.5 ->
+#: 2.1 µm. The prior is the envelope's coefficient, 13 kN × 20 kN/(2SΔP) = 2.8 kN: at 10 kN
+#: random seed 23's condition 26 and the 0.01 s grid's condition 250 were flagged 15 s and 5 s
+#: later; at 1 kN the grid's condition 222 (SNR 61) 0.98 -> 7.92 s. They are left out of the
+#: forces whose cancellation is an error (CANCELLATION_ERROR): counted in, the 0.01 s grid's
+#: condition 223 was flagged 12.6 -> 29.3 s after its fault, and seed 11's 230 11.6 -> 24.1 s.
+SECOND_ORDER = 4
+SECOND_ORDER_PRIOR = 3e3
+#: The load part's James-Stein shrink, (1 - SHRINK/χ²): SHRINK is the number of first-order
+#: load terms (the constant and the three forces), as before the second-order terms came.
+SHRINK = 4.0
 #: Regressor scales: forces in N, stiffness terms at 10 mm, viscous term at 50 mm/s.
 POSITION_REF = 0.01
 VELOCITY_REF = 0.05
@@ -101,10 +123,11 @@ LAG_REF = 1e-3
 BLOCK = 1.0
 #: Prior standard deviations of the regression coefficients: a bias of 100 µm, loads of the
 #: envelope (F_0 20 kN, stiffness terms 40 kN at 10 mm) and the actuator's tolerances
-#: (flow gain 5 %, viscous friction 1 kN at 50 mm/s, lag 5 ms). They keep a reference made
-#: of few manoeuvres from extrapolating to implausible loads, and separate load from model
-#: error.
-PRIOR_STD = np.array([1e-4, 2e4, 4e4, 4e4, 0.05, 1e3, 5.0])
+#: (flow gain 5 %, viscous friction 1 kN at 50 mm/s, lag 5 ms), and SECOND_ORDER_PRIOR. They
+#: keep a reference made of few manoeuvres from extrapolating to implausible loads, and
+#: separate load from model error.
+PRIOR_STD = np.array([1e-4, 2e4, 4e4, 4e4, SECOND_ORDER_PRIOR, SECOND_ORDER_PRIOR, 0.05, 1e3,
+                      5.0])
 #: Largest per-sample separation of the hypotheses, in noise standard deviations,
 #: and the Huber bound of the innovation beyond it: one sample moves the CUSUM
 #: by at most A_MAX·(A_MAX/2 + HUBER) (10.5). It was 2: at 0.1 s the loop (15 1/s)
@@ -122,7 +145,7 @@ PREDICTION_SIGMAS = 0.0
 #: ... and beyond this many times the reference's misfit: the RMS of what its fit left
 #: beyond the sensor noise, sqrt(σ_eff² - (1 + MISFIT_TOLERANCE)·σ²) (σ from second
 #: differences; the tolerance absorbs that estimator's few per cent). A fit that misses the
-#: flight by m RMS (the plant's lags at a reversal, which the eight regressors lack) cannot
+#: flight by m RMS (the plant's lags at a reversal, which the regressors lack) cannot
 #: predict a signature finer than m. The margin alone (0.5 before) had to cover it: on P12's
 #: 0.01 s grid, condition 318 (misfit 16 µm, σ 20 µm) false-alarmed at 0.25 or 0.1, and P2's
 #: 0.1 s grid at 0.1. With 0.1 and 0.5 here, on the 27 rows of the near misses
@@ -331,9 +354,10 @@ class TunedStatistic:
         d = np.where(self.load_columns, np.exp(-self.rate_grid * age)[:, None], 1.0)
         self._age_scale = (d[:, :, None] * d[:, None, :], d, 1.0, 1.0) * 2   # per moment
         scale = 1.0 / (2.0 * a.piston_area * a.supply_pressure)
-        #: Forcing of the filtered regressors per feature [|v|, x|v|, |x|v, v, |v|v, Δv],
-        #: with Δ(|x| sgn v) after |x|v where the compression term is used.
-        self.forcing_scale = np.array([-scale, -scale / POSITION_REF, -scale / POSITION_REF, 1.0,
+        #: Forcing of the filtered regressors per feature [|v|, x|v|, |x|v, x v, |x||v|, v,
+        #: |v|v, Δv], with Δ(|x| sgn v) after |x||v| where the compression term is used.
+        self.forcing_scale = np.array([-scale, -scale / POSITION_REF, -scale / POSITION_REF,
+                                       -scale / POSITION_REF, -scale / POSITION_REF, 1.0,
                                        -scale / VELOCITY_REF, LAG_REF / sample_period])
         if self.compliance:
             self.forcing_scale = np.insert(self.forcing_scale, N_LOAD - 1, -1.0 / sample_period)
@@ -413,10 +437,12 @@ class TunedStatistic:
             f[..., 0] = av
             f[..., 1] = xbar * av
             f[..., 2] = abs(xbar) * v
-            j = 3 + self.compliance                 # the nuisance features' first
+            f[..., 3] = xbar * v
+            f[..., 4] = abs(xbar) * av
+            j = N_LOAD - 1 + self.compliance        # the nuisance features' first
             if self.compliance:
                 c = abs(xbar) * np.tanh(v / COMPLIANCE_SPEED)
-                f[..., 3] = c - self._c_prev
+                f[..., N_LOAD - 1] = c - self._c_prev
                 self._c_prev = c
             f[..., j] = v
             f[..., j + 1] = av * v
@@ -424,7 +450,7 @@ class TunedStatistic:
             if self._after_gap:
                 f[..., j + 2] = 0.0
                 if self.compliance:
-                    f[..., 3] = 0.0
+                    f[..., N_LOAD - 1] = 0.0
                 self._after_gap = False
             self._v_prev = v
             self._motion = (xbar, v)
@@ -629,7 +655,7 @@ class TunedStatistic:
         self._usable = ((chi2 > self.significance) & (dof[..., 0] > 0)
                         & (ref_n * self.ts >= self.reference_min)
                         & (offset_flow < MAX_OFFSET_FLOW_CORRELATION ** 2))[()]
-        shrink = np.clip(1.0 - N_LOAD / np.maximum(chi2, 1e-30), 0.0, 1.0)
+        shrink = np.clip(1.0 - SHRINK / np.maximum(chi2, 1e-30), 0.0, 1.0)
         self._theta = theta * shrink[..., None]
         # No fit yet (infinite variance): no covariance either; the reference is not usable.
         self._cov = cov * np.where(np.isfinite(var_eff), var_eff, 0.0)[..., None, None]
@@ -680,8 +706,9 @@ class TunedStatistic:
         contribution = phi_load * self._theta
         load = contribution.sum(axis=-1)
         # The part of the forces' prediction that they cancel, as a standard deviation (see
-        # CANCELLATION_ERROR), in the prediction's and in the test's variance.
-        forces = contribution[..., 1:]
+        # CANCELLATION_ERROR), in the prediction's and in the test's variance; first order only
+        # (see SECOND_ORDER).
+        forces = contribution[..., 1:SECOND_ORDER]
         cancelled = CANCELLATION_ERROR * (abs(forces).sum(axis=-1) - abs(forces.sum(axis=-1)))
         cancelled_var = cancelled * cancelled
         if beyond.any():

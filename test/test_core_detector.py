@@ -580,26 +580,43 @@ def _tuned_on_nominal_twin(scenario, plant=None):
     return run
 
 
+def _first_order_prior():
+    """Return the coefficients' prior with the second-order load terms pinned to zero."""
+    prior = tuned_statistic.PRIOR_STD.copy()
+    prior[tuned_statistic.SECOND_ORDER:N_LOAD] = 1e-3
+    return prior
+
+
 def test_forces_that_cancel_are_predicted_with_the_error_of_their_ratio(monkeypatch):
     """
     Random seed 277, condition 286 (nominal, 0.01 s, a 9.3 mm `steps` hinge flight, F_0 8 kN).
 
-    In a 5.8 mm step at 35.6 s F_0's and the hinge moment's parts of the predicted signature
-    cancelled to -109 µm where the flight had -15 µm at most; S reached 1.39 times the level and
-    the rest after the step confirmed a false alarm. With the part they cancel as a prediction
-    error, S stays below the level (0.72 times it); without it, S crosses the level (1.22 times
-    it, unconfirmed: the misfit margin holds it), and without the misfit margin too the false
-    alarm is back.
+    Fitted to first order in the load, in a 5.8 mm step at 35.6 s F_0's and the hinge moment's
+    parts of the predicted signature cancelled to -109 µm where the flight had -15 µm at most;
+    S reached 1.39 times the level and the rest after the step confirmed a false alarm. With
+    the part they cancel as a prediction error, S stays below the level; without it, S crosses
+    the level (unconfirmed: the misfit margin holds it), and without the misfit margin too the
+    false alarm is back (0.83 and 1.29 times the level, the second-order terms pinned to zero by
+    their prior). Those terms fit what biased the forces' ratio: with them S stays at 0.14
+    times the level, with or without the cancellation error.
     """
     run = _tuned_on_nominal_twin(random_scenarios(300, seed=277)[286])
+
+    def peak(out):
+        return np.nanmax(out['residual'] / out['level'])
     out = run()
     assert not out['fault'].any()
-    assert np.nanmax(out['residual'] / out['level']) < 1.0
+    assert peak(out) < 0.5
     monkeypatch.setattr(tuned_statistic, 'CANCELLATION_ERROR', 0.0)
-    out = run()
-    assert np.nanmax(out['residual'] / out['level']) > 1.0
+    assert peak(run()) < 0.5
+    first_order = _first_order_prior()
+    monkeypatch.setattr(tuned_statistic, 'PRIOR_STD', first_order)
+    assert peak(run()) > 1.0
     monkeypatch.setattr(tuned_statistic, 'MISFIT_SIGMAS', 0.0)
     assert run()['fault'].any()
+    monkeypatch.undo()
+    monkeypatch.setattr(tuned_statistic, 'PRIOR_STD', first_order)
+    assert peak(run()) < 1.0
 
 
 def test_steps_beyond_the_seen_positions_are_tested_against_the_offset(monkeypatch):
@@ -620,6 +637,28 @@ def test_steps_beyond_the_seen_positions_are_tested_against_the_offset(monkeypat
         return flag - s.fault_time
     assert 0.0 < delay() < 10.0
     monkeypatch.setattr(seen_region, 'OFFSET_MARGIN', SEEN_MARGIN)
+    assert delay() > 10.0
+
+
+def test_the_load_signature_to_second_order_fits_a_high_load_flight(monkeypatch):
+    """
+    Random seed 7, condition 224 (faulty, SNR 68; 8.9 mm hinge `steps` at 0.01 s, F_0 -12.9 kN).
+
+    At this load the square of eq. (17)'s load term is not small: fitted to first order the
+    reference misses the flight by 16-50 µm, and the misfit margin and σ_eff take most of the
+    evidence. With the second-order cross terms the flight is flagged 5.1 s after its fault;
+    with them pinned to zero by their prior, 11.0 s after it.
+    """
+    s = random_scenarios(300, seed=7)[224]
+    fl = simulate_batch([s], A)[0]
+    xm = simulate_fault_model(A, fl.command, fl.t)
+
+    def delay():
+        det = make_detector(A, 'tuned', sample_period=s.sample_period)
+        flag = _first_flag(fl.t, run_detector(det, fl.t, fl.position, fl.command, xm)['fault'])
+        return flag - s.fault_time
+    assert 0.0 < delay() < 7.0
+    monkeypatch.setattr(tuned_statistic, 'PRIOR_STD', _first_order_prior())
     assert delay() > 10.0
 
 
@@ -657,7 +696,8 @@ def _confirmation_case(seed, condition, plant, monkeypatch):
 
     With every guard the flight stays below the level. The outputs are the statistic's as it
     was before the compression regressor, the cancelled forces' error and the misfit margin
-    (all of 2026-12-22), with which the flights of the confirmation's rules crossed the level.
+    (all of 2026-12-22), and before the second-order load terms (pinned to zero by their
+    prior), with which the flights of the confirmation's rules crossed the level.
     """
     s = random_scenarios(300, seed=seed)[condition].with_fault(-1.0)
     fl = simulate_batch([s], A, PlantParameters(**plant))[0]
@@ -669,6 +709,7 @@ def _confirmation_case(seed, condition, plant, monkeypatch):
     monkeypatch.setattr(tuned_statistic, 'CANCELLATION_ERROR', 0.0)
     monkeypatch.setattr(tuned_statistic, 'MISFIT_SIGMAS', 0.0)
     monkeypatch.setattr(tuned_statistic, 'PREDICTION_SIGMAS', 0.5)
+    monkeypatch.setattr(tuned_statistic, 'PRIOR_STD', _first_order_prior())
     det = make_detector(A, 'tuned', sample_period=s.sample_period)
     out = run_detector(det, fl.t, fl.position, fl.command, xm)
     above = (out['residual'] > out['level']) & (out['state'] != IDLE)
@@ -705,7 +746,7 @@ def test_rest_below_the_margin_does_not_count_towards_the_confirmation(monkeypat
 
 def test_a_disconnection_being_detected_is_held_out_of_the_reference():
     """
-    Paper grid at 0.1 s, condition 156 (SNR 6.2): held back, detected within 10 s (5.6 s).
+    Paper grid at 0.1 s, condition 156 (SNR 6.2): held back, detected within 10 s (5.7 s).
 
     While the reference absorbed the disconnected flight it took 29.7 s. Blocks recorded
     before the fault join it until 3 s after (the reference delay); none recorded after it
