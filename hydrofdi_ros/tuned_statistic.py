@@ -107,8 +107,9 @@ COMPLIANCE_MAX_PERIOD = 0.05
 #: F_0 -12.9 kN, 12.4 kPa) 35.0 -> 14.5 µm RMS left of its 213 µm signature; condition 180 (an
 #: 8.2 mm hinge roll at 0.1 s) 14.0 -> 3.7 µm; condition 274 (a 6.6 mm eq. (6) roll) 3.5 ->
 #: 2.1 µm. The prior is the envelope's coefficient, 13 kN × 20 kN/(2SΔP) = 2.8 kN: at 10 kN
-#: random seed 23's condition 26 and the 0.01 s grid's condition 250 were flagged 15 s and 5 s
-#: later; at 1 kN the grid's condition 222 (SNR 61) 0.98 -> 7.92 s. They are left out of the
+#: the 0.01 s grid's condition 250 was flagged 5.9 -> 10.7 s after its fault; at 1 kN the
+#: grid's condition 222 (SNR 61) 0.98 -> 7.92 s, while seed 23's condition 26 (8.5 mm hinge
+#: `ramps`), flagged 3.6 -> 18.5 s at 3 and 10 kN, kept its 3.6 s. They are left out of the
 #: forces whose cancellation is an error (CANCELLATION_ERROR): counted in, the 0.01 s grid's
 #: condition 223 was flagged 12.6 -> 29.3 s after its fault, and seed 11's 230 11.6 -> 24.1 s.
 SECOND_ORDER = 4

@@ -580,6 +580,18 @@ def _tuned_on_nominal_twin(scenario, plant=None):
     return run
 
 
+def _tuned_detection_delay(scenario):
+    """Return a function that runs a new tuned detector on ``scenario`` (faulty): flag - t_f."""
+    fl = simulate_batch([scenario], A)[0]
+    xm = simulate_fault_model(A, fl.command, fl.t)
+
+    def delay():
+        det = make_detector(A, 'tuned', sample_period=scenario.sample_period)
+        flag = _first_flag(fl.t, run_detector(det, fl.t, fl.position, fl.command, xm)['fault'])
+        return flag - scenario.fault_time
+    return delay
+
+
 def _first_order_prior():
     """Return the coefficients' prior with the second-order load terms pinned to zero."""
     prior = tuned_statistic.PRIOR_STD.copy()
@@ -627,14 +639,7 @@ def test_steps_beyond_the_seen_positions_are_tested_against_the_offset(monkeypat
     that way. Tested there against the load's position-independent part (F_0 and the
     constant) the flight is flagged 4.6 s after the fault; left out, 12.7 s after it.
     """
-    s = paper_grid(sample_period=0.01)[3]
-    fl = simulate_batch([s], A)[0]
-    xm = simulate_fault_model(A, fl.command, fl.t)
-
-    def delay():
-        det = make_detector(A, 'tuned', sample_period=s.sample_period)
-        flag = _first_flag(fl.t, run_detector(det, fl.t, fl.position, fl.command, xm)['fault'])
-        return flag - s.fault_time
+    delay = _tuned_detection_delay(paper_grid(sample_period=0.01)[3])
     assert 0.0 < delay() < 10.0
     monkeypatch.setattr(seen_region, 'OFFSET_MARGIN', SEEN_MARGIN)
     assert delay() > 10.0
@@ -649,14 +654,7 @@ def test_the_load_signature_to_second_order_fits_a_high_load_flight(monkeypatch)
     evidence. With the second-order cross terms the flight is flagged 5.1 s after its fault;
     with them pinned to zero by their prior, 11.0 s after it.
     """
-    s = random_scenarios(300, seed=7)[224]
-    fl = simulate_batch([s], A)[0]
-    xm = simulate_fault_model(A, fl.command, fl.t)
-
-    def delay():
-        det = make_detector(A, 'tuned', sample_period=s.sample_period)
-        flag = _first_flag(fl.t, run_detector(det, fl.t, fl.position, fl.command, xm)['fault'])
-        return flag - s.fault_time
+    delay = _tuned_detection_delay(random_scenarios(300, seed=7)[224])
     assert 0.0 < delay() < 7.0
     monkeypatch.setattr(tuned_statistic, 'PRIOR_STD', _first_order_prior())
     assert delay() > 10.0
