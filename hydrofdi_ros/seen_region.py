@@ -2,7 +2,7 @@
 The seen region of a load reference: where, and how fast, it has seen the rod move, each way.
 
 The tuned statistic's signature model (:mod:`.tuned_statistic`) is linear in
-the load and fitted on past data; beyond the motions it was fitted on it
+its load parameters and fitted on past data; beyond the motions it was fitted on it
 extrapolates, and the error of extrapolating a misspecified model is not in
 the fit's covariance. Measured: a first step 3 mm beyond the positions the
 reference had seen moving that way was predicted 3-4 times too large (the

@@ -11,7 +11,8 @@ z_k ≈ -2 e_M (δ + n) + (δ + n)²: its noise part has mean σ² and variance
 4 e_M² σ² + 2σ⁴, both known once σ is (σ is estimated online from second
 differences of the fit residual of x - x_M, robustly, once per 1 s block).
 
-Signature model: linearising eq. (17) in the load, a force F adds
+Signature model: linearising eq. (17) in the load (and keeping the cross terms of its
+square with F_0, SECOND_ORDER), a force F adds
 -|v| F / (2 S ΔP_ext) to the rod speed, and the actuator loop filters the
 speed error with its gain K: dδ/dt = -K δ + g. Load regressors (what a
 disconnection removes) are the loop-filtered responses s_j to g_j for
@@ -95,7 +96,7 @@ F0 = 1
 COMPLIANCE_SPEED = 1e-3
 COMPLIANCE_PRIOR = 0.05
 COMPLIANCE_MAX_PERIOD = 0.05
-#: Second order in the load (columns SECOND_ORDER on): eq. (17) gives the loaded speed
+#: Second order in the load (columns 4 and 5, from SECOND_ORDER): eq. (17) gives the loaded speed
 #: v·sqrt(1 - sgn(v) F/(SΔP)) = v·(1 - sgn(v) F/(2SΔP) - F²/(8S²ΔP²) - ...), and the first-order
 #: regressors keep the first term. Loads of the envelope reach F/(SΔP) = 0.7 (13 kN of F_0
 #: and 20 kN of hinge moment at 10 mm against 47 kN of stall force), where the square is no
@@ -112,6 +113,10 @@ COMPLIANCE_MAX_PERIOD = 0.05
 #: `ramps`), flagged 3.6 -> 18.5 s at 3 and 10 kN, kept its 3.6 s. They are left out of the
 #: forces whose cancellation is an error (CANCELLATION_ERROR): counted in, the 0.01 s grid's
 #: condition 223 was flagged 12.6 -> 29.3 s after its fault, and seed 11's 230 11.6 -> 24.1 s.
+#: A product of two loads goes with q², but the terms are scaled as the first-order ones (by q
+#: with air data, by e^{ρt} with the load rate, their prior likewise): exact at a constant
+#: dynamic pressure, the battery's; under the falls (docs/results.md) no false alarm more, with
+#: air data none. The significance gate (``load_significance``, 15) now sums six terms.
 SECOND_ORDER = 4
 SECOND_ORDER_PRIOR = 3e3
 #: The load part's James-Stein shrink, (1 - SHRINK/χ²): SHRINK is the number of first-order
@@ -167,7 +172,8 @@ MISFIT_TOLERANCE = 0.1
 #: condition 286 (a 9.3 mm hinge `steps` flight, 0.01 s): in a 5.8 mm step F_0's -167 µm, the
 #: hinge's +82 and eq. (6)'s -22 predicted -109 µm where the flight had -15 at most, and S
 #: went to 1.39 times the level before a rest, which then confirmed it (a false alarm); with
-#: 0.15, 0.2 and 0.3, at most 0.83, 0.63 and 0.37 times it. The constant (a sensor bias, the droop
+#: 0.15, 0.2 and 0.3, at most 0.83, 0.63 and 0.37 times it (fitted to first order; with the
+#: SECOND_ORDER terms 0.14 with or without the error). The constant (a sensor bias, the droop
 #: under F_0) is not a force whose ratio model error biases: counted in, a -30 µm sensor
 #: bias cost random seed 7 half its SNR >= 10 runs within 10 s (docs/detector.md).
 CANCELLATION_ERROR = 0.2
@@ -181,7 +187,8 @@ MAX_OFFSET_FLOW_CORRELATION = 0.8
 #: Beyond the seen positions (but within OFFSET_MARGIN of them, :mod:`.seen_region`) a
 #: moving sample is tested against the load's position-independent part only, the constant
 #: and F_0, and only where that part has the sign of the whole prediction (the smaller of
-#: the two, in size); the position-dependent parts (hinge stiffness, eq. (6)), which the fit
+#: the two, in size); the position-dependent parts (hinge stiffness, eq. (6), their second-order
+#: terms), which the fit
 #: extrapolates there, count as a standard deviation of the prediction, POSITION_LOAD_ERROR
 #: times their sum. F_0's signature depends on the speed alone, and the seen speeds bound it.
 #: On the whole battery (130 rows, against leaving those samples out): no false alarm more,

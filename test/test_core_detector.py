@@ -551,8 +551,8 @@ def _regressor_fit_rms(scenario, plant, columns):
 
 
 @pytest.mark.parametrize('condition, plant, gain', [
-    (318, {}, 0.5),             # our plant, a 2.5 mm `mixed` eq. (6) flight: 3.5 -> 1.5 µm
-    (177, P12, 0.8),            # an oil column 4 times softer, an 8 mm `roll`: 37.9 -> 27.0 µm
+    (318, {}, 0.5),             # our plant, a 2.5 mm `mixed` eq. (6) flight: 3.5 -> 1.6 µm
+    (177, P12, 0.8),            # an oil column 4 times softer, an 8 mm `roll`: 36.8 -> 28.0 µm
 ])
 def test_the_compression_regressor_fits_the_full_plant_under_the_velocity_sign_load(
         condition, plant, gain):
@@ -690,7 +690,7 @@ LONG_CROSSINGS = [
 
 def _confirmation_case(seed, condition, plant, monkeypatch):
     """
-    Return a nominal flight's detector, outputs and longest crossing, before three terms.
+    Return a nominal flight's detector, outputs and longest crossing, before four terms.
 
     With every guard the flight stays below the level. The outputs are the statistic's as it
     was before the compression regressor, the cancelled forces' error and the misfit margin
