@@ -119,9 +119,6 @@ COMPLIANCE_MAX_PERIOD = 0.05
 #: air data none. The significance gate (``load_significance``, 15) now sums six terms.
 SECOND_ORDER = 4
 SECOND_ORDER_PRIOR = 3e3
-#: The load part's James-Stein shrink, (1 - SHRINK/χ²): SHRINK is the number of first-order
-#: load terms (the constant and the three forces), as before the second-order terms came.
-SHRINK = 4.0
 #: Regressor scales: forces in N, stiffness terms at 10 mm, viscous term at 50 mm/s.
 POSITION_REF = 0.01
 VELOCITY_REF = 0.05
@@ -663,7 +660,9 @@ class TunedStatistic:
         self._usable = ((chi2 > self.significance) & (dof[..., 0] > 0)
                         & (ref_n * self.ts >= self.reference_min)
                         & (offset_flow < MAX_OFFSET_FLOW_CORRELATION ** 2))[()]
-        shrink = np.clip(1.0 - SHRINK / np.maximum(chi2, 1e-30), 0.0, 1.0)
+        # James-Stein, over the first-order load terms (the constant and three forces, the
+        # columns before SECOND_ORDER), as before the second-order terms came.
+        shrink = np.clip(1.0 - SECOND_ORDER / np.maximum(chi2, 1e-30), 0.0, 1.0)
         self._theta = theta * shrink[..., None]
         # No fit yet (infinite variance): no covariance either; the reference is not usable.
         self._cov = cov * np.where(np.isfinite(var_eff), var_eff, 0.0)[..., None, None]
