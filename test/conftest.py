@@ -6,7 +6,6 @@ import random
 import signal
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 from typing import Callable, Iterator
@@ -29,13 +28,13 @@ CONFIG = ROOT / 'config'
 class NodeProcess:
     """A hydrofdi_ros node started as a process with the project's parameter files."""
 
-    def __init__(self, name: str, *ros_args: str, params_files: tuple[Path, ...] | None = None,
-                 log: Path | None = None) -> None:
+    def __init__(self, name: str, *ros_args: str, log: Path,
+                 params_files: tuple[Path, ...] | None = None) -> None:
         if params_files is None:
             own = CONFIG / f'{name}.yaml'
             params_files = (CONFIG / 'actuator.yaml',) + ((own,) if own.exists() else ())
         files = [a for f in params_files for a in ('--params-file', str(f))]
-        self.log = log or Path(tempfile.mkstemp(prefix=f'hydrofdi-{name}-', suffix='.log')[1])
+        self.log = log
         self._out = open(self.log, 'w')
         self.proc = subprocess.Popen([str(BIN / name), '--ros-args', *files, *ros_args],
                                      stdout=self._out, stderr=subprocess.STDOUT)
@@ -59,12 +58,13 @@ class NodeProcess:
 
 
 @pytest.fixture
-def start_node() -> Iterator[Callable[..., NodeProcess]]:
-    """Start node processes; any left running at the end are interrupted."""
+def start_node(tmp_path: Path) -> Iterator[Callable[..., NodeProcess]]:
+    """Start node processes (output logged in the test's directory); kill any left running."""
     started: list[NodeProcess] = []
 
     def start(name: str, *ros_args: str, **kwargs) -> NodeProcess:
-        process = NodeProcess(name, *ros_args, **kwargs)
+        log = tmp_path / f'{name}-{len(started)}.log'
+        process = NodeProcess(name, *ros_args, log=log, **kwargs)
         started.append(process)
         return process
 
