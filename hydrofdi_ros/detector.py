@@ -170,8 +170,8 @@ DETECTOR_PARAMETER_SPECS: dict[str, ParameterSpec] = {
     'reference_min': ParameterSpec(0.0, 1e5, 'data the load reference needs to be used'
                                    ' (seconds, weighted by the reference memory)'),
     'tracking_threshold': ParameterSpec(-1.0, 1.0, 'tracking error |u - x_M| below which a'
-                                        ' sample adds no evidence (tuned), m (-1: built-in'
-                                        ' for the sample period)'),
+                                        ' sample adds no evidence but in a slow stroke (tuned),'
+                                        ' m (-1: built-in for the sample period)'),
     'confirmation_margin': ParameterSpec(-1.0, 100.0, 'multiple of the level S must reach to'
                                          ' confirm a raw alarm (tuned; -1: built-in for the'
                                          ' sample period)'),
@@ -228,7 +228,8 @@ DEFAULT_CONFIRMATION_MARGINS: dict[float, float] = {0.1: 1.0, 0.01: 1.25}
 #: signature model misfits gives ten times the spurious evidence per second at 0.01 s as at
 #: 0.1 s: on plants the detector was not tuned to, it false-alarmed at 0.01 s without the
 #: exclusion (5 of 1800 runs) and never at 0.1 s (0 of 1944 grid runs on the same plants).
-#: 0.1 mm until the constant regressor counted as load; 0.05 mm since (docs/detector.md).
+#: 0.1 mm until the constant regressor counted as load; 0.05 mm since (docs/detector.md); a sample
+#: near rest in a slow stroke is tested (tuned_statistic.STILL_COMMAND).
 DEFAULT_TRACKING_THRESHOLDS: dict[float, float] = {0.1: 0.0, 0.01: 5e-5}
 
 

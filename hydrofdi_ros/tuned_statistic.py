@@ -221,6 +221,21 @@ SEEN_MEMORIES = 3.0
 #: (leaky plant P2, paper grid at 0.1 s, condition 246, against 0.95 of it without a hold).
 HOLD_FRACTION = 0.25
 HOLD_TIME = 10.0
+#: Slow strokes: a sample near rest (|e_M| below ``tracking_threshold``) is tested when the
+#: command moves (|du/dt| above STILL_COMMAND, 0.2 mm/s as ``motion_threshold``) in a slow
+#: stroke, with |e_M| below SLOW_FACTOR times the threshold over the last SLOW_MEMORY seconds
+#: (a peak hold that decays with that time). At rest the rod sits in its seals' friction and the
+#: valve's null region, which the signature model lacks, and so it does at the reversal of a
+#: fast stroke, where the plant's lags add to it. A slow stroke keeps |e_M| small too (the Fault
+#: Model moves at K e_M: 0.05 mm at 15 1/s is 0.75 mm/s), but the rod moves and F_0's signature
+#: is there: the 0.01 s grid's 0.5 mm eq. (6) rolls under 13 kN, conditions 144, 252 and 9 (SNR
+#: 10-12), were flagged 15.3 -> 3.7 s, 18.0 -> 3.3 s and 13.3 -> 4.5 s after their faults.
+#: Tested wherever the command moves, the reversals of the grid's 8 mm roll at 15 kPa
+#: (condition 312) raised its highest S 0.68 -> 0.99 of the level on plant P1 and 0.60 -> 0.88
+#: on P4; in slow strokes only, not at all (docs/detector.md).
+STILL_COMMAND = 2e-4
+SLOW_FACTOR = 4.0
+SLOW_MEMORY = 1.0
 #: Load rate: the load of a flight changes with its dynamic pressure, so the reference models it as
 #: θ e^{ρ t} (every load term, the constant too, scaled alike), t measured from the middle of the
 #: block being tested. The cost of a rate of RATE_GRID (1/s) is prequential: each block recorded
@@ -332,6 +347,7 @@ class TunedStatistic:
         self.noise_alpha = min(1.0, sample_period / config.noise_memory)
         self.noise_warm_up = 1 + int(1.0 / self.noise_alpha)
         self.drift_alpha = min(1.0, sample_period / EVIDENCE_MEMORY)
+        self.slow_decay = np.exp(-sample_period / SLOW_MEMORY)
         self.block_len = max(1, int(round(BLOCK / sample_period)))
         self.delay_blocks = int(np.ceil(config.reference_delay / BLOCK))
         self.forget = np.exp(-BLOCK / config.reference_memory)
@@ -382,7 +398,7 @@ class TunedStatistic:
         self._c_prev = zero
         self._after_gap = False
         self._settling = False
-        # Per sample: regressors, x - x_M, away from rest (|e_M| > tracking_threshold: the
+        # Per sample: regressors, x - x_M, away from rest (see STILL_COMMAND: the
         # samples the σ_eff floor is taken over), position and speed of x_M.
         self._buf = np.zeros((self.block_len,) + shape + (n + 4,))
         self._blk_n = 0
@@ -423,6 +439,7 @@ class TunedStatistic:
         self._chosen = np.full(shape, self.zero_rate)[()]
         self._cusum = zero
         self._drift = zero
+        self._peak_em = zero
 
     def _regressors(self, u: np.ndarray, x_m: np.ndarray) -> np.ndarray:
         """Signature regressors at this sample (position domain): filtered s_j, the constant."""
@@ -459,11 +476,13 @@ class TunedStatistic:
                 self._after_gap = False
             self._v_prev = v
             self._motion = (xbar, v)
+            self._command_speed = (u - u0) / ts
             s = self._phi[..., 1:]
             s *= decay[..., None]
             s += gain[..., None] * self.forcing_scale * f
         else:
             self._motion = (x_m, 0.0 * x_m)
+            self._command_speed = 0.0 * x_m
         self._prev = (u, x_m)
         return self._phi
 
@@ -680,9 +699,12 @@ class TunedStatistic:
             phi = phi.copy()
             phi[..., :N_LOAD] *= self._load_scale[..., None]
         e_m = u - x_m
-        # Near rest (|e_M| below ``tracking_threshold``) a sample adds no evidence: there the
-        # rod sits in friction and the valve's null region, which the signature model lacks.
-        tracking = abs(e_m) > self.tracking_threshold
+        # Near rest (|e_M| below ``tracking_threshold``) a sample adds no evidence, but in a
+        # slow stroke (see STILL_COMMAND).
+        self._peak_em = np.maximum(abs(e_m), self._peak_em * self.slow_decay)
+        tracking = ((abs(e_m) > self.tracking_threshold)
+                    | ((abs(self._command_speed) > STILL_COMMAND)
+                       & (self._peak_em < SLOW_FACTOR * self.tracking_threshold)))
         # ... nor where the reference has not seen the motion (see .seen_region; beyond its
         # positions, see POSITION_LOAD_ERROR), nor while the samples settle after a gap (see
         # settle()), which the reference does not take either.

@@ -660,6 +660,21 @@ def test_the_load_signature_to_second_order_fits_a_high_load_flight(monkeypatch)
     assert delay() > 10.0
 
 
+def test_a_slow_stroke_near_rest_is_tested(monkeypatch):
+    """
+    The 0.01 s paper grid's condition 144 (faulty, SNR 10; a 0.5 mm eq. (6) roll, F_0 13 kN).
+
+    The roll's tracking error stays within the 0.05 mm near-rest band most of the time, yet
+    the rod moves and F_0's signature is there: with the near-rest samples of a slow stroke
+    tested the flight is flagged 3.7 s after its fault; left out by |e_M| alone, as before,
+    15.3 s after it.
+    """
+    delay = _tuned_detection_delay(paper_grid(sample_period=0.01)[144])
+    assert 0.0 < delay() < 5.0
+    monkeypatch.setattr(tuned_statistic, 'STILL_COMMAND', np.inf)
+    assert delay() > 10.0
+
+
 def test_a_reference_that_misses_the_flight_predicts_no_finer_signature(monkeypatch):
     """
     P12's 0.01 s paper grid, condition 318 (nominal; a 2.5 mm `mixed` eq. (6) flight at 15 kPa).
