@@ -342,6 +342,7 @@ class TunedStatistic:
         self.significance = config.load_significance
         self.reference_min = config.reference_min
         self.tracking_threshold = config.tracking_threshold
+        self.slow_bound = SLOW_FACTOR * config.tracking_threshold     # see STILL_COMMAND
         self.confirmation_margin = config.confirmation_margin
         self.fixed_sigma = config.noise_std
         self.noise_alpha = min(1.0, sample_period / config.noise_memory)
@@ -701,10 +702,11 @@ class TunedStatistic:
         e_m = u - x_m
         # Near rest (|e_M| below ``tracking_threshold``) a sample adds no evidence, but in a
         # slow stroke (see STILL_COMMAND).
-        self._peak_em = np.maximum(abs(e_m), self._peak_em * self.slow_decay)
-        tracking = ((abs(e_m) > self.tracking_threshold)
+        abs_e_m = abs(e_m)
+        self._peak_em = np.maximum(abs_e_m, self._peak_em * self.slow_decay)
+        tracking = ((abs_e_m > self.tracking_threshold)
                     | ((abs(self._command_speed) > STILL_COMMAND)
-                       & (self._peak_em < SLOW_FACTOR * self.tracking_threshold)))
+                       & (self._peak_em < self.slow_bound)))
         # ... nor where the reference has not seen the motion (see .seen_region; beyond its
         # positions, see POSITION_LOAD_ERROR), nor while the samples settle after a gap (see
         # settle()), which the reference does not take either.
