@@ -105,7 +105,9 @@ ALL_ROWS = (
     'random:401 random:409 random:419 random:421 random:431 random:433:P12 random:439:P13 '
     'random:443:P16 random:449 random:457 random:461 random:463 random:467:P11 random:479:P14 '
     'random:487 random:491 random:499 random:503 random:509 random:521 random:523 random:541 '
-    'random:547:P1 random:557:P4 random:563:P8 random:569:P15'
+    'random:547:P1 random:557:P4 random:563:P8 random:569:P15 random:571 random:577 random:587 '
+    'random:593 random:599 random:601 random:607 random:613 random:617:P3 random:619:P6 '
+    'random:631:P13 random:641:P16'
     ).split()
 
 #: The rows of loads that change during a flight (docs/results.md), run with the learnt
