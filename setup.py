@@ -14,7 +14,7 @@ setup(
         ('share/' + PACKAGE, ['package.xml']),
         ('share/' + PACKAGE + '/config', glob('config/*.yaml')),
     ],
-    install_requires=['setuptools', 'numpy', 'pyyaml'],
+    install_requires=['setuptools', 'numpy', 'pyyaml', 'rosbags', 'mcap', 'matplotlib'],
     zip_safe=True,
     maintainer='hydrofdi_ros maintainers',
     maintainer_email='maintainers@hydrofdi.dev',

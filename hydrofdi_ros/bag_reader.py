@@ -27,6 +27,7 @@ import numpy as np
 from .bag_storage import BagError, RawBag, RawTopic, open_bag
 from .cdr import (BOOL, FLUID_PRESSURE, JOINT_STATE, decode_bools, decode_fluid_pressures,
                   decode_joint_states)
+from .measurement import MAX_READING, is_reading
 
 __all__ = ['BagError', 'FlightRecord', 'read_flight', 'bag_namespaces', 'split_topic',
            'normalise_namespace', 'CONTRACT_TOPICS', 'DECISIONS']
@@ -151,17 +152,18 @@ def _samples(bag: RawBag, name: str, topic: RawTopic,
     """
     Return (stamps ns, first positions, log times ns) of a JointState topic.
 
-    Samples without a finite position are dropped, as the detector node rejects them.
+    Samples whose position is not a reading (:func:`~.measurement.is_reading`: not
+    finite, or beyond ±MAX_READING) are dropped, as the nodes reject them.
     """
     try:
         stamps, values = decode_joint_states(topic.data)
     except Exception as exc:  # noqa: BLE001  (rosbags raises many kinds on bad CDR)
         raise BagError(f'{bag.path}: topic {name} holds a message that is not a valid'
                        f' JointState ({type(exc).__name__})') from None
-    keep = np.isfinite(values)
+    keep = is_reading(values)
     if not keep.all():
-        warnings.append(f'{bag.path}: {int((~keep).sum())} {name} samples without a finite'
-                        ' position (dropped)')
+        warnings.append(f'{bag.path}: {int((~keep).sum())} {name} samples whose position is'
+                        f' not a reading (not finite, or beyond ±{MAX_READING:g} m; dropped)')
     return stamps[keep], values[keep], topic.log_ns[keep]
 
 

@@ -1,7 +1,17 @@
-"""The rod position sensor: additive Gaussian noise and optional quantisation."""
+"""The rod position sensor: Gaussian noise, optional quantisation, and what a reading is."""
 from __future__ import annotations
 
 import numpy as np
+
+#: Largest |position| (m) of a reading: the rod position, the command and x_M. Control-surface
+#: actuators stroke tens of millimetres; a value beyond a metre is a broken message (a value
+#: in the wrong unit, garbage), which would otherwise drive the energy terms to overflow.
+MAX_READING = 1.0
+
+
+def is_reading(value: np.ndarray | float) -> np.ndarray | bool:
+    """Return whether ``value`` (m) can be a position reading: finite, within ±MAX_READING."""
+    return np.abs(value) <= MAX_READING
 
 
 def measure(position: np.ndarray, noise_std: float | np.ndarray, quantisation: float | np.ndarray,

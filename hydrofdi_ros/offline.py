@@ -316,7 +316,12 @@ def calibrate_plant(params: ToolParameters, sample_period: float,
     return {**params.actuator.to_mapping(), **detector, **thresholds}
 
 
+#: The detector parameters a calibration sets: the decision thresholds (``threshold`` and one
+#: per preset); ``motion_threshold`` and ``tracking_threshold`` are settings it runs with.
+CALIBRATED = frozenset({'threshold'} | {f'{preset}_threshold' for preset in PRESETS})
+
+
 def _calibration_detector(params: ToolParameters, sample_period: float) -> dict[str, Any]:
     """Return the detector parameters a calibration runs with: the given ones but thresholds."""
-    kept = {k: v for k, v in params.detector.items() if not k.endswith('threshold')}
+    kept = {k: v for k, v in params.detector.items() if k not in CALIBRATED}
     return {**kept, 'sample_period': sample_period}

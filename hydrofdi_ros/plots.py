@@ -23,7 +23,7 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .evaluation import REQUIREMENT  # noqa: E402
+from .evaluation import REQUIREMENT, first_alarm  # noqa: E402
 from .detector import run_detector  # noqa: E402
 from .fault_model import simulate_fault_model  # noqa: E402
 from .offline import BagEvaluation  # noqa: E402
@@ -70,8 +70,7 @@ class Trace:
 
     @property
     def first_alarm(self) -> float | None:
-        idx = np.flatnonzero(self.outputs['fault'])
-        return float(self.t[idx[0]]) if idx.size else None
+        return first_alarm(self.t, self.outputs['fault'])
 
 
 def _shade_truth(axes: Sequence[plt.Axes], fault_time: float | None, t_end: float) -> None:

@@ -15,7 +15,8 @@ import numpy as np
 from .aero_load import STIFFNESS_PER_DYNAMIC_PRESSURE, AeroLoad
 from .manoeuvres import MANOEUVRES, command_profile
 from .measurement import measure
-from .parameters import ActuatorParameters, ParameterSpec, check_choice, validate_fields
+from .parameters import (ActuatorParameters, ParameterError, ParameterSpec, check_choice,
+                         validate_fields)
 from .plant import PER_FLIGHT_PARAMETER_SPECS, PlantParameters, load_scale, simulate_plant
 
 LOAD_FORMS = ('hinge', 'eq6')
@@ -67,6 +68,9 @@ class Scenario:
         check_choice('manoeuvre', self.manoeuvre, MANOEUVRES)
         check_choice('load_form', self.load_form, LOAD_FORMS)
         validate_fields(self, SCENARIO_PARAMETER_SPECS, integers=('seed',))
+        if self.n_samples < 2:
+            raise ParameterError(f'duration ({self.duration:g} s) must hold at least two'
+                                 f' sample periods (sample_period {self.sample_period:g} s)')
 
     @property
     def faulty(self) -> bool:

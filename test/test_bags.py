@@ -28,6 +28,7 @@ from hydrofdi_ros.cdr import decode_joint_states  # noqa: E402
 from hydrofdi_ros.synthetic_bag import BagSignals, SyntheticFlight, fluid_pressure  # noqa: E402
 from hydrofdi_ros.synthetic_bag import boolean, joint_state  # noqa: E402
 from hydrofdi_ros.synthetic_bag import write_bag, write_synthetic_flight  # noqa: E402
+from traffic import TICK  # noqa: E402
 
 HERE = Path(__file__).parent
 PYTHON = sys.executable
@@ -48,6 +49,11 @@ def assert_decoding_matches_rosbags(bag_path: Path) -> None:
         elif topic.msgtype == BOOL:
             assert decode_bools(topic.data).tolist() == [
                 TYPESTORE.deserialize_cdr(d, BOOL).data for d in topic.data]
+
+
+def ticks(values: np.ndarray) -> list[int]:
+    """Return positions of the synthetic traffic as the ticks they stand for (k·TICK m)."""
+    return np.round(np.asarray(values) / TICK).astype(int).tolist()
 
 
 def start_recorder(output: Path, *extra: str) -> subprocess.Popen:
@@ -111,9 +117,9 @@ def test_recorder_closes_the_bag_on_signal(tmp_path: Path, sig: int) -> None:
 
     flight = read_flight(bag)
     assert flight.namespace == '/left_aileron' and flight.name == 'flight'
-    assert flight.position.tolist() == list(range(300))
-    assert flight.command.tolist() == [-float(k) for k in range(300)]
-    assert flight.fault_model_position.tolist() == [0.5 * k for k in range(300)]
+    assert ticks(flight.position) == list(range(300))
+    assert ticks(flight.command) == [-k for k in range(300)]
+    assert ticks(2 * flight.fault_model_position) == list(range(300))
     assert np.allclose(np.diff(flight.t), 0.01, atol=1e-9)
     assert flight.unpaired == {'actuator/position': 0, 'actuator/command': 0,
                                'fault_model/position': 0}
@@ -134,7 +140,7 @@ def test_recorder_logs_simulated_time(tmp_path: Path) -> None:
     with Reader(bag) as reader:
         assert 100 * 10**9 <= reader.start_time and reader.end_time < 103 * 10**9
     flight = read_flight(bag)
-    assert flight.position.tolist() == list(range(200))
+    assert ticks(flight.position) == list(range(200))
     assert flight.t[0] == pytest.approx(0.0, abs=0.02)
     assert flight.ground_truth_time == pytest.approx(1.0, abs=0.05)
 
@@ -154,8 +160,8 @@ def test_sigkill_loses_at_most_the_open_chunk(tmp_path: Path) -> None:
 
     flight = read_flight(bag)
     assert any('no metadata.yaml' in w for w in flight.warnings)
-    k = flight.position.astype(int)
-    assert k.tolist() == list(range(len(k)))          # a gap-free prefix of the run
+    k = ticks(flight.position)
+    assert k == list(range(len(k)))                   # a gap-free prefix of the run
     last_stamp_ns = flight.start_ns + int(flight.t[-1] * 1e9)
     lost_s = (kill_ns - last_stamp_ns) / 1e9
     print(f'SIGKILL: {len(k)} samples recovered, last {lost_s:.3f} s before the kill lost')
@@ -170,8 +176,8 @@ def cut_bag(path: Path) -> Path:
         cmd = writer.add_connection('/actuator/command', JOINT_STATE, typestore=TYPESTORE)
         for k in range(1000):
             stamp = 10**18 + k * 10**7
-            writer.write(pos, stamp, joint_state(stamp, 'a', k))
-            writer.write(cmd, stamp, joint_state(stamp, 'a', -k))
+            writer.write(pos, stamp, joint_state(stamp, 'a', k * TICK))
+            writer.write(cmd, stamp, joint_state(stamp, 'a', -k * TICK))
     file = path / f'{path.name}_0.mcap'
     file.write_bytes(file.read_bytes()[:file.stat().st_size // 2])
     return file
@@ -182,7 +188,7 @@ def test_truncated_bag_recovers_complete_chunks(tmp_path: Path) -> None:
     file = cut_bag(bag)
     flight = read_flight(bag)                      # metadata.yaml present, file cut
     assert 300 < len(flight.t) < 700
-    assert flight.position.tolist() == list(range(len(flight.t)))
+    assert ticks(flight.position) == list(range(len(flight.t)))
     assert any('rosbags cannot open' in w for w in flight.warnings)
     assert any(str(file) in w and 'incomplete' in w for w in flight.warnings)
     assert_decoding_matches_rosbags(bag)
@@ -254,8 +260,8 @@ def test_other_systems_topics_named_like_the_contract_make_no_namespace(tmp_path
                                       typestore=TYPESTORE)
         for k in range(20):
             stamp = 10**18 + k * 10**7
-            writer.write(pos, stamp, joint_state(stamp, 'a', float(k)))
-            writer.write(cmd, stamp, joint_state(stamp, 'a', float(-k)))
+            writer.write(pos, stamp, joint_state(stamp, 'a', k * TICK))
+            writer.write(cmd, stamp, joint_state(stamp, 'a', -k * TICK))
             text = TYPESTORE.serialize_cdr(string(data='person'), 'std_msgs/msg/String')
             writer.write(other, stamp, text)
     record = read_flight(bag)

@@ -8,7 +8,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Bool, Float64
 
-from hydrofdi_ros.detector import make_detector, run_detector
+from hydrofdi_ros.detector import PERIOD_SPACINGS, make_detector, run_detector
 from hydrofdi_ros.fault_model import simulate_fault_model
 from hydrofdi_ros.nodes.common import (LATCHED_QOS, SIGNAL_QOS, joint_state, ns_to_stamp,
                                        sec_to_ns)
@@ -73,17 +73,22 @@ class Feeder:
     def send(self, index: int, msg: JointState) -> None:
         self.pubs[index].publish(msg)
 
-    def send_samples(self, flight: dict, samples: range) -> None:
+    def send_samples(self, flight: dict, samples: range, named: bool = True) -> None:
         """
         Publish samples of ``flight`` (all three inputs) and wait for their outputs.
 
         Waits for one ``detector/decisions`` per sample, not ``detector/fault``: the
         latched depth-1 state may replace a decision by the next before it is taken.
+        Without ``named``, the command and x_M come without a joint name (INTERFACE.md
+        names the joint on the position only).
         """
         expected = len(self.energy) + len(samples)
         for k in samples:
             for index, key in enumerate(('x', 'u', 'x_m')):
-                self.send(index, joint_state(flight['stamp'][k], ACTUATOR_ID, flight[key][k]))
+                msg = joint_state(flight['stamp'][k], ACTUATOR_ID, flight[key][k])
+                if index and not named:
+                    msg.name = []
+                self.send(index, msg)
             if k % 20 == 0:
                 rclpy.spin_once(self.probe, timeout_sec=0.0)
         assert spin_until(self.probe, lambda: min(len(self.energy), len(self.residual),
@@ -233,16 +238,34 @@ def test_a_period_without_a_built_in_threshold_is_reported(start_node, probe):
     assert detector.stop() == 0
 
 
+def test_stamps_that_give_no_sample_period_are_bad_input(start_node, probe, nominal_flight):
+    """Epoch stamps 1 ns apart (one float second): counted bad; later samples are fed."""
+    detector = start_node('detector')
+    feeder = Feeder(probe)
+    close = 1_700_000_000_000_000_000 + np.arange(PERIOD_SPACINGS + 1)
+    for stamp in close.tolist():
+        for index in range(len(INPUTS)):
+            feeder.send(index, joint_state(stamp, ACTUATOR_ID, 0.0))
+    status = wait_status(probe, feeder, lambda s: counters(s)['bad messages'] == '1')
+    assert 'derive the sample period' in counters(status)['last problem']
+    flight = {**nominal_flight, 'stamp': nominal_flight['stamp'] + close[-1] + 10 ** 9}
+    feeder.send_samples(flight, range(0, 40))
+    assert detector.proc.poll() is None
+    assert detector.stop() == 0
+    assert 'Traceback' not in detector.output()
+
+
 def bad_messages(stamp: int) -> list[JointState]:
     """Position messages that break the contract, one of each kind."""
     nan, inf = joint_state(stamp, ACTUATOR_ID, 0.0), joint_state(stamp, ACTUATOR_ID, 0.0)
     nan.position, inf.position = [float('nan')], [float('inf')]
+    absurd = joint_state(stamp, ACTUATOR_ID, 1e300)         # finite, but no reading
     empty = JointState()
     empty.header.stamp = joint_state(stamp, ACTUATOR_ID, 0.0).header.stamp
     mismatched = joint_state(stamp, ACTUATOR_ID, 0.0)
     mismatched.name = [ACTUATOR_ID, 'other']
     other = joint_state(stamp, 'right_aileron', 0.0)
-    return [nan, inf, empty, mismatched, other]
+    return [nan, inf, absurd, empty, mismatched, other]
 
 
 def wait_status(probe, feeder: Feeder, predicate, timeout: float = 10.0) -> DiagnosticStatus:
@@ -261,7 +284,7 @@ def test_bad_input_is_counted_reported_and_harmless(start_node, probe, nominal_f
     # Contract violations on the position input, with new stamps.
     for msg in bad_messages(flight['stamp'][40]):
         feeder.send(0, msg)
-    status = wait_status(probe, feeder, lambda s: counters(s)['bad messages'] == '5')
+    status = wait_status(probe, feeder, lambda s: counters(s)['bad messages'] == '6')
     assert status.level == DiagnosticStatus.WARN
     assert status.name == f'hydrofdi_ros: {ACTUATOR_ID}' and status.hardware_id == ACTUATOR_ID
     # Its inputs' links, as the plant simulator's wait_for_pipeline reads them.
@@ -278,11 +301,13 @@ def test_bad_input_is_counted_reported_and_harmless(start_node, probe, nominal_f
     burst = bad_messages(flight['stamp'][41])[0]
     for _ in range(10_000):
         feeder.send(0, burst)
-    wait_status(probe, feeder, lambda s: counters(s)['bad messages'] == '10005', 60)
+    wait_status(probe, feeder, lambda s: counters(s)['bad messages'] == '10006', 60)
     assert detector.proc.poll() is None
 
-    # Good samples afterwards are processed normally.
-    feeder.send_samples(flight, range(42, 60))
+    # Good samples afterwards are processed normally, with or without joint names on the
+    # command and x_M.
+    feeder.send_samples(flight, range(42, 50))
+    feeder.send_samples(flight, range(50, 60), named=False)
 
     # The clock jumps back (a bag restarted): the detector restarts.
     feeder.send_samples(flight, range(0, 30))

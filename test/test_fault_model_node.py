@@ -49,14 +49,18 @@ def test_fault_model_node_reports_its_links_and_counts_bad_commands(start_node, 
     for msg in bad_messages(30 * PERIOD_NS):
         commands.publish(msg)
     commands.publish(joint_state(29 * PERIOD_NS, ACTUATOR_ID, u[29]))
-    status = latest(lambda s: counters(s)['bad messages'] == '5'
+    status = latest(lambda s: counters(s)['bad messages'] == '6'
                     and counters(s)['stamps not after the previous'] == '1')
     assert status.level == DiagnosticStatus.WARN
     assert 'skipped' in status.message
 
-    # Good commands afterwards go on from the same state.
+    # Good commands afterwards go on from the same state, the odd ones without a joint name
+    # (INTERFACE.md names the joint on the position only).
     for k in range(30, 60):
-        commands.publish(joint_state(k * PERIOD_NS, ACTUATOR_ID, u[k]))
+        msg = joint_state(k * PERIOD_NS, ACTUATOR_ID, u[k])
+        if k % 2:
+            msg.name = []
+        commands.publish(msg)
     assert spin_until(probe, lambda: len(x_m) == 60, 20), len(x_m)
     model = FaultModel(ActuatorParameters())
     np.testing.assert_array_equal(x_m, [model.update(u[k], k * PERIOD_NS / 1e9)
@@ -66,4 +70,4 @@ def test_fault_model_node_reports_its_links_and_counts_bad_commands(start_node, 
     assert status.message == 'modelling'
     assert node.proc.poll() is None
     assert node.stop() == 0
-    assert 'commands 60; bad messages 5' in node.output()
+    assert 'commands 60; bad messages 6' in node.output()

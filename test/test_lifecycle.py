@@ -29,6 +29,26 @@ def test_bad_parameter_file_stops_the_node_naming_the_parameter(start_node, tmp_
     assert 'Traceback' not in output
 
 
+@pytest.mark.parametrize('name, args, named', [
+    ('plant_simulator', ('-p', 'sample_period:=1.0', '-p', 'duration:=1.0'),
+     'duration (1 s) must hold at least two sample periods'),
+    ('recorder', ('-p', 'topics:=actuator/position'),
+     "topics must be a list of topic names, got 'actuator/position'"),
+    ('recorder', ('-p', 'topics:=[actuator/position, "bad name"]'),
+     "topics: 'bad name' is not a valid topic name"),
+    ('bag_player', ('-p', 'topics:=[1abc]', '-p', 'bag:=absent'),
+     "topics: '1abc' is not a valid topic name"),
+], ids=['short flight', 'topics not a list', 'bad topic name', 'bad topic to play'])
+def test_bad_values_of_valid_types_stop_the_node_naming_the_parameter(
+        start_node, tmp_path, name, args, named):
+    """In range one by one, not together (a flight of one sample); topics that are no names."""
+    output = ('-p', f'output:={tmp_path / "bag"}') if name == 'recorder' else ()
+    process = start_node(name, *output, *args)
+    assert process.wait(60) == 2
+    assert named in process.output()
+    assert 'Traceback' not in process.output()
+
+
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
 @pytest.mark.parametrize('name', NODES)
 def test_signal_stops_the_node_cleanly(start_node, probe, name, sig):

@@ -19,8 +19,8 @@ from hydrofdi_ros.detector import (PERIOD_SPACINGS, PRESETS, WARMING_UP, default
 from hydrofdi_ros.fault_model import simulate_fault_model
 from hydrofdi_ros.flight_conditions import random_scenarios
 from hydrofdi_ros.bag_reader import BagError, read_flight
-from hydrofdi_ros.offline import (commands_in_gaps, evaluate_bag, fault_model_positions,
-                                  run_flight)
+from hydrofdi_ros.offline import (calibrate_bags, commands_in_gaps, evaluate_bag,
+                                  fault_model_positions, run_flight)
 from hydrofdi_ros.parameters import ActuatorParameters, ParameterError
 from hydrofdi_ros.params_file import ToolParameters, load_tool_parameters
 from hydrofdi_ros.plant import PlantParameters
@@ -228,20 +228,21 @@ def test_a_period_without_a_built_in_threshold_is_warned_about(tmp_path: Path) -
     assert not any('built-in' in w for w in given), given
 
 
-def test_non_finite_positions_are_dropped_as_the_node_rejects_them(tmp_path: Path) -> None:
-    """An inf or NaN position is dropped with a warning; the rest decides as without it."""
+def test_positions_that_are_not_readings_are_dropped_as_the_node_rejects_them(
+        tmp_path: Path) -> None:
+    """An inf, NaN or absurd position is dropped with a warning; the rest decides as without it."""
     scenario = Scenario(sample_period=0.1, duration=40.0, fault_time=20.0)
     x_m, out, f = offline_reference(scenario)
     stamps = START_NS + np.round(f.t * 1e9).astype(np.int64)
     bad = f.position.copy()
-    bad[[50, 51, 120]] = [np.inf, -np.inf, np.nan]
+    bad[[50, 51, 120, 121]] = [np.inf, -np.inf, np.nan, 1e300]
     clean = evaluate_bag(write_bag(tmp_path / 'clean', BagSignals(
         stamps, f.command, f.position, disconnected=f.disconnected)), ToolParameters())
     dirty = evaluate_bag(write_bag(tmp_path / 'dirty', BagSignals(
         stamps, f.command, bad, disconnected=f.disconnected)), ToolParameters())
-    assert any('3 /actuator/position samples without a finite position' in w
+    assert any('4 /actuator/position samples whose position is not a reading' in w
                for w in dirty.warnings), dirty.warnings
-    assert dirty.to_dict()['samples'] == clean.to_dict()['samples'] - 3
+    assert dirty.to_dict()['samples'] == clean.to_dict()['samples'] - 4
     assert clean.to_dict()['detected'] and dirty.to_dict()['detected']
     assert dirty.to_dict()['detection_time'] == pytest.approx(
         clean.to_dict()['detection_time'], abs=0.5)
@@ -249,7 +250,7 @@ def test_non_finite_positions_are_dropped_as_the_node_rejects_them(tmp_path: Pat
     # (the detector not told of them would settle after 5.0-5.1 s and 12.0 s, in motion).
     flight = read_flight(tmp_path / 'dirty')
     taken = commands_in_gaps(flight)
-    assert taken.sum() == 3 and taken.max() == 2
+    assert taken.sum() == 4 and taken.max() == 2
     states = run_flight(flight, ToolParameters()).outputs['state'][PERIOD_SPACINGS + 1:]
     assert not np.any(states == WARMING_UP)
     untold = run_detector(make_detector(ACTUATOR), flight.t, flight.position, flight.command,
@@ -346,6 +347,16 @@ def test_calibrate_then_evaluate(bags: Path, tmp_path: Path) -> None:
         record = json.loads(out.read_text())['bags'][0]
         assert record['threshold'] == pytest.approx(params.detector[f'{preset}_threshold'])
         assert record['confirmation_time'] == (0.5 if preset == 'tuned' else 0.3)
+
+
+def test_calibrate_keeps_the_settings_it_ran_with(bags: Path) -> None:
+    """The motion and tracking thresholds are settings, not calibrated thresholds: kept."""
+    settings = {'motion_threshold': 5e-4, 'tracking_threshold': 1e-4, 'noise_std': 3e-5}
+    given = ToolParameters(detector={**settings, 'tuned_threshold': 99.0, 'threshold': 7.0})
+    out = calibrate_bags([bags / 'nominal'], given)
+    assert {k: out[k] for k in settings} == settings
+    assert 'threshold' not in out and out['tuned_threshold'] != 99.0
+    assert {f'{preset}_threshold' for preset in PRESETS} <= set(out)
 
 
 def test_calibrate_refuses_a_faulty_bag(bags: Path, tmp_path: Path,

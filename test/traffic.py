@@ -6,8 +6,8 @@ Publish synthetic INTERFACE.md traffic with real rclpy (run as a child process).
 Waits until every publisher is matched (the recorder under test is up), then
 publishes SAMPLES ticks at RATE Hz: command and position JointState with the
 same stamp (sample k has stamp k/RATE s after the wall time at the start),
-position[0] = k (command -k), the
-fault model answer, and the Bool ground truth and decision (true from tick
+position[0] = k·TICK (command -k·TICK), the
+fault model answer (0.5·k·TICK), and the Bool ground truth and decision (true from tick
 FAULT_AT). With ``clock``, the stamps start at 100 s and each tick is
 preceded by its ``/clock``. Prints ``published N`` when done.
 """
@@ -22,6 +22,9 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Header
 
 from hydrofdi_ros.nodes.common import LATCHED_QOS, SIGNAL_QOS, ns_to_stamp
+
+#: Position of tick k, m per tick: readings (within ±1 m) for fewer than 1000 ticks.
+TICK = 1e-3
 
 
 def main() -> int:
@@ -46,7 +49,7 @@ def main() -> int:
         if clock is not None:
             clock.publish(Clock(clock=stamp))
         for topic, pub in joints.items():
-            value = {'actuator/command': -k, 'actuator/position': k}.get(topic, 0.5 * k)
+            value = TICK * {'actuator/command': -k, 'actuator/position': k}.get(topic, 0.5 * k)
             pub.publish(JointState(header=Header(stamp=stamp), name=['left_aileron'],
                                    position=[float(value)]))
         if k % 10 == 0 or k == fault_at:

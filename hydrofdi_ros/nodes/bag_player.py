@@ -12,8 +12,8 @@ default), ``namespace`` (move the contract topics of the bag's one namespace the
 empty: as recorded), ``wait_timeout`` (s to wait for every topic to have a
 subscriber) and ``start_delay`` (s more before the first message).
 
-Nothing is lost by pacing: publishers are reliable with the contract's deep
-queues (1000 messages), and ``rate`` 0 plays at ``max_rate`` messages per
+Nothing is lost by pacing: publishers are reliable and keep-all, as the
+contract's subscribers are, and ``rate`` 0 plays at ``max_rate`` messages per
 second (default 5000, which a Python subscriber keeps up with; waiting for
 DDS acknowledgements instead is paced by the writer's heartbeat period, about
 3 s with Fast DDS). At the end the player waits until every subscriber has
@@ -33,7 +33,7 @@ from ..bag_reader import AIR_DATA, BagError, bag_namespaces, normalise_namespace
 from ..bag_storage import RawBag, open_bag
 from ..parameters import ParameterError, ParameterSpec
 from .bag_topics import message_class, topic_profile
-from .common import FinishingNode, declare_parameters, ns_to_stamp, run_node
+from .common import FinishingNode, declare_parameters, declare_topics, ns_to_stamp, run_node
 
 ACK_TIMEOUT = Duration(seconds=10)
 Schedule = tuple[np.ndarray, np.ndarray, list[bytes]]
@@ -62,7 +62,7 @@ class BagPlayer(FinishingNode):
         self.params = declare_parameters(self, SPECS, DEFAULTS)
         # Which recorded topics to play, by relative name ('actuator/position') or
         # full name ('/clock'); [''] (the default) plays them all.
-        self.topics = {t for t in self.declare_parameter('topics', ['']).value if t}
+        self.topics = {t for t in declare_topics(self, [''], "topics to play ('': all)") if t}
         if not self.params['bag']:
             raise ParameterError('bag must name a bag directory (-p bag:=DIR)')
         try:

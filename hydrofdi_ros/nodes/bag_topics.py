@@ -23,7 +23,7 @@ def message_class(msgtype: str) -> Any:
 
 
 def topic_profile(relative: str | None) -> QoSProfile:
-    """Reliable with a deep queue; transient local for the latched Bool topics."""
+    """Reliable and keep-all; transient local for the latched Bool topics."""
     if relative in LATCHED:
         return QoSProfile(history=SIGNAL_QOS.history, depth=SIGNAL_QOS.depth,
                           reliability=LATCHED_QOS.reliability,

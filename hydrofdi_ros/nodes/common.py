@@ -10,13 +10,16 @@ import rclpy
 from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
+from rclpy.exceptions import InvalidTopicNameException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
+from rclpy.validate_topic_name import validate_topic_name
 from sensor_msgs.msg import JointState
 
+from ..measurement import MAX_READING, is_reading
 from ..parameters import ParameterError, ParameterSpec, check_range
 
 #: Sampled signals (JointState): reliable and keep-all, so that nothing is lost
@@ -55,11 +58,6 @@ def stamp_to_ns(stamp: Time) -> int:
     return stamp.sec * NS_PER_S + stamp.nanosec
 
 
-def stamp_to_sec(stamp: Time) -> float:
-    """Return a ``builtin_interfaces/Time`` as float seconds."""
-    return stamp_to_ns(stamp) / NS_PER_S
-
-
 def ns_to_stamp(ns: int) -> Time:
     """Return integer nanoseconds as a ``builtin_interfaces/Time``."""
     sec, nanosec = divmod(int(ns), NS_PER_S)
@@ -69,11 +67,6 @@ def ns_to_stamp(ns: int) -> Time:
 def sec_to_ns(seconds: float) -> int:
     """Return float seconds as integer nanoseconds (rounded to the nearest)."""
     return round(seconds * NS_PER_S)
-
-
-def sec_to_stamp(seconds: float) -> Time:
-    """Return float seconds as a ``builtin_interfaces/Time``."""
-    return ns_to_stamp(sec_to_ns(seconds))
 
 
 #: A stamp this far before the last one means the source restarted (a bag replayed again).
@@ -89,16 +82,25 @@ def joint_state(stamp_ns: int, actuator_id: str, value: float) -> JointState:
     return msg
 
 
-def joint_value(msg: JointState, actuator_id: str) -> float:
-    """Return the one position of a contract JointState, or raise ValueError saying why."""
-    if len(msg.position) != 1 or len(msg.name) != 1:
-        raise ValueError(f'{len(msg.name)} names and {len(msg.position)} positions'
-                         ' (expected one of each)')
-    if msg.name[0] != actuator_id:
+def joint_value(msg: JointState, actuator_id: str, named: bool = True) -> float:
+    """
+    Return the one position of a contract JointState, or raise ValueError saying why.
+
+    INTERFACE.md names the joint on ``actuator/position`` (``named``); on
+    ``actuator/command`` and ``fault_model/position`` a name is optional, but
+    one that is there must be the actuator's. The position must be a reading
+    (:func:`~hydrofdi_ros.measurement.is_reading`).
+    """
+    names = len(msg.name)
+    if len(msg.position) != 1 or names > 1 or (named and names != 1):
+        raise ValueError(f'{names} names and {len(msg.position)} positions (expected one'
+                         f' position and {"one name" if named else "at most one name"})')
+    if names and msg.name[0] != actuator_id:
         raise ValueError(f'joint {msg.name[0]!r} is not {actuator_id!r}')
     value = float(msg.position[0])
-    if not math.isfinite(value):
-        raise ValueError(f'position is {value}')
+    if not is_reading(value):
+        raise ValueError(f'position is {value} m (a reading is finite, within'
+                         f' ±{MAX_READING:g} m)')
     return value
 
 
@@ -149,6 +151,28 @@ def check_value(name: str, value: Any, spec: ParameterSpec, default: Any) -> Any
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ParameterError(f'{name} must be a number in {_range_text(spec)}, got {value!r}')
     return check_range(name, value, spec)
+
+
+def declare_topics(node: Node, default: list[str], description: str) -> list[str]:
+    """
+    Declare the read-only parameter ``topics`` and return its checked value.
+
+    It must be a non-empty list of topic names ('' stands for every topic where
+    the node says so); anything else raises :class:`ParameterError` naming it.
+    """
+    value = node.declare_parameter('topics', default,
+                                   ParameterDescriptor(dynamic_typing=True)).value
+    if not (isinstance(value, list) and value and all(isinstance(t, str) for t in value)):
+        raise ParameterError(f'topics must be a list of topic names, got {value!r}')
+    for topic in filter(None, value):
+        try:
+            validate_topic_name(topic)
+        except InvalidTopicNameException:
+            raise ParameterError(f'topics: {topic!r} is not a valid topic name') from None
+    node.undeclare_parameter('topics')
+    node.declare_parameter('topics', value, ParameterDescriptor(
+        description=description, read_only=True), ignore_override=True)
+    return value
 
 
 def declare_parameters(node: Node, specs: Mapping[str, ParameterSpec],

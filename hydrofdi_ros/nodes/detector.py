@@ -177,7 +177,7 @@ class DetectorNode(Node):
         self._heard_ns[index] = now
         stamp = stamp_to_ns(msg.header.stamp)
         try:
-            value = joint_value(msg, self._actuator_id)
+            value = joint_value(msg, self._actuator_id, named=index == 0)
         except ValueError as error:
             self._reject('bad', f'{INPUTS[index]}: {error}', now)
             return
@@ -308,7 +308,12 @@ class DetectorNode(Node):
         if self._dropped:
             taken = self._taken_before + sum(came[2] for came in self._dropped.values())
             self._forget_dropped()
-        self._output = out = self._detector.update(stamp / NS_PER_S, x, u, x_m, q, taken)
+        try:
+            self._output = out = self._detector.update(stamp / NS_PER_S, x, u, x_m, q, taken)
+        except ValueError as error:     # warming up on stamps that give no sample period
+            self._reject('bad', f'sample {stamp / NS_PER_S:.9f} s: {error}',
+                         self._steady.now().nanoseconds)
+            return
         if bool(out.fault) != was_fault:
             self.get_logger().info(f'fault flag {"up" if out.fault else "down"}'
                                    f' at {stamp / NS_PER_S:.3f} s')

@@ -76,7 +76,7 @@ class FaultModelNode(Node):
     def _on_command(self, msg: JointState) -> None:
         stamp_ns = stamp_to_ns(msg.header.stamp)
         try:
-            u = joint_value(msg, self._actuator_id)
+            u = joint_value(msg, self._actuator_id, named=False)
         except ValueError as error:
             self._skip('bad messages', f'command skipped: {error}')
             return

@@ -51,7 +51,7 @@ from ..bag_writer import SplitWriter
 from ..cdr import TYPESTORE
 from ..parameters import ParameterError, ParameterSpec
 from .bag_topics import GLOBAL_TOPICS, message_class, topic_profile
-from .common import declare_parameters, run_node
+from .common import declare_parameters, declare_topics, run_node
 from .status import Level, StatusReporter
 
 DEFAULT_TOPICS = [*CONTRACT_TOPICS, *GLOBAL_TOPICS]
@@ -86,7 +86,7 @@ class Recorder(Node):
     def __init__(self) -> None:
         super().__init__(self.node_name)
         params = declare_parameters(self, SPECS, DEFAULTS)
-        self.topics = list(self.declare_parameter('topics', DEFAULT_TOPICS).value)
+        self.topics = declare_topics(self, DEFAULT_TOPICS, 'topics to record')
         output = params['output'] or time.strftime('rosbag2_%Y_%m_%d-%H_%M_%S')
         self.writer = SplitWriter(output, split_duration=params['split_duration'])
         try:
