@@ -117,7 +117,11 @@ FALLS = (
     'random:11:load_rate=-0.005 grid:0.01:load_rate=-0.005 grid:0.01:load_rate=-0.01 '
     'random:11:load_rate=-0.01 random:7:load_rate=-0.015 random:163:load_rate=-0.01 '
     'random:181:load_rate=-0.015 random:181:load_rate=-0.02 grid:0.01:load_rate=-0.015 '
-    'random:7:P1:load_rate=-0.01').split()
+    'random:7:P1:load_rate=-0.01 random:653:load_rate=-0.01 random:659:load_rate=-0.01 '
+    'random:661:load_rate=-0.01 random:673:load_rate=-0.01 random:709:load_rate=-0.01 '
+    'random:719:load_rate=-0.01 random:727:load_rate=-0.01 random:733:load_rate=-0.01 '
+    'random:677:load_rate=-0.005 random:683:load_rate=-0.005 random:691:load_rate=-0.005 '
+    'random:701:load_rate=-0.005').split()
 
 
 #: The window after a fault over which a run's evidence is summed (s), and the bands of
