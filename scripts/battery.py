@@ -107,7 +107,9 @@ ALL_ROWS = (
     'random:487 random:491 random:499 random:503 random:509 random:521 random:523 random:541 '
     'random:547:P1 random:557:P4 random:563:P8 random:569:P15 random:571 random:577 random:587 '
     'random:593 random:599 random:601 random:607 random:613 random:617:P3 random:619:P6 '
-    'random:631:P13 random:641:P16'
+    'random:631:P13 random:641:P16 random:739 random:743 random:751 random:757 random:761 '
+    'random:769 random:773:P2 random:787:P5 random:797:P7 random:809:P9 random:811:P10 '
+    'random:821:P14'
     ).split()
 
 #: The rows of loads that change during a flight (docs/results.md), run with the learnt
