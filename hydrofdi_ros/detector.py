@@ -310,6 +310,10 @@ def _floats(value: Any) -> np.ndarray:
     return np.asarray(value, dtype=float)[()]
 
 
+class PeriodError(ValueError):
+    """The stamps held while warming up give no sample period (see StreamingDetector.update)."""
+
+
 class StreamingDetector:
     """Gate + statistic + confirmation + latch, sample by sample (see module doc)."""
 
@@ -372,7 +376,8 @@ class StreamingDetector:
         Without a configured ``sample_period``, the first PERIOD_SPACINGS + 1
         samples are held (warming up) and the period is the median of their
         spacings, so that one early or late stamp does not skew it; stamps that
-        give none raise ValueError, and the next sample starts warming up again.
+        give none raise :class:`PeriodError`, and the next sample starts warming
+        up again.
         ``dynamic_pressure`` (Pa, at least 0) is needed with
         ``use_dynamic_pressure`` and ignored without. ``commands_in_gap``: how many
         commands the Fault Model took after the previous sample and before this one
@@ -398,8 +403,8 @@ class StreamingDetector:
             period = round(float(np.median(spacing)), PERIOD_DECIMALS)
             if not (np.all(spacing > 0.0) and period > 0.0):
                 self._first = []        # warm up again from the next sample
-                raise ValueError('stamps must increase, at least 1 µs apart in the median, to'
-                                 ' derive the sample period; the samples held are dropped')
+                raise PeriodError('stamps must increase, at least 1 µs apart in the median, to'
+                                  ' derive the sample period; the samples held are dropped')
             self._period = period
         self._start(x)
         for sample in self._first:

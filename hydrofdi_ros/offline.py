@@ -31,7 +31,7 @@ import numpy as np
 
 from .bag_reader import DECISIONS, BagError, FlightRecord, read_flight
 from .calibration import Flight, calibrate_simulated, calibrate_threshold
-from .detector import PRESETS, run_detector, untabulated_period_warning
+from .detector import PRESETS, PeriodError, run_detector, untabulated_period_warning
 from .evaluation import RunScore, first_alarm, summarise
 from .fault_model import FaultModel
 from .params_file import ToolParameters
@@ -123,10 +123,13 @@ def run_flight(flight: FlightRecord, params: ToolParameters,
     chunks = []
     for start in range(0, n, CHUNK):
         part = slice(start, start + CHUNK)
-        chunks.append(run_detector(detector, flight.t[part], flight.position[part],
-                                   flight.command[part], x_m[part],
-                                   flight.dynamic_pressure[part] if air else None,
-                                   taken[part]))
+        try:
+            chunks.append(run_detector(detector, flight.t[part], flight.position[part],
+                                       flight.command[part], x_m[part],
+                                       flight.dynamic_pressure[part] if air else None,
+                                       taken[part]))
+        except PeriodError as error:
+            raise BagError(f'{flight.name}: {error}') from None
         if progress:
             progress(min(start + CHUNK, n), n)
     outputs = {k: np.concatenate([c[k] for c in chunks]) for k in chunks[0]}

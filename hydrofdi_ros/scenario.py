@@ -70,7 +70,7 @@ class Scenario:
         validate_fields(self, SCENARIO_PARAMETER_SPECS, integers=('seed',))
         if self.n_samples < 2:
             raise ParameterError(f'duration ({self.duration:g} s) must hold at least two'
-                                 f' sample periods (sample_period {self.sample_period:g} s)')
+                                 f' samples (sample_period {self.sample_period:g} s)')
 
     @property
     def faulty(self) -> bool:

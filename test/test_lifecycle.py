@@ -31,14 +31,16 @@ def test_bad_parameter_file_stops_the_node_naming_the_parameter(start_node, tmp_
 
 @pytest.mark.parametrize('name, args, named', [
     ('plant_simulator', ('-p', 'sample_period:=1.0', '-p', 'duration:=1.0'),
-     'duration (1 s) must hold at least two sample periods'),
+     'duration (1 s) must hold at least two samples'),
     ('recorder', ('-p', 'topics:=actuator/position'),
      "topics must be a list of topic names, got 'actuator/position'"),
     ('recorder', ('-p', 'topics:=[actuator/position, "bad name"]'),
      "topics: 'bad name' is not a valid topic name"),
+    ('recorder', ('-p', "topics:=['']"), "topics: '' is not a valid topic name"),
     ('bag_player', ('-p', 'topics:=[1abc]', '-p', 'bag:=absent'),
      "topics: '1abc' is not a valid topic name"),
-], ids=['short flight', 'topics not a list', 'bad topic name', 'bad topic to play'])
+], ids=['short flight', 'topics not a list', 'bad topic name', 'no topic name',
+        'bad topic to play'])
 def test_bad_values_of_valid_types_stop_the_node_naming_the_parameter(
         start_node, tmp_path, name, args, named):
     """In range one by one, not together (a flight of one sample); topics that are no names."""

@@ -258,6 +258,23 @@ def test_positions_that_are_not_readings_are_dropped_as_the_node_rejects_them(
     assert np.any(untold['state'][PERIOD_SPACINGS + 1:] == WARMING_UP)
 
 
+def test_commands_that_are_not_readings_are_dropped_and_stamps_without_a_period_refused(
+        tmp_path: Path) -> None:
+    """A command beyond ±1 m is dropped with a warning; stamps 100 ns apart are a BagError."""
+    n = 40
+    u = 1e-3 * np.sin(np.arange(n) * 0.1)
+    bad = u.copy()
+    bad[20] = 5.0                                   # metres: no reading
+    bag = write_bag(tmp_path / 'metres', BagSignals(START_NS + 10**7 * np.arange(n), bad, u))
+    flight = read_flight(bag)
+    assert any('1 /actuator/command samples whose position is not a reading' in w
+               for w in flight.warnings), flight.warnings
+    assert np.all(np.abs(flight.command) <= 1.0) and len(flight.t) == n - 1
+    close = write_bag(tmp_path / 'close', BagSignals(START_NS + 100 * np.arange(n), u, u))
+    with pytest.raises(BagError, match='derive the sample period'):
+        evaluate_bag(close, ToolParameters())
+
+
 def position_only_bag(path: Path) -> Path:
     with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
         conn = writer.add_connection('/actuator/position', JOINT_STATE, typestore=TYPESTORE)

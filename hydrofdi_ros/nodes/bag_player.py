@@ -62,7 +62,8 @@ class BagPlayer(FinishingNode):
         self.params = declare_parameters(self, SPECS, DEFAULTS)
         # Which recorded topics to play, by relative name ('actuator/position') or
         # full name ('/clock'); [''] (the default) plays them all.
-        self.topics = {t for t in declare_topics(self, [''], "topics to play ('': all)") if t}
+        self.topics = {t for t in declare_topics(self, [''], "topics to play ('': all)",
+                                                 every=True) if t}
         if not self.params['bag']:
             raise ParameterError('bag must name a bag directory (-p bag:=DIR)')
         try:

@@ -10,13 +10,11 @@ import rclpy
 from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
-from rclpy.exceptions import InvalidTopicNameException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
-from rclpy.validate_topic_name import validate_topic_name
 from sensor_msgs.msg import JointState
 
 from ..measurement import MAX_READING, is_reading
@@ -153,21 +151,25 @@ def check_value(name: str, value: Any, spec: ParameterSpec, default: Any) -> Any
     return check_range(name, value, spec)
 
 
-def declare_topics(node: Node, default: list[str], description: str) -> list[str]:
+def declare_topics(node: Node, default: list[str], description: str,
+                   every: bool = False) -> list[str]:
     """
     Declare the read-only parameter ``topics`` and return its checked value.
 
-    It must be a non-empty list of topic names ('' stands for every topic where
-    the node says so); anything else raises :class:`ParameterError` naming it.
+    It must be a non-empty list of names that resolve in the node's namespace
+    (with ``every``, '' too, which stands for every topic); anything else raises
+    :class:`ParameterError` naming it.
     """
     value = node.declare_parameter('topics', default,
                                    ParameterDescriptor(dynamic_typing=True)).value
     if not (isinstance(value, list) and value and all(isinstance(t, str) for t in value)):
         raise ParameterError(f'topics must be a list of topic names, got {value!r}')
-    for topic in filter(None, value):
+    for topic in value:
+        if every and not topic:
+            continue
         try:
-            validate_topic_name(topic)
-        except InvalidTopicNameException:
+            node.resolve_topic_name(topic)
+        except Exception:  # noqa: BLE001  (rclpy raises its RCLError, which it does not export)
             raise ParameterError(f'topics: {topic!r} is not a valid topic name') from None
     node.undeclare_parameter('topics')
     node.declare_parameter('topics', value, ParameterDescriptor(

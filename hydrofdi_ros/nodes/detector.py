@@ -24,8 +24,10 @@ v1): each sample waits until air data stamped at or after it has come, and is
 fed with the latest stamped at or before it; a sample with none before it is
 dropped and counted as unpaired.
 
-Bad input never reaches the detector: non-finite or malformed samples, another
-actuator's joint, duplicate or out-of-order stamps are counted and reported. A
+Bad input never reaches the detector: malformed samples, values that are no
+reading (not finite, or beyond ±1 m), another actuator's joint, duplicate or
+out-of-order stamps, and stamps that give no sample period while warming up
+are counted and reported. A
 sample whose partners cannot come any more (a later stamp of the missing topic
 arrived, or the pairing queue is full) is dropped and counted once (its
 partners arriving later are not counted again; a repeat of one is a
@@ -53,7 +55,8 @@ from std_msgs.msg import Bool, Float64
 
 from ..bag_reader import AIR_DATA
 from ..detector import (DETECTOR_PARAMETER_SPECS, PRESETS, STATE_NAMES, DetectorOutput,
-                        detector_defaults, make_detector, untabulated_period_warning)
+                        PeriodError, detector_defaults, make_detector,
+                        untabulated_period_warning)
 from ..parameters import (ACTUATOR_PARAMETER_SPECS, ActuatorParameters, ParameterError,
                           ParameterSpec)
 from .common import (ACTUATOR_ID_SPEC, DEFAULT_ACTUATOR_ID, LATCHED_QOS, NS_PER_S,
@@ -310,7 +313,7 @@ class DetectorNode(Node):
             self._forget_dropped()
         try:
             self._output = out = self._detector.update(stamp / NS_PER_S, x, u, x_m, q, taken)
-        except ValueError as error:     # warming up on stamps that give no sample period
+        except PeriodError as error:    # warming up on stamps that give no sample period
             self._reject('bad', f'sample {stamp / NS_PER_S:.9f} s: {error}',
                          self._steady.now().nanoseconds)
             return
