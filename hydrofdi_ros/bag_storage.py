@@ -1,12 +1,14 @@
 """
-Raw messages of a rosbag2/MCAP directory: the format layer of the bag reader.
+Raw messages of a rosbag2/MCAP bag: the format layer of the bag reader.
 
 A complete bag (``metadata.yaml`` and indexed MCAP files) is read through
-``rosbags``. A bag without ``metadata.yaml``, or one whose files rosbags cannot
-open (summary or footer missing: a killed recorder), is read linearly, file by
-file, with the ``mcap`` library's stream reader, which needs no summary; each
-file gives the messages of its complete records and chunks, up to the first
-damaged byte. Every such recovery is reported in ``warnings``.
+``rosbags``. A single ``.mcap`` file given on its own (as ``ros2 bag info``
+takes one) is a bag too. It, a bag without ``metadata.yaml``, and one whose
+files rosbags cannot open (summary or footer missing: a killed recorder) are
+read linearly, file by file, with the ``mcap`` library's stream reader, which
+needs no summary; each file gives the messages of its complete records and
+chunks, up to the first damaged byte. Every recovery from damage is reported
+in ``warnings``.
 """
 from __future__ import annotations
 
@@ -23,6 +25,9 @@ from rosbags.rosbag2 import Reader
 from rosbags.rosbag2.errors import ReaderError
 from ruamel.yaml import YAML
 from ruamel.yaml.error import YAMLError
+
+
+MCAP = '.mcap'
 
 
 class BagError(Exception):
@@ -60,7 +65,7 @@ class RawBag:
                 self.close()
                 self.warnings.append(f'{self.path}: rosbags failed while reading'
                                      f' ({_one_line(exc)}); its files were read linearly')
-                linear = _read_linearly(self.path, self.warnings)
+                linear = _read_linearly(self.path, _bag_files(self.path), self.warnings)
                 self.topics, self._loaded = linear.topics, linear._loaded
         return {t: self._loaded[t] for t in topics if t in self._loaded}
 
@@ -78,11 +83,13 @@ class RawBag:
 
 
 def open_bag(path: Path | str) -> RawBag:
-    """Open the bag directory ``path``; raise :class:`BagError` if nothing is readable."""
+    """Open the bag ``path`` (a directory or one .mcap file); raise :class:`BagError` if not."""
     path = Path(path)
-    if not path.is_dir():
-        raise BagError(f'{path}: not a bag directory')
     warnings: list[str] = []
+    if path.is_file() and path.suffix == MCAP:
+        return _read_linearly(path, [path], warnings)
+    if not path.is_dir():
+        raise BagError(f'{path}: not a bag (a rosbag2 directory or an {MCAP} file)')
     if (path / 'metadata.yaml').is_file():
         try:
             reader = Reader(path)
@@ -97,7 +104,7 @@ def open_bag(path: Path | str) -> RawBag:
     else:
         warnings.append(f'{path}: no metadata.yaml (recorder killed?); its files were read'
                         ' linearly')
-    return _read_linearly(path, warnings)
+    return _read_linearly(path, _bag_files(path), warnings)
 
 
 def _one_line(exc: BaseException) -> str:
@@ -138,12 +145,11 @@ def _bag_files(path: Path) -> list[Path]:
         listed = [path / p for p in info['rosbag2_bagfile_information']['relative_file_paths']]
     except (OSError, YAMLError, KeyError, TypeError):
         pass
-    found = sorted(path.glob('*.mcap'), key=_natural_key)
+    found = sorted(path.glob('*' + MCAP), key=_natural_key)
     return [p for p in listed if p.is_file()] + [p for p in found if p not in listed]
 
 
-def _read_linearly(path: Path, warnings: list[str]) -> RawBag:
-    files = _bag_files(path)
+def _read_linearly(path: Path, files: list[Path], warnings: list[str]) -> RawBag:
     if not files:
         raise BagError(f'{path}: no .mcap file in the bag directory')
     topics: dict[str, str] = {}

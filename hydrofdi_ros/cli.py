@@ -312,7 +312,8 @@ def build_parser() -> argparse.ArgumentParser:
     camp.set_defaults(func=_campaign)
 
     ev = sub.add_parser('evaluate', help='run the detector over recorded bags and score it')
-    ev.add_argument('bags', nargs='+', metavar='BAG', help='a bag directory or a folder of bags')
+    ev.add_argument('bags', nargs='+', metavar='BAG',
+                    help='a bag (directory or .mcap file) or a folder of bags')
     _add_bag_options(ev)
     ev.add_argument('--json', help='write the results here')
     ev.set_defaults(func=_evaluate)
@@ -320,7 +321,7 @@ def build_parser() -> argparse.ArgumentParser:
     cal = sub.add_parser('calibrate', help='thresholds from nominal bags (or simulated nominal'
                          ' flights on a plant model), as a parameter file')
     cal.add_argument('bags', nargs='*', metavar='NOMINAL_BAG',
-                     help='a nominal bag directory or a folder of them')
+                     help='a nominal bag (directory or .mcap file) or a folder of them')
     _add_bag_options(cal, preset=False)
     sim = cal.add_argument_group('simulated, instead of bags: the built-in calibration on a plant')
     sim.add_argument('--simulate', action='store_true',
@@ -336,7 +337,7 @@ def build_parser() -> argparse.ArgumentParser:
     cal.set_defaults(func=_calibrate)
 
     plot = sub.add_parser('plot', help="the paper's Fig. 2 and Fig. 3 of a bag or a simulation")
-    plot.add_argument('bag', nargs='?', metavar='BAG', help='a bag directory')
+    plot.add_argument('bag', nargs='?', metavar='BAG', help='a bag (directory or .mcap file)')
     plot.add_argument('--scenario', action='store_true',
                       help='simulate a flight (and its nominal twin) instead')
     _add_bag_options(plot)

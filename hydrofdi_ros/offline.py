@@ -30,6 +30,7 @@ from typing import Any, Callable, Iterable, Sequence
 import numpy as np
 
 from .bag_reader import DECISIONS, BagError, FlightRecord, read_flight
+from .bag_storage import MCAP
 from .calibration import Flight, calibrate_simulated, calibrate_threshold
 from .detector import PRESETS, PeriodError, run_detector, untabulated_period_warning
 from .evaluation import RunScore, first_alarm, summarise
@@ -47,11 +48,14 @@ Progress = Callable[[int, int], None]
 
 def is_bag(path: Path) -> bool:
     """
-    Tell whether ``path`` is a rosbag2 directory.
+    Tell whether ``path`` is a bag.
 
-    That is, it holds ``metadata.yaml`` or MCAP files (a killed recorder's bag).
+    That is, a rosbag2 directory (it holds ``metadata.yaml`` or MCAP files: a killed
+    recorder's bag) or a single MCAP file.
     """
-    return path.is_dir() and ((path / 'metadata.yaml').exists() or any(path.glob('*.mcap')))
+    if path.is_file():
+        return path.suffix == MCAP
+    return path.is_dir() and ((path / 'metadata.yaml').exists() or any(path.glob('*' + MCAP)))
 
 
 def find_bags(paths: Iterable[Path | str]) -> list[Path]:
@@ -62,7 +66,7 @@ def find_bags(paths: Iterable[Path | str]) -> list[Path]:
             bags.append(path)
             continue
         if not path.is_dir():
-            raise BagError(f'{path}: no such bag directory')
+            raise BagError(f'{path}: no such bag (a rosbag2 directory or an {MCAP} file)')
         inside = sorted(p for p in path.iterdir() if is_bag(p))
         if not inside:
             raise BagError(f'{path}: neither a bag nor a folder of bags')

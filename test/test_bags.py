@@ -17,7 +17,10 @@ os.environ.setdefault('ROS_DOMAIN_ID', str(random.randint(100, 200)))
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 
 from mcap.reader import make_reader  # noqa: E402
+from mcap.writer import CompressionType  # noqa: E402
+from mcap.writer import Writer as McapWriter  # noqa: E402
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer  # noqa: E402
+from rosbags.rosbag2.enums import CompressionFormat, CompressionMode  # noqa: E402
 
 from hydrofdi_ros.bag_reader import COMMAND, BagError, read_flight  # noqa: E402
 from hydrofdi_ros.bag_storage import open_bag  # noqa: E402
@@ -25,6 +28,7 @@ from hydrofdi_ros.bag_writer import SplitWriter  # noqa: E402
 from hydrofdi_ros.cdr import BOOL, FLUID_PRESSURE, JOINT_STATE, TYPESTORE  # noqa: E402
 from hydrofdi_ros.cdr import decode_bools  # noqa: E402
 from hydrofdi_ros.cdr import decode_joint_states  # noqa: E402
+from hydrofdi_ros.offline import find_bags  # noqa: E402
 from hydrofdi_ros.synthetic_bag import BagSignals, SyntheticFlight, fluid_pressure  # noqa: E402
 from hydrofdi_ros.synthetic_bag import boolean, joint_state  # noqa: E402
 from hydrofdi_ros.synthetic_bag import write_bag, write_synthetic_flight  # noqa: E402
@@ -224,7 +228,8 @@ def test_player_refuses_an_unreadable_bag_in_one_line(tmp_path: Path) -> None:
                           f'bag:={tmp_path / "absent"}'], capture_output=True, text=True,
                          timeout=30)
     assert run.returncode == 2
-    assert 'absent: not a bag directory' in run.stderr and 'Traceback' not in run.stderr
+    assert 'absent: not a bag (a rosbag2 directory or an .mcap file)' in run.stderr
+    assert 'Traceback' not in run.stderr
 
 
 def test_namespaces(tmp_path: Path) -> None:
@@ -325,6 +330,68 @@ def test_bag_of_another_tool(tmp_path: Path) -> None:
     assert not record.has_ground_truth and record.ground_truth_time is None
     assert record.warnings == []
     assert_decoding_matches_rosbags(bag)
+
+
+def rewrite_with_rosbags(source: Path, target: Path, storage: StoragePlugin,
+                         compression: CompressionMode) -> Path:
+    """Copy the bag ``source`` with the rosbags writer in another storage or compression."""
+    writer = Writer(target, version=9, storage_plugin=storage)
+    if compression != CompressionMode.NONE:
+        writer.set_compression(compression, CompressionFormat.ZSTD)
+    with Reader(source) as reader, writer:
+        out = {c.id: writer.add_connection(c.topic, c.msgtype, typestore=TYPESTORE,
+                                           offered_qos_profiles=c.ext.offered_qos_profiles)
+               for c in reader.connections}
+        for connection, log_ns, data in reader.messages():
+            writer.write(out[connection.id], log_ns, data)
+    return target
+
+
+def rewrite_with_mcap(source: Path, target: Path, compression: CompressionType) -> Path:
+    """Copy the bag ``source`` into one MCAP file of the mcap library's writer (no metadata)."""
+    target.mkdir()
+    with Reader(source) as reader, (target / 'flight.mcap').open('wb') as stream:
+        writer = McapWriter(stream, compression=compression, chunk_size=64 * 1024)
+        writer.start(profile='ros2', library='a test rig')
+        channels = {c.id: writer.register_channel(c.topic, 'cdr', writer.register_schema(
+            c.msgtype, 'ros2msg', c.msgdef.data.encode())) for c in reader.connections}
+        for connection, log_ns, data in reader.messages():
+            writer.add_message(channels[connection.id], log_time=log_ns, data=data,
+                               publish_time=log_ns)
+        writer.finish()
+    return target
+
+
+@pytest.mark.parametrize('form', ['file compression', 'message compression',
+                                  'chunk compression', 'sqlite3', 'lz4 chunks',
+                                  'one file', 'one file in a folder'])
+def test_bags_in_the_forms_other_tools_write(tmp_path: Path, form: str) -> None:
+    """Compressed, sqlite3 and single-file bags give the samples of the shipped bag."""
+    source = Path(__file__).parents[1] / 'bags' / 'faulty_roll'
+    expected = read_flight(source)
+    if form == 'lz4 chunks':
+        bag = rewrite_with_mcap(source, tmp_path / 'rig', CompressionType.LZ4)
+    elif form.startswith('one file'):
+        (tmp_path / 'rig').mkdir()
+        bag = Path(shutil.copy(source / 'faulty_roll_0.mcap', tmp_path / 'rig' / 'flight.mcap'))
+        if form.endswith('folder'):
+            bag = bag.parent
+    else:
+        storage, mode = {
+            'file compression': (StoragePlugin.MCAP, CompressionMode.FILE),
+            'message compression': (StoragePlugin.MCAP, CompressionMode.MESSAGE),
+            'chunk compression': (StoragePlugin.MCAP, CompressionMode.STORAGE),
+            'sqlite3': (StoragePlugin.SQLITE3, CompressionMode.NONE)}[form]
+        bag = rewrite_with_rosbags(source, tmp_path / 'copy', storage, mode)
+    assert find_bags([bag]) == [bag]
+    record = read_flight(bag)
+    for field in ('t', 'position', 'command', 'fault_model_position', 'online_fault_t',
+                  'online_fault'):
+        assert np.array_equal(getattr(record, field), getattr(expected, field)), field
+    assert record.ground_truth_time == expected.ground_truth_time
+    assert record.online_topic == expected.online_topic
+    if form == 'one file':
+        assert record.warnings == []
 
 
 def test_metadata_qos_other_than_the_files_is_read_linearly(tmp_path: Path) -> None:

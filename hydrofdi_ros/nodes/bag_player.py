@@ -40,7 +40,7 @@ Schedule = tuple[np.ndarray, np.ndarray, list[bytes]]
 """Log times (ns), publisher index and CDR bytes of every message, in log-time order."""
 
 SPECS = {
-    'bag': ParameterSpec(0, 0, 'bag directory to play'),
+    'bag': ParameterSpec(0, 0, 'bag to play: a rosbag2 directory or an .mcap file'),
     'rate': ParameterSpec(0.0, 1000.0, 'playback speed factor (0: as fast as possible)'),
     'max_rate': ParameterSpec(1.0, 1e6, 'messages per second when rate is 0'),
     'publish_clock': ParameterSpec(0, 1, 'publish /clock from the log times'),
@@ -65,7 +65,7 @@ class BagPlayer(FinishingNode):
         self.topics = {t for t in declare_topics(self, [''], "topics to play ('': all)",
                                                  every=True) if t}
         if not self.params['bag']:
-            raise ParameterError('bag must name a bag directory (-p bag:=DIR)')
+            raise ParameterError('bag must name a bag directory or .mcap file (-p bag:=DIR)')
         try:
             with open_bag(self.params['bag']) as bag:
                 self.outputs, order = self._prepare(bag)
