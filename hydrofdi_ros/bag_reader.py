@@ -147,23 +147,33 @@ def _topic(bag: RawBag, raw: dict[str, RawTopic], name: str, rel: str) -> RawTop
     return raw[name]
 
 
-def _samples(bag: RawBag, name: str, topic: RawTopic,
-             warnings: list[str]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _samples(bag: RawBag, name: str, topic: RawTopic, warnings: list[str],
+             joint: str | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """
-    Return (stamps ns, first positions, log times ns) of a JointState topic.
+    Return (stamps ns, the actuator's positions, log times ns) of a JointState topic.
 
-    Samples whose position is not a reading (:func:`~.measurement.is_reading`: not
-    finite, or beyond ±MAX_READING) are dropped, as the nodes reject them.
+    A message's one position is the actuator's; in one of several joints, that of
+    ``joint`` (see :func:`~.cdr.decode_joint_states`). Samples without it, and those
+    whose position is not a reading (:func:`~.measurement.is_reading`: not finite, or
+    beyond ±MAX_READING), are dropped, as the nodes reject them.
     """
     try:
-        stamps, values = decode_joint_states(topic.data)
+        stamps, values, unnamed = decode_joint_states(topic.data, joint)
     except Exception as exc:  # noqa: BLE001  (rosbags raises many kinds on bad CDR)
         raise BagError(f'{bag.path}: topic {name} holds a message that is not a valid'
                        f' JointState ({type(exc).__name__})') from None
+    if unnamed.any():
+        which = 'no joint was named (actuator_id)' if joint is None else f'none is {joint!r}'
+        problem = (f'{bag.path}: {int(unnamed.sum())} {name} messages of several joints, of'
+                   f' which {which}')
+        if unnamed.all():
+            raise BagError(problem + ' (that is every one: set actuator_id)')
+        warnings.append(problem + ' (dropped)')
     keep = is_reading(values)
-    if not keep.all():
-        warnings.append(f'{bag.path}: {int((~keep).sum())} {name} samples whose position is'
-                        f' not a reading (not finite, or beyond ±{MAX_READING:g} m; dropped)')
+    if not (keep | unnamed).all():
+        warnings.append(f'{bag.path}: {int((~keep & ~unnamed).sum())} {name} samples whose'
+                        f' position is not a reading (not finite, or beyond ±{MAX_READING:g} m;'
+                        ' dropped)')
     return stamps[keep], values[keep], topic.log_ns[keep]
 
 
@@ -246,9 +256,13 @@ def _air_data(bag: RawBag, name: str, topic: RawTopic, stamps: np.ndarray,
 
 
 def read_flight(bag_path: Path | str, namespace: str | None = None,
-                air_data: bool = False) -> FlightRecord:
+                air_data: bool = False, joint: str | None = None) -> FlightRecord:
     """
     Read the flight of the actuator in ``namespace`` (or the bag's only one).
+
+    ``joint`` (the nodes' ``actuator_id``) picks the actuator's position in messages
+    of several joints (a joint state broadcaster's); messages of one joint are read
+    whatever its name, so that bags of other tools evaluate.
 
     ``air_data`` (the detector's ``use_dynamic_pressure``): the bag must hold the
     dynamic pressure, under the namespace or else at the root (one source for the
@@ -271,9 +285,10 @@ def read_flight(bag_path: Path | str, namespace: str | None = None,
     if air_data and topics[AIR_DATA] is None:
         where = names[AIR_DATA] + (f' nor /{AIR_DATA}' if ns else '')
         raise BagError(f'{bag.path}: the bag has no topic {where} (use_dynamic_pressure is set)')
-    pos_stamps, pos, pos_log = _samples(bag, names[POSITION], topics[POSITION], warnings)
+    pos_stamps, pos, pos_log = _samples(bag, names[POSITION], topics[POSITION], warnings,
+                                        joint)
     shift = _clock_shift(bag, names[POSITION], pos_stamps, pos_log, warnings)
-    cmd_stamps, cmd, _ = _samples(bag, names[COMMAND], topics[COMMAND], warnings)
+    cmd_stamps, cmd, _ = _samples(bag, names[COMMAND], topics[COMMAND], warnings, joint)
     # The commands the Fault Model node integrates: in arrival order, each one stamped after
     # every one before it (it skips a duplicate or an out-of-order stamp).
     every = np.flatnonzero(_later_than_all_before(cmd_stamps))
@@ -289,7 +304,7 @@ def read_flight(bag_path: Path | str, namespace: str | None = None,
     model = None
     if topics[FAULT_MODEL] is not None:
         model_stamps, model_values, _ = _samples(
-            bag, names[FAULT_MODEL], topics[FAULT_MODEL], warnings)
+            bag, names[FAULT_MODEL], topics[FAULT_MODEL], warnings, joint)
         model, unpaired[FAULT_MODEL] = _match(stamps, model_stamps, model_values)
         if np.isnan(model).any():
             warnings.append(f'{bag.path}: {int(np.isnan(model).sum())} paired samples have no'

@@ -1,8 +1,9 @@
 """
 Vectorised CDR decoding of the few contract messages the offline tools read.
 
-Only what the evaluator needs is decoded: the stamp and first position of a
-``sensor_msgs/msg/JointState``, the value of a ``std_msgs/msg/Bool``, and the
+Only what the evaluator needs is decoded: the stamp and the actuator's position
+of a ``sensor_msgs/msg/JointState`` (its one position, or in a message of several
+joints the named joint's), the value of a ``std_msgs/msg/Bool``, and the
 stamp and pressure of a ``sensor_msgs/msg/FluidPressure`` (the air data, few
 messages: through rosbags).
 Messages of one byte length and one layout (frame id, joint names) are decoded
@@ -30,28 +31,45 @@ class _Layout:
     Offsets of a little-endian JointState, from one message's bytes.
 
     ``checks`` are the offsets of every length field that fixes the layout;
-    ``position`` is the offset of position[0], or None when it is empty.
+    ``names`` the byte span of the joint names, which must be equal too when there
+    are several joints; ``position`` the offset of the position of ``joint`` (see
+    :func:`decode_joint_states`), or None when there is none.
     """
 
-    __slots__ = ('checks', 'position')
+    __slots__ = ('checks', 'names', 'position')
 
-    def __init__(self, raw: bytes) -> None:
+    def __init__(self, raw: bytes, joint: str | None) -> None:
         checks = [12]
         pos = 16 + _U32.unpack_from(raw, 12)[0]          # after frame_id
         pos += -pos % 4
         checks.append(pos)
-        names = _U32.unpack_from(raw, pos)[0]
+        joints = _U32.unpack_from(raw, pos)[0]
         pos += 4
-        for _ in range(names):
+        start = pos
+        names: list[str] = []
+        for _ in range(joints):
             checks.append(pos)
-            pos += 4 + _U32.unpack_from(raw, pos)[0]
+            size = _U32.unpack_from(raw, pos)[0]          # with its terminating NUL
+            names.append(raw[pos + 4:pos + 3 + size].decode('utf-8', 'replace'))
+            pos += 4 + size
             pos += -pos % 4
         checks.append(pos)
         count = _U32.unpack_from(raw, pos)[0]
         pos += 4
         pos += -(pos - 4) % 8                             # CDR aligns from after its header
         self.checks = checks
-        self.position = pos if count else None
+        self.names = (start, checks[-1]) if count > 1 else (0, 0)
+        index = _joint_index(names, count, joint)
+        self.position = None if index is None else pos + 8 * index
+
+
+def _joint_index(names: Sequence[str], count: int, joint: str | None) -> int | None:
+    """Index of the actuator's position among ``count``: the only one, or ``joint``'s."""
+    if count == 1:
+        return 0
+    if count > 1 and len(names) == count and joint is not None and names.count(joint) == 1:
+        return list(names).index(joint)
+    return None
 
 
 def _stack(raws: Sequence[bytes], index: np.ndarray, length: int) -> np.ndarray:
@@ -64,17 +82,27 @@ def _field(rows: np.ndarray, offset: int, dtype: str) -> np.ndarray:
     return np.ascontiguousarray(rows[:, offset:offset + size]).view(dtype)[:, 0]
 
 
-def _slow_joint_state(raw: bytes) -> tuple[int, float]:
+def _slow_joint_state(raw: bytes, joint: str | None) -> tuple[int, float, bool]:
     msg = TYPESTORE.deserialize_cdr(raw, JOINT_STATE)
     stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
-    return stamp, float(msg.position[0]) if len(msg.position) else float('nan')
+    index = _joint_index(msg.name, len(msg.position), joint)
+    return (stamp, float('nan') if index is None else float(msg.position[index]),
+            len(msg.position) > 1 and index is None)
 
 
-def decode_joint_states(raws: Sequence[bytes]) -> tuple[np.ndarray, np.ndarray]:
-    """(header.stamp in ns as int64, position[0] as float64; NaN if empty) per message."""
+def decode_joint_states(raws: Sequence[bytes], joint: str | None = None
+                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """
+    Decode each message's header.stamp (ns, int64) and the actuator's position (float64).
+
+    The position is a message's only one; in a message of several joints, that of the
+    one named ``joint``; else NaN. The third array marks the messages of several joints
+    without (exactly one) ``joint`` among their names.
+    """
     n = len(raws)
     stamps = np.empty(n, np.int64)
     positions = np.empty(n, np.float64)
+    unnamed = np.zeros(n, bool)
     lengths = np.fromiter(map(len, raws), np.int64, n)
     slow: list[int] = []
     for length in np.unique(lengths).tolist():
@@ -83,20 +111,23 @@ def decode_joint_states(raws: Sequence[bytes]) -> tuple[np.ndarray, np.ndarray]:
         if length < 24 or first[:2] != _LITTLE_ENDIAN:
             slow.extend(index.tolist())
             continue
-        layout = _Layout(first)
+        layout = _Layout(first, joint)
         rows = _stack(raws, index, length)
         same = (rows[:, :4] == rows[0, :4]).all(axis=1)
         for offset in layout.checks:
             same &= (rows[:, offset:offset + 4] == rows[0, offset:offset + 4]).all(axis=1)
+        begin, end = layout.names
+        same &= (rows[:, begin:end] == rows[0, begin:end]).all(axis=1)
         slow.extend(index[~same].tolist())
         rows, index = rows[same], index[same]
         stamps[index] = (_field(rows, 4, '<i4').astype(np.int64) * 10**9
                          + _field(rows, 8, '<u4'))
         positions[index] = (np.nan if layout.position is None
                             else _field(rows, layout.position, '<f8'))
+        unnamed[index] = layout.position is None and layout.names != (0, 0)
     for i in slow:
-        stamps[i], positions[i] = _slow_joint_state(raws[i])
-    return stamps, positions
+        stamps[i], positions[i], unnamed[i] = _slow_joint_state(raws[i], joint)
+    return stamps, positions, unnamed
 
 
 def decode_bools(raws: Sequence[bytes]) -> np.ndarray:

@@ -2,6 +2,7 @@
 #     hydrofdi campaign [--preset paper|tuned] [--grid paper|random --n N --seed S] [--json FILE]
 #                       [--png FILE] [--plant NAME=VALUE ...] [--bound] [--air-data]
 #     hydrofdi evaluate BAG [BAG ...] [--params FILE] [--json FILE] [--namespace NS] [--preset P]
+#                       [--actuator-id JOINT]      (calibrate and plot take these bag options too)
 #     hydrofdi calibrate NOMINAL_BAG [...] [--params FILE] [--namespace NS] --out FILE
 #     hydrofdi calibrate --simulate [--plant NAME=VALUE ...] [--sample-period T] --out FILE
 #     hydrofdi plot (BAG | --scenario [--seed S --fault-time T ...]) [--params FILE] [--preset P]
@@ -29,7 +30,7 @@ from .evaluation import markdown_table
 from .flight_conditions import paper_grid, random_scenarios
 from .offline import (BagEvaluation, calibrate_bags, calibrate_plant, evaluate_bag, find_bags,
                       summary)
-from .params_file import load_tool_parameters, write_parameters
+from .params_file import ToolParameters, load_tool_parameters, write_parameters
 from .parameters import ActuatorParameters, ParameterError
 from .plant import PER_FLIGHT_PARAMETER_SPECS, PlantParameters
 from .plots import detectability_map, plot_bag, plot_scenario
@@ -191,7 +192,7 @@ def _error(message: object) -> None:
 
 
 def _evaluate(args: argparse.Namespace) -> int:
-    params = load_tool_parameters(args.params).with_preset(args.preset)
+    params = _tool_parameters(args)
     bags = find_bags(args.bags)
     overall = Progress('evaluate', unit='bags') if len(bags) > 1 else None
     done: list[BagEvaluation] = []
@@ -226,7 +227,7 @@ def _evaluate(args: argparse.Namespace) -> int:
 
 
 def _calibrate(args: argparse.Namespace) -> int:
-    params = load_tool_parameters(args.params)
+    params = _tool_parameters(args)
     if bool(args.bags) == args.simulate:
         raise ParameterError('calibrate takes NOMINAL_BAG(s) or --simulate (one of them)')
     if args.simulate:
@@ -263,7 +264,7 @@ SCENARIO_FIELDS = {f.name: f for f in fields(Scenario)}
 
 
 def _plot(args: argparse.Namespace) -> int:
-    params = load_tool_parameters(args.params).with_preset(args.preset)
+    params = _tool_parameters(args)
     if args.scenario == (args.bag is not None):
         raise ParameterError('plot takes a BAG or --scenario (one of them)')
     if args.scenario:
@@ -278,9 +279,20 @@ def _plot(args: argparse.Namespace) -> int:
     return 0
 
 
+def _tool_parameters(args: argparse.Namespace) -> ToolParameters:
+    """Return the parameter file's parameters, with the command line's preset and actuator_id."""
+    flat = load_tool_parameters(args.params).to_flat()
+    given = {'preset': getattr(args, 'preset', None), 'actuator_id': args.actuator_id}
+    return ToolParameters.from_flat({**flat, **{k: v for k, v in given.items() if v is not None}},
+                                    source='the command line')
+
+
 def _add_bag_options(parser: argparse.ArgumentParser, preset: bool = True) -> None:
     parser.add_argument('--params', help='ROS 2 parameter file (actuator and detector parameters)')
     parser.add_argument('--namespace', help='the actuator namespace, in a bag that holds several')
+    parser.add_argument('--actuator-id', metavar='JOINT',
+                        help='the actuator\'s joint, in JointState messages of several joints'
+                        ' (default: the file\'s actuator_id, else actuator)')
     if preset:
         parser.add_argument('--preset', choices=PRESETS,
                             help='detector preset (default: the file\'s, else tuned)')

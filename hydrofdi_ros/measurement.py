@@ -8,6 +8,10 @@ import numpy as np
 #: in the wrong unit, garbage), which would otherwise drive the energy terms to overflow.
 MAX_READING = 1.0
 
+#: The actuator's joint name in JointState messages (``actuator_id``) unless set: the nodes'
+#: default, and the offline tools' for picking it out of messages of several joints.
+DEFAULT_ACTUATOR_ID = 'actuator'
+
 
 def is_reading(value: np.ndarray | float) -> np.ndarray | bool:
     """Return whether ``value`` (m) can be a position reading: finite, within ±MAX_READING."""

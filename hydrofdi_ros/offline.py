@@ -241,7 +241,7 @@ def evaluate_bag(path: Path | str, params: ToolParameters, namespace: str | None
                  progress: Progress | None = None) -> BagEvaluation:
     """Read, replay and score one bag."""
     path = Path(path)
-    flight = read_flight(path, namespace, params.air_data)
+    flight = read_flight(path, namespace, params.air_data, params.actuator_id)
     run = run_flight(flight, params, progress)
     fault = run.outputs['fault']
     return BagEvaluation(path=path, flight=flight, run=run, score=score_flight(flight, fault),
@@ -269,7 +269,7 @@ def sample_period_of(flight: FlightRecord) -> float:
 def nominal_flight(path: Path | str, params: ToolParameters,
                    namespace: str | None = None) -> tuple[FlightRecord, Flight]:
     """Read a nominal bag as a calibration flight (t, x, u, x_M); refuse a faulty one."""
-    flight = read_flight(path, namespace, params.air_data)
+    flight = read_flight(path, namespace, params.air_data, params.actuator_id)
     if flight.ground_truth_time is not None:
         raise BagError(f'{path}: the ground truth says the surface disconnects at'
                        f' {flight.ground_truth_time:.3f} s; calibrate takes nominal flights only')

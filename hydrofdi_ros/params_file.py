@@ -10,7 +10,8 @@ parameter namespaces and flatten to dotted names, as ROS does.
 
 Of the flat parameters only the INTERFACE.md actuator parameters
 (:data:`ACTUATOR_PARAMETER_SPECS`), the detector parameters
-(:data:`DETECTOR_PARAMETER_SPECS`) and ``preset`` are used; any other key is
+(:data:`DETECTOR_PARAMETER_SPECS`), ``preset`` and ``actuator_id`` (the joint
+in messages of several joints) are used; any other key is
 ignored, as a node ignores parameters it does not declare. A bad value raises
 :class:`ParameterError` naming the file and the key.
 """
@@ -25,6 +26,7 @@ import yaml
 from .detector import (DETECTOR_BOOLEANS, DETECTOR_PARAMETER_SPECS, PRESETS, DetectorConfig,
                        StreamingDetector)
 from .detector import make_detector
+from .measurement import DEFAULT_ACTUATOR_ID
 from .parameters import ACTUATOR_PARAMETER_SPECS, ActuatorParameters, ParameterError
 
 ROS_PARAMETERS = 'ros__parameters'
@@ -39,6 +41,8 @@ class ToolParameters:
     preset: str = 'tuned'
     detector: dict[str, Any] = field(default_factory=dict)
     """The detector parameters the file sets (DETECTOR_PARAMETER_SPECS names), checked."""
+    actuator_id: str = DEFAULT_ACTUATOR_ID
+    """The actuator's joint name, as the nodes' ``actuator_id`` (see ``read_flight``)."""
 
     def make_detector(self, sample_period: float | None = None) -> StreamingDetector:
         """
@@ -62,7 +66,8 @@ class ToolParameters:
 
     def to_flat(self) -> dict[str, Any]:
         """Flat ``{name: value}`` of everything set (actuator parameters in full)."""
-        return {**self.actuator.to_mapping(), 'preset': self.preset, **self.detector}
+        return {**self.actuator.to_mapping(), 'preset': self.preset, **self.detector,
+                'actuator_id': self.actuator_id}
 
     @classmethod
     def from_flat(cls, values: Mapping[str, Any], source: str = 'parameters') -> 'ToolParameters':
@@ -74,10 +79,13 @@ class ToolParameters:
             preset = values.get('preset', 'tuned')
             if preset not in PRESETS:
                 raise ParameterError(f'preset = {preset!r} is not one of {", ".join(PRESETS)}')
+            actuator_id = values.get('actuator_id', DEFAULT_ACTUATOR_ID)
+            if not isinstance(actuator_id, str) or not actuator_id:
+                raise ParameterError(f'actuator_id must be a joint name, got {actuator_id!r}')
             detector = {k: v for k, v in values.items() if k in DETECTOR_PARAMETER_SPECS}
             checked = DetectorConfig.from_mapping({**detector, 'preset': preset}).to_mapping()
             return cls(actuator=ActuatorParameters.from_mapping(values), preset=preset,
-                       detector={k: checked[k] for k in detector})
+                       detector={k: checked[k] for k in detector}, actuator_id=actuator_id)
         except ParameterError as error:
             raise ParameterError(f'{source}: {error}') from None
 

@@ -28,7 +28,8 @@ from hydrofdi_ros.bag_writer import SplitWriter  # noqa: E402
 from hydrofdi_ros.cdr import BOOL, FLUID_PRESSURE, JOINT_STATE, TYPESTORE  # noqa: E402
 from hydrofdi_ros.cdr import decode_bools  # noqa: E402
 from hydrofdi_ros.cdr import decode_joint_states  # noqa: E402
-from hydrofdi_ros.offline import find_bags  # noqa: E402
+from hydrofdi_ros.offline import evaluate_bag, find_bags  # noqa: E402
+from hydrofdi_ros.params_file import ToolParameters  # noqa: E402
 from hydrofdi_ros.synthetic_bag import BagSignals, SyntheticFlight, fluid_pressure  # noqa: E402
 from hydrofdi_ros.synthetic_bag import boolean, joint_state  # noqa: E402
 from hydrofdi_ros.synthetic_bag import write_bag, write_synthetic_flight  # noqa: E402
@@ -39,17 +40,19 @@ PYTHON = sys.executable
 FLUSH_PERIOD = 0.25
 
 
-def assert_decoding_matches_rosbags(bag_path: Path) -> None:
+def assert_decoding_matches_rosbags(bag_path: Path, joint: str = 'actuator') -> None:
     """Check that the numpy CDR decoding gives what rosbags gives, message by message."""
     with open_bag(bag_path) as bag:
         raw = bag.messages(list(bag.topics))
     for topic in raw.values():
         if topic.msgtype == JOINT_STATE:
-            stamps, values = decode_joint_states(topic.data)
+            stamps, values, _ = decode_joint_states(topic.data, joint)
             msgs = [TYPESTORE.deserialize_cdr(d, JOINT_STATE) for d in topic.data]
             assert stamps.tolist() == [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec
                                        for m in msgs]
-            assert values.tolist() == [float(m.position[0]) for m in msgs]
+            assert values.tolist() == [float(m.position[0] if len(m.position) == 1 else
+                                             m.position[list(m.name).index(joint)])
+                                       for m in msgs]
         elif topic.msgtype == BOOL:
             assert decode_bools(topic.data).tolist() == [
                 TYPESTORE.deserialize_cdr(d, BOOL).data for d in topic.data]
@@ -332,9 +335,15 @@ def test_bag_of_another_tool(tmp_path: Path) -> None:
     assert_decoding_matches_rosbags(bag)
 
 
-def rewrite_with_rosbags(source: Path, target: Path, storage: StoragePlugin,
-                         compression: CompressionMode) -> Path:
-    """Copy the bag ``source`` with the rosbags writer in another storage or compression."""
+def rewrite_with_rosbags(source: Path, target: Path, storage: StoragePlugin = StoragePlugin.MCAP,
+                         compression: CompressionMode = CompressionMode.NONE,
+                         joints: tuple[str, ...] = ()) -> Path:
+    """
+    Copy the bag ``source`` with the rosbags writer in another storage or compression.
+
+    With ``joints`` (the actuator's name among others), each position and command
+    carries every joint, as a joint state broadcaster publishes them.
+    """
     writer = Writer(target, version=9, storage_plugin=storage)
     if compression != CompressionMode.NONE:
         writer.set_compression(compression, CompressionFormat.ZSTD)
@@ -343,6 +352,13 @@ def rewrite_with_rosbags(source: Path, target: Path, storage: StoragePlugin,
                                            offered_qos_profiles=c.ext.offered_qos_profiles)
                for c in reader.connections}
         for connection, log_ns, data in reader.messages():
+            if joints and connection.topic in ('/actuator/position', '/actuator/command'):
+                msg = TYPESTORE.deserialize_cdr(data, JOINT_STATE)
+                others = 1e-3 * np.arange(1, len(joints) + 1) * (log_ns % 7)
+                msg.position = np.where([j == msg.name[0] for j in joints], msg.position[0],
+                                        others)
+                msg.name, msg.velocity, msg.effort = list(joints), others, -others
+                data = TYPESTORE.serialize_cdr(msg, JOINT_STATE)
             writer.write(out[connection.id], log_ns, data)
     return target
 
@@ -392,6 +408,26 @@ def test_bags_in_the_forms_other_tools_write(tmp_path: Path, form: str) -> None:
     assert record.online_topic == expected.online_topic
     if form == 'one file':
         assert record.warnings == []
+
+
+def test_a_joint_state_broadcasters_bag_gives_the_actuators_joint(tmp_path: Path) -> None:
+    """Positions and commands of several joints: the ``actuator_id`` one is read, else none."""
+    source = Path(__file__).parents[1] / 'bags' / 'faulty_roll'
+    expected = evaluate_bag(source, ToolParameters())
+    assert expected.flight.name and ToolParameters().actuator_id == 'actuator'
+    bag = rewrite_with_rosbags(source, tmp_path / 'rig', joints=('elevator', 'actuator', 'rudder'))
+    assert_decoding_matches_rosbags(bag)
+    result = evaluate_bag(bag, ToolParameters())
+    assert np.array_equal(result.flight.position, expected.flight.position)
+    assert np.array_equal(result.flight.command, expected.flight.command)
+    assert np.array_equal(result.run.outputs['fault'], expected.run.outputs['fault'])
+    assert result.score == expected.score and result.warnings == expected.warnings
+    # Another actuator's id: none of its joints is it, every sample is dropped, and said so.
+    with pytest.raises(BagError, match="600 /actuator/position messages of several joints, of"
+                       " which none is 'left_aileron' .that is every one: set actuator_id"):
+        read_flight(bag, joint='left_aileron')
+    record = read_flight(bag, joint='rudder')
+    assert not np.array_equal(record.position, expected.flight.position)
 
 
 def test_metadata_qos_other_than_the_files_is_read_linearly(tmp_path: Path) -> None:
@@ -572,7 +608,7 @@ def test_player_plays_a_killed_bag(tmp_path: Path, listener) -> None:
     (bag / 'metadata.yaml').unlink()
     with open_bag(bag) as raw:
         recovered = decode_joint_states(raw.messages(['/actuator/position'])[
-            '/actuator/position'].data)
+            '/actuator/position'].data)[:2]
     subscribe('/actuator/position')
     player = subprocess.Popen(
         [PYTHON, '-m', 'hydrofdi_ros.nodes.bag_player', '--ros-args', '-p', f'bag:={bag}',

@@ -73,14 +73,16 @@ class Feeder:
     def send(self, index: int, msg: JointState) -> None:
         self.pubs[index].publish(msg)
 
-    def send_samples(self, flight: dict, samples: range, named: bool = True) -> None:
+    def send_samples(self, flight: dict, samples: range, named: bool = True,
+                     broadcast: bool = False) -> None:
         """
         Publish samples of ``flight`` (all three inputs) and wait for their outputs.
 
         Waits for one ``detector/decisions`` per sample, not ``detector/fault``: the
         latched depth-1 state may replace a decision by the next before it is taken.
         Without ``named``, the command and x_M come without a joint name (INTERFACE.md
-        names the joint on the position only).
+        names the joint on the position only). With ``broadcast``, every input carries
+        other joints too (:func:`among_other_joints`).
         """
         expected = len(self.energy) + len(samples)
         for k in samples:
@@ -88,7 +90,7 @@ class Feeder:
                 msg = joint_state(flight['stamp'][k], ACTUATOR_ID, flight[key][k])
                 if index and not named:
                     msg.name = []
-                self.send(index, msg)
+                self.send(index, among_other_joints(msg) if broadcast else msg)
             if k % 20 == 0:
                 rclpy.spin_once(self.probe, timeout_sec=0.0)
         assert spin_until(self.probe, lambda: min(len(self.energy), len(self.residual),
@@ -99,15 +101,23 @@ class Feeder:
         return self.status[-1]
 
 
+def among_other_joints(msg: JointState) -> JointState:
+    """Put the actuator's joint between two others, as a joint state broadcaster does."""
+    msg.name = ['elevator', *msg.name, 'rudder']
+    msg.position = [0.5, *msg.position, -0.5]
+    return msg
+
+
 def counters(status: DiagnosticStatus) -> dict[str, str]:
     return {kv.key: kv.value for kv in status.values}
 
 
 def test_outputs_equal_run_detector_sample_for_sample(start_node, probe, flight):
+    """Every output, fed the actuator's joint among others (a joint state broadcaster's)."""
     detector = start_node('detector')
     feeder = Feeder(probe)
     n = len(flight['t'])
-    feeder.send_samples(flight, range(n))
+    feeder.send_samples(flight, range(n), broadcast=True)
     expected = run_detector(make_detector(ActuatorParameters(), preset='tuned'),
                             flight['t'], flight['x'], flight['u'], flight['x_m'])
     np.testing.assert_array_equal(feeder.energy, expected['energy_difference'])
@@ -265,7 +275,9 @@ def bad_messages(stamp: int) -> list[JointState]:
     mismatched = joint_state(stamp, ACTUATOR_ID, 0.0)
     mismatched.name = [ACTUATOR_ID, 'other']
     other = joint_state(stamp, 'right_aileron', 0.0)
-    return [nan, inf, absurd, empty, mismatched, other]
+    elsewhere = joint_state(stamp, 'elevator', 0.0)          # several joints, none the actuator
+    elsewhere.name, elsewhere.position = ['elevator', 'rudder'], [0.0, 0.0]
+    return [nan, inf, absurd, empty, mismatched, other, elsewhere]
 
 
 def wait_status(probe, feeder: Feeder, predicate, timeout: float = 10.0) -> DiagnosticStatus:
@@ -284,7 +296,7 @@ def test_bad_input_is_counted_reported_and_harmless(start_node, probe, nominal_f
     # Contract violations on the position input, with new stamps.
     for msg in bad_messages(flight['stamp'][40]):
         feeder.send(0, msg)
-    status = wait_status(probe, feeder, lambda s: counters(s)['bad messages'] == '6')
+    status = wait_status(probe, feeder, lambda s: counters(s)['bad messages'] == '7')
     assert status.level == DiagnosticStatus.WARN
     assert status.name == f'hydrofdi_ros: {ACTUATOR_ID}' and status.hardware_id == ACTUATOR_ID
     # Its inputs' links, as the plant simulator's wait_for_pipeline reads them.
@@ -301,7 +313,7 @@ def test_bad_input_is_counted_reported_and_harmless(start_node, probe, nominal_f
     burst = bad_messages(flight['stamp'][41])[0]
     for _ in range(10_000):
         feeder.send(0, burst)
-    wait_status(probe, feeder, lambda s: counters(s)['bad messages'] == '10006', 60)
+    wait_status(probe, feeder, lambda s: counters(s)['bad messages'] == '10007', 60)
     assert detector.proc.poll() is None
 
     # Good samples afterwards are processed normally, with or without joint names on the

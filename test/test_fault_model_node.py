@@ -11,7 +11,7 @@ from hydrofdi_ros.nodes.status import matched_counts
 from hydrofdi_ros.parameters import ActuatorParameters
 
 from conftest import spin_until
-from test_detector_node import ACTUATOR_ID, bad_messages, counters
+from test_detector_node import ACTUATOR_ID, among_other_joints, bad_messages, counters
 
 PERIOD_NS = 10_000_000
 
@@ -49,18 +49,18 @@ def test_fault_model_node_reports_its_links_and_counts_bad_commands(start_node, 
     for msg in bad_messages(30 * PERIOD_NS):
         commands.publish(msg)
     commands.publish(joint_state(29 * PERIOD_NS, ACTUATOR_ID, u[29]))
-    status = latest(lambda s: counters(s)['bad messages'] == '6'
+    status = latest(lambda s: counters(s)['bad messages'] == '7'
                     and counters(s)['stamps not after the previous'] == '1')
     assert status.level == DiagnosticStatus.WARN
     assert 'skipped' in status.message
 
     # Good commands afterwards go on from the same state, the odd ones without a joint name
-    # (INTERFACE.md names the joint on the position only).
+    # (INTERFACE.md names the joint on the position only), every fourth among other joints.
     for k in range(30, 60):
         msg = joint_state(k * PERIOD_NS, ACTUATOR_ID, u[k])
         if k % 2:
             msg.name = []
-        commands.publish(msg)
+        commands.publish(among_other_joints(msg) if k % 4 == 0 else msg)
     assert spin_until(probe, lambda: len(x_m) == 60, 20), len(x_m)
     model = FaultModel(ActuatorParameters())
     np.testing.assert_array_equal(x_m, [model.update(u[k], k * PERIOD_NS / 1e9)
@@ -70,4 +70,4 @@ def test_fault_model_node_reports_its_links_and_counts_bad_commands(start_node, 
     assert status.message == 'modelling'
     assert node.proc.poll() is None
     assert node.stop() == 0
-    assert 'commands 60; bad messages 6' in node.output()
+    assert 'commands 60; bad messages 7' in node.output()

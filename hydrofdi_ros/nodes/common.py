@@ -43,9 +43,9 @@ class ChoiceSpec(ParameterSpec):
     choices: tuple[str, ...] = ()
 
 
-#: ``actuator_id``: the joint name in the JointState messages, shared by the nodes.
+#: ``actuator_id``: the joint name in the JointState messages, shared by the nodes (default
+#: ``measurement.DEFAULT_ACTUATOR_ID``).
 ACTUATOR_ID_SPEC = ChoiceSpec(0, 0, 'joint name of the monitored actuator in JointState.name')
-DEFAULT_ACTUATOR_ID = 'actuator'
 
 #: Exit code of a node whose parameters are invalid at start-up.
 EXIT_BAD_PARAMETER = 2
@@ -82,20 +82,26 @@ def joint_state(stamp_ns: int, actuator_id: str, value: float) -> JointState:
 
 def joint_value(msg: JointState, actuator_id: str, named: bool = True) -> float:
     """
-    Return the one position of a contract JointState, or raise ValueError saying why.
+    Return the actuator's position in a JointState, or raise ValueError saying why.
 
     INTERFACE.md names the joint on ``actuator/position`` (``named``); on
     ``actuator/command`` and ``fault_model/position`` a name is optional, but
-    one that is there must be the actuator's. The position must be a reading
-    (:func:`~hydrofdi_ros.measurement.is_reading`).
+    one that is there must be the actuator's. A message of several joints (a
+    ``ros2_control`` joint state broadcaster's, this project's extension) gives
+    the position of the one named ``actuator_id``. The position must be a
+    reading (:func:`~hydrofdi_ros.measurement.is_reading`).
     """
-    names = len(msg.name)
-    if len(msg.position) != 1 or names > 1 or (named and names != 1):
-        raise ValueError(f'{names} names and {len(msg.position)} positions (expected one'
-                         f' position and {"one name" if named else "at most one name"})')
-    if names and msg.name[0] != actuator_id:
-        raise ValueError(f'joint {msg.name[0]!r} is not {actuator_id!r}')
-    value = float(msg.position[0])
+    names, positions = list(msg.name), len(msg.position)
+    if positions > 1 and names.count(actuator_id) == 1 and len(names) == positions:
+        value = float(msg.position[names.index(actuator_id)])
+    elif positions != 1 or len(names) > 1 or (named and len(names) != 1):
+        raise ValueError(f'{len(names)} names and {positions} positions (expected one'
+                         f' position and {"one name" if named else "at most one name"},'
+                         f' or one position per name, one of them {actuator_id!r})')
+    elif names and names[0] != actuator_id:
+        raise ValueError(f'joint {names[0]!r} is not {actuator_id!r}')
+    else:
+        value = float(msg.position[0])
     if not is_reading(value):
         raise ValueError(f'position is {value} m (a reading is finite, within'
                          f' ±{MAX_READING:g} m)')

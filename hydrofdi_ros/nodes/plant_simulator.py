@@ -27,9 +27,10 @@ from std_msgs.msg import Bool
 from ..bag_reader import AIR_DATA
 from ..parameters import ACTUATOR_PARAMETER_SPECS, ActuatorParameters, ParameterSpec
 from ..manoeuvres import MANOEUVRES
+from ..measurement import DEFAULT_ACTUATOR_ID
 from ..plant import PLANT_PARAMETER_SPECS, PlantParameters
 from ..scenario import LOAD_FORMS, SCENARIO_PARAMETER_SPECS, Scenario, simulate
-from .common import (ACTUATOR_ID_SPEC, DEFAULT_ACTUATOR_ID, LATCHED_QOS, NS_PER_S, SIGNAL_QOS,
+from .common import (ACTUATOR_ID_SPEC, LATCHED_QOS, NS_PER_S, SIGNAL_QOS,
                      ChoiceSpec, FinishingNode, declare_parameters, joint_state, ns_to_stamp,
                      run_node, sec_to_ns)
 from .status import Ends, matched_counts, topic_ends, unmatched_links
