@@ -25,9 +25,9 @@ from pathlib import Path
 import numpy as np
 
 from .bag_storage import BagError, RawBag, RawTopic, open_bag
-from .cdr import (BOOL, FLUID_PRESSURE, JOINT_STATE, decode_bools, decode_fluid_pressures,
-                  decode_joint_states)
-from .measurement import MAX_READING, is_reading
+from .cdr import (BOOL, FLUID_PRESSURE, JOINT_STATE, TYPESTORE, decode_bools,
+                  decode_fluid_pressures, decode_joint_states)
+from .measurement import DEFAULT_ACTUATOR_ID, MAX_READING, is_reading
 
 __all__ = ['BagError', 'FlightRecord', 'read_flight', 'bag_namespaces', 'split_topic',
            'normalise_namespace', 'CONTRACT_TOPICS', 'DECISIONS']
@@ -148,7 +148,7 @@ def _topic(bag: RawBag, raw: dict[str, RawTopic], name: str, rel: str) -> RawTop
 
 
 def _samples(bag: RawBag, name: str, topic: RawTopic, warnings: list[str],
-             joint: str | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+             joint: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """
     Return (stamps ns, the actuator's positions, log times ns) of a JointState topic.
 
@@ -163,11 +163,13 @@ def _samples(bag: RawBag, name: str, topic: RawTopic, warnings: list[str],
         raise BagError(f'{bag.path}: topic {name} holds a message that is not a valid'
                        f' JointState ({type(exc).__name__})') from None
     if unnamed.any():
-        which = 'no joint was named (actuator_id)' if joint is None else f'none is {joint!r}'
-        problem = (f'{bag.path}: {int(unnamed.sum())} {name} messages of several joints, of'
-                   f' which {which}')
+        first = TYPESTORE.deserialize_cdr(topic.data[int(np.argmax(unnamed))], JOINT_STATE)
+        problem = (f'{bag.path}: {int(unnamed.sum())} {name} messages without one position'
+                   f' per joint name and exactly one joint {joint!r} (the first: names'
+                   f' {list(first.name)}, {len(first.position)} positions)')
         if unnamed.all():
-            raise BagError(problem + ' (that is every one: set actuator_id)')
+            raise BagError(problem + '; that is every one: name the actuator\'s joint'
+                           ' (actuator_id in --params, or --actuator-id)')
         warnings.append(problem + ' (dropped)')
     keep = is_reading(values)
     if not (keep | unnamed).all():
@@ -256,13 +258,14 @@ def _air_data(bag: RawBag, name: str, topic: RawTopic, stamps: np.ndarray,
 
 
 def read_flight(bag_path: Path | str, namespace: str | None = None,
-                air_data: bool = False, joint: str | None = None) -> FlightRecord:
+                air_data: bool = False, joint: str = DEFAULT_ACTUATOR_ID) -> FlightRecord:
     """
     Read the flight of the actuator in ``namespace`` (or the bag's only one).
 
-    ``joint`` (the nodes' ``actuator_id``) picks the actuator's position in messages
-    of several joints (a joint state broadcaster's); messages of one joint are read
-    whatever its name, so that bags of other tools evaluate.
+    ``joint`` (the nodes' ``actuator_id``, default ``actuator`` as theirs) picks the
+    actuator's position in messages of several joints (a joint state broadcaster's);
+    messages of one joint are read whatever its name, so that bags of other tools
+    evaluate.
 
     ``air_data`` (the detector's ``use_dynamic_pressure``): the bag must hold the
     dynamic pressure, under the namespace or else at the root (one source for the

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 from mcap.exceptions import EndOfFile, InvalidMagic
-from mcap.records import Channel, Footer, Message, Schema
+from mcap.records import Channel, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 from rosbags.rosbag2 import Reader
 from rosbags.rosbag2.errors import ReaderError
@@ -173,6 +173,12 @@ def _read_linearly(path: Path, files: list[Path], warnings: list[str]) -> RawBag
     return RawBag(path, topics, start, warnings, None, loaded)
 
 
+def _compressed_messages(record: Metadata) -> bool:
+    """Tell whether rosbag2's metadata record says the file's messages are compressed."""
+    return (record.name == 'rosbag2' and 'compression_mode: message'
+            in record.metadata.get('serialized_metadata', ''))
+
+
 def _scan_file(file: Path, topics: dict[str, str], log: dict[str, list[int]],
                data: dict[str, list[bytes]]) -> str | None:
     """Add the messages of one MCAP file; return a warning if it is incomplete or damaged."""
@@ -197,8 +203,14 @@ def _scan_file(file: Path, topics: dict[str, str], log: dict[str, list[int]],
                     data.setdefault(topic, [])
                 elif isinstance(record, Schema):
                     schemas[record.id] = record.name
+                elif isinstance(record, Metadata) and _compressed_messages(record):
+                    raise BagError(f'{file}: its messages are compressed one by one (rosbag2'
+                                   ' message compression), which only rosbags reads: give the'
+                                   ' bag directory with its metadata.yaml')
                 elif isinstance(record, Footer):
                     return None
+        except BagError:
+            raise
         except InvalidMagic:
             return f'{file}: not an MCAP file (bad magic)'
         except EndOfFile:

@@ -33,10 +33,11 @@ class _Layout:
     ``checks`` are the offsets of every length field that fixes the layout;
     ``names`` the byte span of the joint names, which must be equal too when there
     are several joints; ``position`` the offset of the position of ``joint`` (see
-    :func:`decode_joint_states`), or None when there is none.
+    :func:`decode_joint_states`), or None when there is none; ``unnamed`` whether
+    there are positions but none is the actuator's.
     """
 
-    __slots__ = ('checks', 'names', 'position')
+    __slots__ = ('checks', 'names', 'position', 'unnamed')
 
     def __init__(self, raw: bytes, joint: str | None) -> None:
         checks = [12]
@@ -61,11 +62,12 @@ class _Layout:
         self.names = (start, checks[-1]) if count > 1 else (0, 0)
         index = _joint_index(names, count, joint)
         self.position = None if index is None else pos + 8 * index
+        self.unnamed = count > 0 and index is None
 
 
 def _joint_index(names: Sequence[str], count: int, joint: str | None) -> int | None:
     """Index of the actuator's position among ``count``: the only one, or ``joint``'s."""
-    if count == 1:
+    if count == 1 and len(names) <= 1:
         return 0
     if count > 1 and len(names) == count and joint is not None and names.count(joint) == 1:
         return list(names).index(joint)
@@ -87,7 +89,7 @@ def _slow_joint_state(raw: bytes, joint: str | None) -> tuple[int, float, bool]:
     stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
     index = _joint_index(msg.name, len(msg.position), joint)
     return (stamp, float('nan') if index is None else float(msg.position[index]),
-            len(msg.position) > 1 and index is None)
+            len(msg.position) > 0 and index is None)
 
 
 def decode_joint_states(raws: Sequence[bytes], joint: str | None = None
@@ -95,9 +97,10 @@ def decode_joint_states(raws: Sequence[bytes], joint: str | None = None
     """
     Decode each message's header.stamp (ns, int64) and the actuator's position (float64).
 
-    The position is a message's only one; in a message of several joints, that of the
-    one named ``joint``; else NaN. The third array marks the messages of several joints
-    without (exactly one) ``joint`` among their names.
+    The position is a message's only one (of at most one name); in a message of one
+    position per name, that of the one named ``joint``; else NaN. The third array
+    marks the messages whose positions are none of them the actuator's (as the nodes'
+    ``joint_value`` refuses them).
     """
     n = len(raws)
     stamps = np.empty(n, np.int64)
@@ -124,7 +127,7 @@ def decode_joint_states(raws: Sequence[bytes], joint: str | None = None
                          + _field(rows, 8, '<u4'))
         positions[index] = (np.nan if layout.position is None
                             else _field(rows, layout.position, '<f8'))
-        unnamed[index] = layout.position is None and layout.names != (0, 0)
+        unnamed[index] = layout.unnamed
     for i in slow:
         stamps[i], positions[i], unnamed[i] = _slow_joint_state(raws[i], joint)
     return stamps, positions, unnamed

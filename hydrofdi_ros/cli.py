@@ -28,6 +28,7 @@ from .campaign import run_campaign, with_twins
 from .detector import PRESETS
 from .evaluation import markdown_table
 from .flight_conditions import paper_grid, random_scenarios
+from .measurement import DEFAULT_ACTUATOR_ID
 from .offline import (BagEvaluation, calibrate_bags, calibrate_plant, evaluate_bag, find_bags,
                       summary)
 from .params_file import ToolParameters, load_tool_parameters, write_parameters
@@ -249,6 +250,8 @@ def _calibrate(args: argparse.Namespace) -> int:
         values = calibrate_bags(bags, params, args.namespace,
                                 Progress('calibrate', unit='bags') if len(bags) > 1 else None)
         source = f'{len(bags)} nominal bag(s):\n' + '\n'.join(f'  {b}' for b in bags)
+    if params.actuator_id != DEFAULT_ACTUATOR_ID:      # the joint the bags were read by
+        values = {**values, 'actuator_id': params.actuator_id}
     write_parameters(args.out, values, comment=f'hydrofdi calibrate: thresholds from {source}')
     thresholds = ', '.join(f'{k} = {v:.6g}' for k, v in values.items() if k.endswith('threshold'))
     print(f"sample_period = {values['sample_period']:g} s: {thresholds}")

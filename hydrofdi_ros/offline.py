@@ -66,7 +66,8 @@ def find_bags(paths: Iterable[Path | str]) -> list[Path]:
             bags.append(path)
             continue
         if not path.is_dir():
-            raise BagError(f'{path}: no such bag (a rosbag2 directory or an {MCAP} file)')
+            what = 'not a bag' if path.exists() else 'no such bag'
+            raise BagError(f'{path}: {what} (a rosbag2 directory or an {MCAP} file)')
         inside = sorted(p for p in path.iterdir() if is_bag(p))
         if not inside:
             raise BagError(f'{path}: neither a bag nor a folder of bags')

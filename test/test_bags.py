@@ -408,6 +408,9 @@ def test_bags_in_the_forms_other_tools_write(tmp_path: Path, form: str) -> None:
     assert record.online_topic == expected.online_topic
     if form == 'one file':
         assert record.warnings == []
+    if form == 'message compression':       # its files alone: rosbags decompresses, not mcap
+        with pytest.raises(BagError, match='rosbag2 message compression'):
+            read_flight(bag / 'copy.mcap')
 
 
 def test_a_joint_state_broadcasters_bag_gives_the_actuators_joint(tmp_path: Path) -> None:
@@ -423,11 +426,46 @@ def test_a_joint_state_broadcasters_bag_gives_the_actuators_joint(tmp_path: Path
     assert np.array_equal(result.run.outputs['fault'], expected.run.outputs['fault'])
     assert result.score == expected.score and result.warnings == expected.warnings
     # Another actuator's id: none of its joints is it, every sample is dropped, and said so.
-    with pytest.raises(BagError, match="600 /actuator/position messages of several joints, of"
-                       " which none is 'left_aileron' .that is every one: set actuator_id"):
+    assert np.array_equal(read_flight(bag).position, expected.flight.position)
+    with pytest.raises(BagError, match=r"600 /actuator/position messages without one position per"
+                       r" joint name and exactly one joint 'left_aileron' \(the first: names"
+                       r" \['elevator', 'actuator', 'rudder'\], 3 positions\); that is every one"):
         read_flight(bag, joint='left_aileron')
     record = read_flight(bag, joint='rudder')
     assert not np.array_equal(record.position, expected.flight.position)
+
+
+@pytest.mark.parametrize('names, positions', [
+    (['actuator'], [0.1]), ([], [0.1]), (['elevator', 'actuator', 'rudder'], [0.5, 0.2, -0.5]),
+    (['actuator', 'other'], [0.1]), (['elevator', 'rudder'], [0.1, 0.2]),
+    (['actuator', 'actuator'], [0.1, 0.2]), (['a', 'actuator'], [0.1, 0.2, 0.3]),
+    (['actuator'], [])])
+def test_live_and_offline_take_the_same_joint(names: list[str], positions: list[float]) -> None:
+    """The nodes' joint_value and the offline decoding take, or refuse, the same position."""
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+
+    from hydrofdi_ros.nodes.common import joint_value
+
+    msg = JointState(name=names, position=positions)
+    try:
+        live = joint_value(msg, 'actuator', named=False)
+    except ValueError:
+        live = None
+    # As rclpy serialises it, as rosbags does, and big-endian (rosbags' path of the decoder).
+    same = TYPESTORE.types[JOINT_STATE](
+        header=TYPESTORE.types['std_msgs/msg/Header'](
+            stamp=TYPESTORE.types['builtin_interfaces/msg/Time'](0, 0), frame_id=''),
+        name=names, position=np.array(positions, float), velocity=np.empty(0),
+        effort=np.empty(0))
+    raws = [bytes(serialize_message(msg))] + [
+        bytes(TYPESTORE.serialize_cdr(same, JOINT_STATE, little_endian=endian))
+        for endian in (True, False)]
+    _, offline, unnamed = decode_joint_states(raws, 'actuator')
+    if live is None:
+        assert np.isnan(offline).all() and unnamed.all() == bool(positions)
+    else:
+        assert offline.tolist() == [live] * 3 and not unnamed.any()
 
 
 def test_metadata_qos_other_than_the_files_is_read_linearly(tmp_path: Path) -> None:

@@ -3,7 +3,7 @@ Bag player: a bag's messages, raw, on their recorded topics with the recorded ti
 
     ros2 run hydrofdi_ros bag_player --ros-args -p bag:=runs/flight1 -p rate:=2.0
 
-Parameters: ``bag`` (directory; an incomplete bag of a killed recorder is
+Parameters: ``bag`` (a directory or one ``.mcap`` file; an incomplete bag of a killed recorder is
 played from what :mod:`hydrofdi_ros.bag_storage` recovers), ``rate`` (factor
 on the recorded log-time spacing; 0 = as fast as possible), ``publish_clock``
 (publish ``/clock`` from the log times, instead of any recorded ``/clock``),

@@ -95,9 +95,9 @@ def joint_value(msg: JointState, actuator_id: str, named: bool = True) -> float:
     if positions > 1 and names.count(actuator_id) == 1 and len(names) == positions:
         value = float(msg.position[names.index(actuator_id)])
     elif positions != 1 or len(names) > 1 or (named and len(names) != 1):
-        raise ValueError(f'{len(names)} names and {positions} positions (expected one'
-                         f' position and {"one name" if named else "at most one name"},'
-                         f' or one position per name, one of them {actuator_id!r})')
+        raise ValueError(f'names {names} and {positions} positions (expected one position'
+                         f' and {"one name" if named else "at most one name"}, or one position'
+                         f' per name and exactly one {actuator_id!r})')
     elif names and names[0] != actuator_id:
         raise ValueError(f'joint {names[0]!r} is not {actuator_id!r}')
     else:
