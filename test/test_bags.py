@@ -28,6 +28,7 @@ from hydrofdi_ros.bag_writer import SplitWriter  # noqa: E402
 from hydrofdi_ros.cdr import BOOL, FLUID_PRESSURE, JOINT_STATE, TYPESTORE  # noqa: E402
 from hydrofdi_ros.cdr import decode_bools  # noqa: E402
 from hydrofdi_ros.cdr import decode_joint_states  # noqa: E402
+from hydrofdi_ros.cli import main  # noqa: E402
 from hydrofdi_ros.offline import evaluate_bag, find_bags  # noqa: E402
 from hydrofdi_ros.params_file import ToolParameters  # noqa: E402
 from hydrofdi_ros.synthetic_bag import BagSignals, SyntheticFlight, fluid_pressure  # noqa: E402
@@ -433,6 +434,9 @@ def test_a_joint_state_broadcasters_bag_gives_the_actuators_joint(tmp_path: Path
         read_flight(bag, joint='left_aileron')
     record = read_flight(bag, joint='rudder')
     assert not np.array_equal(record.position, expected.flight.position)
+    # The command line's joint.
+    assert main(['evaluate', str(bag), '--actuator-id', 'rudder']) == 0
+    assert main(['evaluate', str(bag), '--actuator-id', 'left_aileron']) == 2
 
 
 @pytest.mark.parametrize('names, positions', [

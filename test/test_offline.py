@@ -356,6 +356,13 @@ def test_calibrate_then_evaluate(bags: Path, tmp_path: Path) -> None:
     assert cal.read_text().lstrip('# \n').find('/**:') >= 0
     params = load_tool_parameters(cal)
     assert params.actuator == ActuatorParameters()
+    # The joint the bags were read by goes into the file when it is not the default.
+    assert 'actuator_id' not in cal.read_text()
+    rig = tmp_path / 'rig.yaml'
+    assert run_cli('calibrate', bags / 'nominal', '--actuator-id', 'left_aileron',
+                   '--out', rig) == 0
+    assert load_tool_parameters(rig).actuator_id == 'left_aileron'
+    assert load_tool_parameters(rig).detector == params.detector
     assert params.detector['sample_period'] == pytest.approx(0.01)
     for preset in ('tuned', 'paper', 'residual'):
         out = tmp_path / f'{preset}.json'
