@@ -173,32 +173,50 @@ def _samples(bag: RawBag, name: str, topic: RawTopic, warnings: list[str],
         warnings.append(problem + ' (dropped)')
     keep = is_reading(values)
     if not (keep | unnamed).all():
-        warnings.append(f'{bag.path}: {int((~keep & ~unnamed).sum())} {name} samples whose'
-                        f' position is not a reading (not finite, or beyond ±{MAX_READING:g} m;'
-                        ' dropped)')
+        problem = (f'{bag.path}: {int((~keep & ~unnamed).sum())} of the {len(values)} {name}'
+                   f' samples have a position that is not a reading (not finite, or beyond'
+                   f' ±{MAX_READING:g} m)')
+        if (~keep).mean() > 0.5:
+            raise BagError(problem + '; INTERFACE.md gives positions in metres: millimetres?')
+        warnings.append(problem + ' (dropped)')
+    largest = float(np.max(np.abs(values[keep]), initial=0.0))
+    if largest > STROKE_WARNING:
+        warnings.append(f'{bag.path}: {name} reaches {largest:g} m, beyond a control-surface'
+                        ' actuator\'s stroke: INTERFACE.md gives positions in metres'
+                        ' (millimetres?)')
+    if 2 * len(np.unique(stamps[keep])) < keep.sum():
+        raise BagError(f'{bag.path}: {name} has {len(np.unique(stamps[keep]))} distinct'
+                       f' header.stamp values in {int(keep.sum())} samples: the stamps are'
+                       ' not set (the detector pairs and times the samples by them)')
     return stamps[keep], values[keep], topic.log_ns[keep]
 
 
-#: Largest difference (ns) between the log times and the stamps of the samples that is taken
-#: for receipt latency; beyond it they are two clocks (a rig's from 0, a recorder's epoch).
-CLOCK_TOLERANCE_NS = 1_000_000_000
+#: Largest |position| (m) of a flight that is not warned about: control-surface actuators
+#: stroke tens of millimetres, so a flight beyond it was most likely recorded in millimetres.
+STROKE_WARNING = 0.1
+
+#: Difference (ns) between the log times and the stamps of the samples beyond which it is
+#: warned about: more than a recorder's receipt latency, two clocks (a rig's from 0, a
+#: recorder's epoch; machines whose clocks are not synchronised).
+CLOCK_TOLERANCE_NS = 100_000_000
 
 
 def _clock_shift(bag: RawBag, name: str, stamps: np.ndarray, log: np.ndarray,
                  warnings: list[str]) -> int:
     """
-    Offset (ns) that puts the samples' stamps on the log times' clock: 0 for one clock.
+    Offset (ns) that puts the samples' stamps on the log times' clock.
 
-    The unstamped topics (ground truth, decisions) are placed by their log times; when
-    the stamps run on another clock, the median of log time - stamp maps them.
+    The unstamped topics (ground truth, decisions) are placed by their log times, so the
+    samples are moved onto that clock by the median of log time - stamp: the receipt
+    latency of a recorder (the ground truth was received as late), or the offset of
+    another clock; 0 for a bag logged at the sample times.
     """
     # The median in integers: as floats, epoch nanoseconds lose 256 ns.
     offset = int(np.sort(log - stamps)[len(stamps) // 2]) if len(stamps) else 0
-    if abs(offset) <= CLOCK_TOLERANCE_NS:
-        return 0
-    warnings.append(f'{bag.path}: the {name} stamps and log times differ by {offset / 1e9:.6g}'
-                    ' s (two clocks); the samples are placed on the log times\' clock, with the'
-                    ' ground truth and the decisions')
+    if abs(offset) > CLOCK_TOLERANCE_NS:
+        warnings.append(f'{bag.path}: the {name} stamps and log times differ by'
+                        f' {offset / 1e9:.6g} s (two clocks); the samples are placed on the log'
+                        ' times\' clock, with the ground truth and the decisions')
     return offset
 
 
@@ -219,6 +237,15 @@ def _match(stamps: np.ndarray, other: np.ndarray, values: np.ndarray) -> tuple[n
     out = np.full(len(stamps), np.nan)
     out[hit] = values[first[at[hit]]]
     return out, len(other) - int(hit.sum())
+
+
+def _nearest_offset(stamps: np.ndarray, other: np.ndarray) -> int:
+    """Median (ns) of the signed offset from each of ``stamps`` to the nearest of ``other``."""
+    other = np.sort(other)
+    at = np.clip(np.searchsorted(other, stamps), 1, max(len(other) - 1, 1))
+    below, above = other[at - 1], other[np.minimum(at, len(other) - 1)]
+    nearest = np.where(np.abs(above - stamps) < np.abs(stamps - below), above, below)
+    return int(np.sort(nearest - stamps)[len(stamps) // 2])
 
 
 def _later_than_all_before(stamps: np.ndarray) -> np.ndarray:
@@ -291,9 +318,13 @@ def read_flight(bag_path: Path | str, namespace: str | None = None,
     pos_stamps, pos, pos_log = _samples(bag, names[POSITION], topics[POSITION], warnings,
                                         joint)
     shift = _clock_shift(bag, names[POSITION], pos_stamps, pos_log, warnings)
-    cmd_stamps, cmd, _ = _samples(bag, names[COMMAND], topics[COMMAND], warnings, joint)
+    cmd_stamps, cmd, cmd_log = _samples(bag, names[COMMAND], topics[COMMAND], warnings, joint)
     # The commands the Fault Model node integrates: in arrival order, each one stamped after
-    # every one before it (it skips a duplicate or an out-of-order stamp).
+    # every one before it (it skips a duplicate or an out-of-order stamp). The arrival order
+    # is the log times'; among commands logged at one time (a recorder's coarse simulated
+    # clock), the stamps' order, in which they were published.
+    arrival = np.lexsort((cmd_stamps, cmd_log))
+    cmd_stamps, cmd = cmd_stamps[arrival], cmd[arrival]
     every = np.flatnonzero(_later_than_all_before(cmd_stamps))
     every_stamp = cmd_stamps[every]
     if len(every) < len(cmd_stamps):
@@ -303,7 +334,13 @@ def read_flight(bag_path: Path | str, namespace: str | None = None,
     # Common stamps, ascending, with the index of the first sample of each in both topics.
     stamps, ip, ic = np.intersect1d(pos_stamps, every_stamp, return_indices=True)
     ic = every[ic]
-    unpaired = {POSITION: len(pos_stamps) - len(stamps), COMMAND: len(every) - len(stamps)}
+    # A position of a stamp seen before is a duplicate (the first is taken), not unpaired.
+    repeated = len(pos_stamps) - len(np.unique(pos_stamps))
+    unpaired = {POSITION: len(pos_stamps) - repeated - len(stamps),
+                COMMAND: len(every) - len(stamps)}
+    if repeated:
+        warnings.append(f'{bag.path}: {repeated} {names[POSITION]} samples repeat the stamp of'
+                        ' one before them (a message recorded twice?); the first is taken')
     model = None
     if topics[FAULT_MODEL] is not None:
         model_stamps, model_values, _ = _samples(
@@ -312,9 +349,14 @@ def read_flight(bag_path: Path | str, namespace: str | None = None,
         if np.isnan(model).any():
             warnings.append(f'{bag.path}: {int(np.isnan(model).sum())} paired samples have no'
                             f' {names[FAULT_MODEL]} sample (NaN there)')
+    # How far the unpaired positions' stamps are from the commands' (near: jitter, a clock).
+    lone = np.setdiff1d(pos_stamps, stamps)
+    near = (f' (the nearest {names[COMMAND]} stamps are a median'
+            f' {_nearest_offset(lone, every_stamp) / 1e9:+.6g} s off theirs; INTERFACE.md pairs'
+            ' x and u by equal stamps)' if len(lone) and len(every_stamp) else '')
     if not len(stamps):
         raise BagError(f'{bag.path}: no {names[POSITION]} sample has the stamp of a'
-                       f' {names[COMMAND]} sample')
+                       f' {names[COMMAND]} sample' + near)
     q = None
     if air_data:
         q, answered = _air_data(bag, names[AIR_DATA], topics[AIR_DATA], stamps, warnings)
@@ -332,7 +374,8 @@ def read_flight(bag_path: Path | str, namespace: str | None = None,
             model = None if model is None else model[keep]
     for rel, count in unpaired.items():
         if count:
-            warnings.append(f'{bag.path}: {count} {names[rel]} samples unpaired')
+            warnings.append(f'{bag.path}: {count} {names[rel]} samples unpaired'
+                            + (near if rel == POSITION else ''))
     start = bag.start_ns
     truth_time = None
     if topics[DISCONNECTED] is not None:

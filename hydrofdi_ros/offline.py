@@ -42,6 +42,10 @@ from .plant import PlantParameters
 CHUNK = 20_000
 #: Relative difference of the file's sample period from the stamps' that is warned about.
 PERIOD_TOLERANCE = 0.01
+#: Relative difference of a stamp spacing from the detector's period taken for jitter, and the
+#: share of spacings beyond it that is warned about (lost samples, or a period that changes).
+PERIOD_JITTER = 0.1
+PERIOD_CHANGE_SHARE = 0.01
 
 Progress = Callable[[int, int], None]
 
@@ -188,6 +192,21 @@ def online_agreement(flight: FlightRecord, fault: np.ndarray) -> OnlineAgreement
         messages=len(flight.online_fault), fed_samples=fed_count, topic=flight.online_topic)
 
 
+def _agreement_warnings(flight: FlightRecord, online: OnlineAgreement | None) -> list[str]:
+    """Warn when the recorded decisions are not one per fed sample, as the agreement takes."""
+    if online is None:
+        return []
+    many = online.messages > online.fed_samples
+    few = online.topic != DECISIONS and 2 * online.messages < online.fed_samples
+    if not (many or few):
+        return []
+    why = ('recorded twice, or another detector on the topic?' if many else
+           'published on change only?')
+    return [f'{flight.name}: {online.messages} {online.topic} messages for {online.fed_samples}'
+            f' fed samples ({why}): matched message by message, the online agreement does not'
+            ' say whether the decisions agree']
+
+
 @dataclass
 class BagEvaluation:
     """The offline outcome of one bag."""
@@ -220,14 +239,28 @@ class BagEvaluation:
         }
 
 
-def _period_warnings(flight: FlightRecord, run: FlightRun) -> list[str]:
+def _period_warnings(flight: FlightRecord, run: FlightRun, params: ToolParameters) -> list[str]:
+    """Warn of an untabulated period, and of stamps spaced other than the detector's period."""
     if len(flight.t) < 2 or run.sample_period is None:
         return []
     found = [f'{flight.name}: {run.untabulated}'] if run.untabulated else []
-    stamps = float(np.median(np.diff(flight.t)))
-    if abs(run.sample_period - stamps) > PERIOD_TOLERANCE * stamps:
-        found.append(f'{flight.name}: the parameter file sets sample_period ='
-                     f' {run.sample_period:g} s but the stamps are {stamps:g} s apart')
+    period, spacing = run.sample_period, np.diff(flight.t)
+    stamps = float(np.median(spacing))
+    if 'sample_period' in params.detector:
+        if abs(period - stamps) > PERIOD_TOLERANCE * stamps:
+            found.append(f'{flight.name}: the parameter file sets sample_period = {period:g} s'
+                         f' but the stamps are {stamps:g} s apart')
+        return found
+    # The period the detector took from the first stamps; many spacings off it, beyond a
+    # stamp's jitter, are lost samples or a sample period that changes in the bag.
+    off = np.abs(spacing / period - 1.0) > PERIOD_JITTER
+    if off.mean() > PERIOD_CHANGE_SHARE:
+        found.append(f'{flight.name}: the detector took a sample period of {period:g} s from'
+                     f' the first stamps, but {int(off.sum())} of the {len(spacing)} spacings'
+                     f' (the first at {flight.t[1:][off][0]:.2f} s; median {stamps:g} s) are'
+                     f' more than {PERIOD_JITTER:.0%} off it: lost samples, or a sample period'
+                     ' that changes in the bag (the detector and its level hold for one'
+                     ' period: split the bag)')
     return found
 
 
@@ -245,9 +278,11 @@ def evaluate_bag(path: Path | str, params: ToolParameters, namespace: str | None
     flight = read_flight(path, namespace, params.air_data, params.actuator_id)
     run = run_flight(flight, params, progress)
     fault = run.outputs['fault']
+    online = online_agreement(flight, fault)
     return BagEvaluation(path=path, flight=flight, run=run, score=score_flight(flight, fault),
-                         preset=params.preset, online=online_agreement(flight, fault),
-                         warnings=flight.warnings + _period_warnings(flight, run))
+                         preset=params.preset, online=online,
+                         warnings=(flight.warnings + _period_warnings(flight, run, params)
+                                   + _agreement_warnings(flight, online)))
 
 
 def summary(evaluations: Sequence[BagEvaluation], failed: int = 0) -> dict[str, Any]:

@@ -300,6 +300,75 @@ def test_stamps_on_another_clock_than_the_log_times(tmp_path: Path) -> None:
     assert record.ground_truth_time == pytest.approx(record.t[150])
 
 
+@pytest.mark.parametrize('offset', [0.95, 0.3, -0.08])
+def test_a_recorder_clock_ahead_of_the_rig(tmp_path: Path, offset: float) -> None:
+    """Log times off the stamps by under a second: the detection time is the bag's own."""
+    source = Path(__file__).parents[1] / 'bags' / 'faulty_roll'
+    expected = evaluate_bag(source, ToolParameters())
+    bag = rewrite_with_rosbags(source, tmp_path / 'ahead', log_offset_ns=round(offset * 1e9))
+    result = evaluate_bag(bag, ToolParameters())
+    assert expected.score.detection_time == pytest.approx(1.9)
+    assert result.score.detection_time == pytest.approx(expected.score.detection_time)
+    assert np.array_equal(result.run.outputs['fault'], expected.run.outputs['fault'])
+    warned = any(f'differ by {offset:g} s (two clocks)' in w for w in result.warnings)
+    assert warned == (abs(offset) > 0.1), result.warnings
+
+
+def test_decisions_recorded_twice_are_said_to_make_the_agreement_meaningless(
+        tmp_path: Path) -> None:
+    """Not one recorded decision per fed sample: the agreement figure is warned about."""
+    source = Path(__file__).parents[1] / 'bags' / 'faulty_roll'
+    bag = rewrite_with_rosbags(source, tmp_path / 'twice', twice='/detector/decisions')
+    result = evaluate_bag(bag, ToolParameters())
+    assert result.online.messages == 1200 and result.online.fed_samples == 600
+    assert any('1200 detector/decisions messages for 600 fed samples (recorded twice' in w
+               for w in result.warnings), result.warnings
+    shipped = evaluate_bag(source, ToolParameters())
+    assert not any('online agreement' in w for w in shipped.warnings)
+    # Positions recorded twice: duplicates, said so, not unpaired; the same decisions.
+    bag = rewrite_with_rosbags(source, tmp_path / 'positions', twice='/actuator/position')
+    result = evaluate_bag(bag, ToolParameters())
+    assert any('600 /actuator/position samples repeat the stamp of one before them' in w
+               for w in result.warnings), result.warnings
+    assert not any('unpaired' in w for w in result.warnings), result.warnings
+    assert np.array_equal(result.run.outputs['fault'], shipped.run.outputs['fault'])
+
+
+def test_commands_of_one_log_time_are_taken_in_stamp_order(tmp_path: Path) -> None:
+    """Ties of a coarse recorder clock, stored in another order: the same flight."""
+    source = Path(__file__).parents[1] / 'bags' / 'faulty_roll'
+    expected = evaluate_bag(source, ToolParameters())
+    bag = rewrite_with_rosbags(source, tmp_path / 'ties', reverse_ties=True)
+    with open_bag(bag) as raw:
+        log = raw.messages(['/actuator/command'])['/actuator/command'].log_ns
+    assert (np.diff(log) == 0).sum() > 50            # the shipped bag's simulated-time ties
+    result = evaluate_bag(bag, ToolParameters())
+    assert np.array_equal(result.flight.command, expected.flight.command)
+    assert np.array_equal(result.run.outputs['fault'], expected.run.outputs['fault'])
+    assert result.warnings == expected.warnings
+
+
+def test_stamps_that_nearly_match_are_said_to(tmp_path: Path) -> None:
+    """Commands stamped 2 ms after the positions pair none: the error says how far off."""
+    some = [1 if k % 3 else 0 for k in range(20)]          # 1 ns late, but every third
+    for name, late in (('late', [2_000_000] * 20), ('some', some)):
+        with Writer(tmp_path / name, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+            pos = writer.add_connection('/actuator/position', JOINT_STATE, typestore=TYPESTORE)
+            cmd = writer.add_connection('/actuator/command', JOINT_STATE, typestore=TYPESTORE)
+            for k in range(20):
+                stamp = 10**18 + k * 10**7
+                writer.write(pos, stamp, joint_state(stamp, 'a', 0.0))
+                writer.write(cmd, stamp, joint_state(stamp + late[k], 'a', 0.0))
+    with pytest.raises(BagError, match=r'no /actuator/position sample has the stamp of a'
+                       r' /actuator/command sample \(the nearest /actuator/command stamps are a'
+                       r' median \+0.002 s off theirs; INTERFACE.md pairs x and u by equal'):
+        read_flight(tmp_path / 'late')
+    record = read_flight(tmp_path / 'some')
+    assert len(record.t) == 7
+    assert any('13 /actuator/position samples unpaired (the nearest /actuator/command stamps'
+               ' are a median +1e-09 s off theirs' in w for w in record.warnings), record.warnings
+
+
 def test_commands_out_of_order_are_skipped_and_said_so(tmp_path: Path) -> None:
     """A repeated and a late command are skipped as the Fault Model node skips them."""
     bag = tmp_path / 'late'
@@ -338,12 +407,16 @@ def test_bag_of_another_tool(tmp_path: Path) -> None:
 
 def rewrite_with_rosbags(source: Path, target: Path, storage: StoragePlugin = StoragePlugin.MCAP,
                          compression: CompressionMode = CompressionMode.NONE,
-                         joints: tuple[str, ...] = ()) -> Path:
+                         joints: tuple[str, ...] = (), log_offset_ns: int = 0,
+                         reverse_ties: bool = False, twice: str = '') -> Path:
     """
     Copy the bag ``source`` with the rosbags writer in another storage or compression.
 
     With ``joints`` (the actuator's name among others), each position and command
-    carries every joint, as a joint state broadcaster publishes them.
+    carries every joint, as a joint state broadcaster publishes them; every log time
+    is moved by ``log_offset_ns`` (a recorder whose clock is off the rig's); with
+    ``reverse_ties``, commands of one log time are stored in the reverse order; the
+    messages of the topic ``twice`` are recorded twice.
     """
     writer = Writer(target, version=9, storage_plugin=storage)
     if compression != CompressionMode.NONE:
@@ -352,7 +425,11 @@ def rewrite_with_rosbags(source: Path, target: Path, storage: StoragePlugin = St
         out = {c.id: writer.add_connection(c.topic, c.msgtype, typestore=TYPESTORE,
                                            offered_qos_profiles=c.ext.offered_qos_profiles)
                for c in reader.connections}
-        for connection, log_ns, data in reader.messages():
+        stored = list(reader.messages())
+        if reverse_ties:
+            stored = [stored[i] for i in sorted(range(len(stored)), key=lambda i: (
+                stored[i][1], -i if stored[i][0].topic == '/actuator/command' else i))]
+        for connection, log_ns, data in stored:
             if joints and connection.topic in ('/actuator/position', '/actuator/command'):
                 msg = TYPESTORE.deserialize_cdr(data, JOINT_STATE)
                 others = 1e-3 * np.arange(1, len(joints) + 1) * (log_ns % 7)
@@ -360,7 +437,8 @@ def rewrite_with_rosbags(source: Path, target: Path, storage: StoragePlugin = St
                                         others)
                 msg.name, msg.velocity, msg.effort = list(joints), others, -others
                 data = TYPESTORE.serialize_cdr(msg, JOINT_STATE)
-            writer.write(out[connection.id], log_ns, data)
+            for _ in range(2 if connection.topic == twice else 1):
+                writer.write(out[connection.id], log_ns + log_offset_ns, data)
     return target
 
 

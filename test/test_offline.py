@@ -240,7 +240,8 @@ def test_positions_that_are_not_readings_are_dropped_as_the_node_rejects_them(
         stamps, f.command, f.position, disconnected=f.disconnected)), ToolParameters())
     dirty = evaluate_bag(write_bag(tmp_path / 'dirty', BagSignals(
         stamps, f.command, bad, disconnected=f.disconnected)), ToolParameters())
-    assert any('4 /actuator/position samples whose position is not a reading' in w
+    assert any(f'4 of the {len(bad)} /actuator/position samples have a position that is not a'
+               ' reading' in w
                for w in dirty.warnings), dirty.warnings
     assert dirty.to_dict()['samples'] == clean.to_dict()['samples'] - 4
     assert clean.to_dict()['detected'] and dirty.to_dict()['detected']
@@ -258,6 +259,23 @@ def test_positions_that_are_not_readings_are_dropped_as_the_node_rejects_them(
     assert np.any(untold['state'][PERIOD_SPACINGS + 1:] == WARMING_UP)
 
 
+def test_a_sample_period_that_changes_in_the_bag_is_warned_about(tmp_path: Path) -> None:
+    """0.1 s, then 0.05 s: the warning says where, and what the period came from."""
+    t = np.concatenate([np.arange(100) * 0.1, 10.0 + np.arange(1, 201) * 0.05])
+    u = 1e-3 * np.sin(t)
+    bag = write_bag(tmp_path / 'changes', BagSignals(START_NS + np.round(t * 1e9).astype(
+        np.int64), u, u))
+    found = evaluate_bag(bag, ToolParameters()).warnings
+    assert any('took a sample period of 0.1 s from the first stamps, but 200 of the 299'
+               ' spacings (the first at 10.05 s; median 0.05 s) are more than 10% off it' in w
+               for w in found), found
+    steady = write_bag(tmp_path / 'steady', BagSignals(START_NS + 10**8 * np.arange(300), u, u))
+    assert not any('sample period' in w for w in evaluate_bag(steady, ToolParameters()).warnings)
+    given = evaluate_bag(bag, ToolParameters(detector={'sample_period': 0.1})).warnings
+    assert any('the parameter file sets sample_period = 0.1 s but the stamps are 0.05 s apart'
+               in w for w in given), given
+
+
 def test_commands_that_are_not_readings_are_dropped_and_stamps_without_a_period_refused(
         tmp_path: Path) -> None:
     """A command beyond ±1 m is dropped with a warning; stamps 100 ns apart are a BagError."""
@@ -267,9 +285,19 @@ def test_commands_that_are_not_readings_are_dropped_and_stamps_without_a_period_
     bad[20] = 5.0                                   # metres: no reading
     bag = write_bag(tmp_path / 'metres', BagSignals(START_NS + 10**7 * np.arange(n), bad, u))
     flight = read_flight(bag)
-    assert any('1 /actuator/command samples whose position is not a reading' in w
+    assert any('1 of the 40 /actuator/command samples have a position that is not a reading' in w
                for w in flight.warnings), flight.warnings
     assert np.all(np.abs(flight.command) <= 1.0) and len(flight.t) == n - 1
+    # A flight in millimetres: refused when most values are beyond ±1 m, warned about when
+    # it stays within a metre but beyond any actuator's stroke; header stamps left unset.
+    with pytest.raises(BagError, match='not a reading .* metres: millimetres'):
+        read_flight(write_bag(tmp_path / 'mm', BagSignals(START_NS + 10**7 * np.arange(n),
+                                                          5e3 * u, u)))
+    small = read_flight(write_bag(tmp_path / 'small_mm', BagSignals(
+        START_NS + 10**7 * np.arange(n), 3e2 * u, 3e2 * u)))
+    assert any('reaches 0.29' in w and 'millimetres?' in w for w in small.warnings)
+    with pytest.raises(BagError, match='1 distinct header.stamp values in 40 samples'):
+        read_flight(write_bag(tmp_path / 'unset', BagSignals(np.full(n, START_NS), u, u)))
     close = write_bag(tmp_path / 'close', BagSignals(START_NS + 100 * np.arange(n), u, u))
     with pytest.raises(BagError, match='derive the sample period'):
         evaluate_bag(close, ToolParameters())

@@ -23,8 +23,9 @@ from std_msgs.msg import Bool, Header
 
 from hydrofdi_ros.nodes.common import LATCHED_QOS, SIGNAL_QOS, ns_to_stamp
 
-#: Position of tick k, m per tick: readings (within ±1 m) for fewer than 1000 ticks.
-TICK = 1e-3
+#: Position of tick k, m per tick: within an actuator's stroke (0.1 m, bag_reader.STROKE_WARNING)
+#: for fewer than 10 000 ticks.
+TICK = 1e-5
 
 
 def main() -> int:
