@@ -200,8 +200,8 @@ def _agreement_warnings(flight: FlightRecord, online: OnlineAgreement | None) ->
     few = online.topic != DECISIONS and 2 * online.messages < online.fed_samples
     if not (many or few):
         return []
-    why = ('recorded twice, or another detector on the topic?' if many else
-           'published on change only?')
+    why = ('messages recorded twice, or samples the online detector was fed and the offline'
+           ' run is not (warned about above)' if many else 'published on change only?')
     return [f'{flight.name}: {online.messages} {online.topic} messages for {online.fed_samples}'
             f' fed samples ({why}): matched message by message, the online agreement does not'
             ' say whether the decisions agree']

@@ -321,7 +321,8 @@ def test_decisions_recorded_twice_are_said_to_make_the_agreement_meaningless(
     bag = rewrite_with_rosbags(source, tmp_path / 'twice', twice='/detector/decisions')
     result = evaluate_bag(bag, ToolParameters())
     assert result.online.messages == 1200 and result.online.fed_samples == 600
-    assert any('1200 detector/decisions messages for 600 fed samples (recorded twice' in w
+    assert any('1200 detector/decisions messages for 600 fed samples (messages recorded twice'
+               in w
                for w in result.warnings), result.warnings
     shipped = evaluate_bag(source, ToolParameters())
     assert not any('online agreement' in w for w in shipped.warnings)
