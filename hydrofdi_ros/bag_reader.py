@@ -27,7 +27,7 @@ import numpy as np
 from .bag_storage import BagError, RawBag, RawTopic, open_bag
 from .cdr import (BOOL, FLUID_PRESSURE, JOINT_STATE, TYPESTORE, decode_bools,
                   decode_fluid_pressures, decode_joint_states)
-from .measurement import DEFAULT_ACTUATOR_ID, MAX_READING, is_reading
+from .measurement import DEFAULT_ACTUATOR_ID, MAX_READING, PLAUSIBLE_STROKE, is_reading
 
 __all__ = ['BagError', 'FlightRecord', 'read_flight', 'bag_namespaces', 'split_topic',
            'normalise_namespace', 'CONTRACT_TOPICS', 'DECISIONS']
@@ -180,7 +180,7 @@ def _samples(bag: RawBag, name: str, topic: RawTopic, warnings: list[str],
             raise BagError(problem + '; INTERFACE.md gives positions in metres: millimetres?')
         warnings.append(problem + ' (dropped)')
     largest = float(np.max(np.abs(values[keep]), initial=0.0))
-    if largest > STROKE_WARNING:
+    if largest > PLAUSIBLE_STROKE:
         warnings.append(f'{bag.path}: {name} reaches {largest:g} m, beyond a control-surface'
                         ' actuator\'s stroke: INTERFACE.md gives positions in metres'
                         ' (millimetres?)')
@@ -190,10 +190,6 @@ def _samples(bag: RawBag, name: str, topic: RawTopic, warnings: list[str],
                        ' not set (the detector pairs and times the samples by them)')
     return stamps[keep], values[keep], topic.log_ns[keep]
 
-
-#: Largest |position| (m) of a flight that is not warned about: control-surface actuators
-#: stroke tens of millimetres, so a flight beyond it was most likely recorded in millimetres.
-STROKE_WARNING = 0.1
 
 #: Difference (ns) between the log times and the stamps of the samples beyond which it is
 #: warned about: more than a recorder's receipt latency, two clocks (a rig's from 0, a

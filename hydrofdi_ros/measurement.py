@@ -8,6 +8,10 @@ import numpy as np
 #: in the wrong unit, garbage), which would otherwise drive the energy terms to overflow.
 MAX_READING = 1.0
 
+#: Largest |position| (m) that is not warned about: control-surface actuators stroke tens of
+#: millimetres, so values beyond it were most likely sent in millimetres (INTERFACE.md: metres).
+PLAUSIBLE_STROKE = 0.1
+
 #: The actuator's joint name in JointState messages (``actuator_id``) unless set: the nodes'
 #: default, and the offline tools' for picking it out of messages of several joints.
 DEFAULT_ACTUATOR_ID = 'actuator'

@@ -341,6 +341,23 @@ def test_bad_input_is_counted_reported_and_harmless(start_node, probe, nominal_f
     assert 'Traceback' not in detector.output()
 
 
+def test_positions_in_millimetres_are_warned_about(start_node, probe):
+    """Readings beyond any actuator's stroke (a unit error): fed, but WARN once, saying why."""
+    detector = start_node('detector')
+    feeder = Feeder(probe)
+    n = 20
+    held = np.full(n, 0.3)                       # a 0.3 mm trim, sent in millimetres
+    feeder.send_samples({'stamp': 10**9 + 10**7 * np.arange(n), 'x': held, 'u': held,
+                         'x_m': held}, range(n))
+    status = wait_status(probe, feeder, lambda s: 'millimetres?' in counters(s)['last problem'])
+    assert counters(status)['last problem'] == (
+        "actuator/position reaches 0.3 m, beyond a control-surface actuator's stroke:"
+        ' INTERFACE.md gives positions in metres (millimetres?)')
+    assert status.level == DiagnosticStatus.WARN and counters(status)['bad messages'] == '0'
+    assert detector.output().count('millimetres?') == 1
+    assert detector.stop() == 0
+
+
 def air_data(stamp: int, q: float) -> FluidPressure:
     msg = FluidPressure(fluid_pressure=q)
     msg.header.stamp = ns_to_stamp(stamp)

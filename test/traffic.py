@@ -23,7 +23,7 @@ from std_msgs.msg import Bool, Header
 
 from hydrofdi_ros.nodes.common import LATCHED_QOS, SIGNAL_QOS, ns_to_stamp
 
-#: Position of tick k, m per tick: within an actuator's stroke (0.1 m, bag_reader.STROKE_WARNING)
+#: Position of tick k, m per tick: within an actuator's stroke (measurement.PLAUSIBLE_STROKE)
 #: for fewer than 10 000 ticks.
 TICK = 1e-5
 

@@ -57,7 +57,7 @@ from ..bag_reader import AIR_DATA
 from ..detector import (DETECTOR_PARAMETER_SPECS, PRESETS, STATE_NAMES, DetectorOutput,
                         PeriodError, detector_defaults, make_detector,
                         untabulated_period_warning)
-from ..measurement import DEFAULT_ACTUATOR_ID
+from ..measurement import DEFAULT_ACTUATOR_ID, PLAUSIBLE_STROKE
 from ..parameters import (ACTUATOR_PARAMETER_SPECS, ActuatorParameters, ParameterError,
                           ParameterSpec)
 from .common import (ACTUATOR_ID_SPEC, LATCHED_QOS, NS_PER_S,
@@ -129,6 +129,7 @@ class DetectorNode(Node):
         self._output: DetectorOutput | None = None
         self._problem = ''
         self._problem_ns = 0
+        self._beyond_stroke = False
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         start = self._steady.now().nanoseconds
         self._heard_ns = [start] * len(INPUTS)
@@ -185,6 +186,13 @@ class DetectorNode(Node):
         except ValueError as error:
             self._reject('bad', f'{INPUTS[index]}: {error}', now)
             return
+        if abs(value) > PLAUSIBLE_STROKE and not self._beyond_stroke:
+            self._beyond_stroke = True          # said once: a unit error stays
+            self._problem, self._problem_ns = (
+                f'{INPUTS[index]} reaches {value:g} m, beyond a control-surface actuator\'s'
+                ' stroke: INTERFACE.md gives positions in metres (millimetres?)'), now
+            self.get_logger().warn(self._problem)
+            self._status.changed()
         if self._last_fed is not None and stamp <= self._last_fed:
             if stamp < self._last_fed - RESTART_JUMP_NS:
                 self._restart(stamp, now)
