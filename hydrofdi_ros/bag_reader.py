@@ -148,14 +148,16 @@ def _topic(bag: RawBag, raw: dict[str, RawTopic], name: str, rel: str) -> RawTop
 
 
 def _samples(bag: RawBag, name: str, topic: RawTopic, warnings: list[str],
-             joint: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+             joint: str, needed: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """
     Return (stamps ns, the actuator's positions, log times ns) of a JointState topic.
 
     A message's one position is the actuator's; in one of several joints, that of
     ``joint`` (see :func:`~.cdr.decode_joint_states`). Samples without it, and those
     whose position is not a reading (:func:`~.measurement.is_reading`: not finite, or
-    beyond ±MAX_READING), are dropped, as the nodes reject them.
+    beyond ±MAX_READING), are dropped, as the nodes reject them. A ``needed`` topic
+    (the position, the command) of which most samples are no reading (millimetres?),
+    or whose stamps mostly repeat, is a BagError.
     """
     try:
         stamps, values, unnamed = decode_joint_states(topic.data, joint)
@@ -172,11 +174,12 @@ def _samples(bag: RawBag, name: str, topic: RawTopic, warnings: list[str],
                            ' (actuator_id in --params, or --actuator-id)')
         warnings.append(problem + ' (dropped)')
     keep = is_reading(values)
-    if not (keep | unnamed).all():
-        problem = (f'{bag.path}: {int((~keep & ~unnamed).sum())} of the {len(values)} {name}'
+    bad = ~keep & ~unnamed
+    if bad.any():
+        problem = (f'{bag.path}: {int(bad.sum())} of the {int((~unnamed).sum())} {name}'
                    f' samples have a position that is not a reading (not finite, or beyond'
                    f' ±{MAX_READING:g} m)')
-        if (~keep).mean() > 0.5:
+        if needed and 2 * bad.sum() > (~unnamed).sum():
             raise BagError(problem + '; INTERFACE.md gives positions in metres: millimetres?')
         warnings.append(problem + ' (dropped)')
     largest = float(np.max(np.abs(values[keep]), initial=0.0))
@@ -184,35 +187,38 @@ def _samples(bag: RawBag, name: str, topic: RawTopic, warnings: list[str],
         warnings.append(f'{bag.path}: {name} reaches {largest:g} m, beyond a control-surface'
                         ' actuator\'s stroke: INTERFACE.md gives positions in metres'
                         ' (millimetres?)')
-    if 2 * len(np.unique(stamps[keep])) < keep.sum():
+    if needed and 2 * len(np.unique(stamps[keep])) < keep.sum():
         raise BagError(f'{bag.path}: {name} has {len(np.unique(stamps[keep]))} distinct'
-                       f' header.stamp values in {int(keep.sum())} samples: the stamps are'
-                       ' not set (the detector pairs and times the samples by them)')
+                       f' header.stamp values in {int(keep.sum())} samples: stamps not set, or'
+                       ' each message recorded several times (the detector pairs and times'
+                       ' the samples by their stamps)')
     return stamps[keep], values[keep], topic.log_ns[keep]
 
 
-#: Difference (ns) between the log times and the stamps of the samples beyond which it is
-#: warned about: more than a recorder's receipt latency, two clocks (a rig's from 0, a
-#: recorder's epoch; machines whose clocks are not synchronised).
+#: Largest difference (ns) between the log times and the stamps of the samples that is taken
+#: for receipt latency (one clock); beyond it the samples are moved onto the log times' clock
+#: (a rig's from 0 and a recorder's epoch, machines whose clocks are not synchronised).
 CLOCK_TOLERANCE_NS = 100_000_000
 
 
 def _clock_shift(bag: RawBag, name: str, stamps: np.ndarray, log: np.ndarray,
                  warnings: list[str]) -> int:
     """
-    Offset (ns) that puts the samples' stamps on the log times' clock.
+    Offset (ns) that puts the samples' stamps on the log times' clock: 0 for one clock.
 
-    The unstamped topics (ground truth, decisions) are placed by their log times, so the
-    samples are moved onto that clock by the median of log time - stamp: the receipt
-    latency of a recorder (the ground truth was received as late), or the offset of
-    another clock; 0 for a bag logged at the sample times.
+    The unstamped topics (ground truth, decisions) are placed by their log times. A
+    median of log time - stamp within CLOCK_TOLERANCE_NS is receipt latency, which the
+    ground truth had too; beyond it, the stamps run on another clock, and the median maps
+    them (which assumes the truth was logged as late as the samples: warned about).
     """
     # The median in integers: as floats, epoch nanoseconds lose 256 ns.
     offset = int(np.sort(log - stamps)[len(stamps) // 2]) if len(stamps) else 0
-    if abs(offset) > CLOCK_TOLERANCE_NS:
-        warnings.append(f'{bag.path}: the {name} stamps and log times differ by'
-                        f' {offset / 1e9:.6g} s (two clocks); the samples are placed on the log'
-                        ' times\' clock, with the ground truth and the decisions')
+    if abs(offset) <= CLOCK_TOLERANCE_NS:
+        return 0
+    warnings.append(f'{bag.path}: the {name} stamps and log times differ by {offset / 1e9:.6g}'
+                    ' s (two clocks, or samples logged late); the samples are placed on the'
+                    ' log times\' clock, with the ground truth and the decisions: detection'
+                    ' times hold if the truth was logged as late as the samples')
     return offset
 
 
@@ -244,6 +250,16 @@ def _nearest_offset(stamps: np.ndarray, other: np.ndarray) -> int:
     return int(np.sort(nearest - stamps)[len(stamps) // 2])
 
 
+def _arrival_order(stamps: np.ndarray, log: np.ndarray) -> np.ndarray:
+    """
+    Order of arrival: by log time, and among messages logged at one time by stamp.
+
+    A recorder's coarse (simulated) clock logs several at one time, stored in any order;
+    a publisher sends them in stamp order, and DDS keeps it.
+    """
+    return np.lexsort((stamps, log))
+
+
 def _later_than_all_before(stamps: np.ndarray) -> np.ndarray:
     """Whether each stamp (in arrival order) is later than every one before it."""
     later = np.ones(len(stamps), bool)
@@ -265,6 +281,8 @@ def _air_data(bag: RawBag, name: str, topic: RawTopic, stamps: np.ndarray,
     except Exception as exc:  # noqa: BLE001  (rosbags raises many kinds on bad CDR)
         raise BagError(f'{bag.path}: topic {name} holds a message that is not a valid'
                        f' FluidPressure ({type(exc).__name__})') from None
+    arrival = _arrival_order(q_stamps, topic.log_ns)
+    q_stamps, q = q_stamps[arrival], q[arrival]
     valid = np.isfinite(q) & (q >= 0.0)
     if not valid.all():
         warnings.append(f'{bag.path}: {int((~valid).sum())} {name} messages without a finite,'
@@ -316,10 +334,8 @@ def read_flight(bag_path: Path | str, namespace: str | None = None,
     shift = _clock_shift(bag, names[POSITION], pos_stamps, pos_log, warnings)
     cmd_stamps, cmd, cmd_log = _samples(bag, names[COMMAND], topics[COMMAND], warnings, joint)
     # The commands the Fault Model node integrates: in arrival order, each one stamped after
-    # every one before it (it skips a duplicate or an out-of-order stamp). The arrival order
-    # is the log times'; among commands logged at one time (a recorder's coarse simulated
-    # clock), the stamps' order, in which they were published.
-    arrival = np.lexsort((cmd_stamps, cmd_log))
+    # every one before it (it skips a duplicate or an out-of-order stamp).
+    arrival = _arrival_order(cmd_stamps, cmd_log)
     cmd_stamps, cmd = cmd_stamps[arrival], cmd[arrival]
     every = np.flatnonzero(_later_than_all_before(cmd_stamps))
     every_stamp = cmd_stamps[every]
@@ -340,7 +356,7 @@ def read_flight(bag_path: Path | str, namespace: str | None = None,
     model = None
     if topics[FAULT_MODEL] is not None:
         model_stamps, model_values, _ = _samples(
-            bag, names[FAULT_MODEL], topics[FAULT_MODEL], warnings, joint)
+            bag, names[FAULT_MODEL], topics[FAULT_MODEL], warnings, joint, needed=False)
         model, unpaired[FAULT_MODEL] = _match(stamps, model_stamps, model_values)
         if np.isnan(model).any():
             warnings.append(f'{bag.path}: {int(np.isnan(model).sum())} paired samples have no'

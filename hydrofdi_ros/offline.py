@@ -42,10 +42,10 @@ from .plant import PlantParameters
 CHUNK = 20_000
 #: Relative difference of the file's sample period from the stamps' that is warned about.
 PERIOD_TOLERANCE = 0.01
-#: Relative difference of a stamp spacing from the detector's period taken for jitter, and the
-#: share of spacings beyond it that is warned about (lost samples, or a period that changes).
-PERIOD_JITTER = 0.1
-PERIOD_CHANGE_SHARE = 0.01
+#: Samples per window whose median stamp spacing is checked against the detector's period, and
+#: the relative difference that is a sample period changing in the bag.
+PERIOD_WINDOW = 50
+PERIOD_CHANGE = 0.1
 
 Progress = Callable[[int, int], None]
 
@@ -246,21 +246,24 @@ def _period_warnings(flight: FlightRecord, run: FlightRun, params: ToolParameter
     found = [f'{flight.name}: {run.untabulated}'] if run.untabulated else []
     period, spacing = run.sample_period, np.diff(flight.t)
     stamps = float(np.median(spacing))
-    if 'sample_period' in params.detector:
+    if params.detector.get('sample_period'):          # 0: from the stamps
         if abs(period - stamps) > PERIOD_TOLERANCE * stamps:
             found.append(f'{flight.name}: the parameter file sets sample_period = {period:g} s'
                          f' but the stamps are {stamps:g} s apart')
         return found
-    # The period the detector took from the first stamps; many spacings off it, beyond a
-    # stamp's jitter, are lost samples or a sample period that changes in the bag.
-    off = np.abs(spacing / period - 1.0) > PERIOD_JITTER
-    if off.mean() > PERIOD_CHANGE_SHARE:
+    # The period the detector took from the first stamps, against the median spacing of each
+    # window of PERIOD_WINDOW: a stamp's jitter and a lost sample leave the medians alone,
+    # a sample period that changes in the bag moves them.
+    windows = len(spacing) // PERIOD_WINDOW
+    medians = np.median(spacing[:windows * PERIOD_WINDOW].reshape(windows, PERIOD_WINDOW),
+                        axis=1)
+    off = np.flatnonzero(np.abs(medians / period - 1.0) > PERIOD_CHANGE)
+    if off.size:
         found.append(f'{flight.name}: the detector took a sample period of {period:g} s from'
-                     f' the first stamps, but {int(off.sum())} of the {len(spacing)} spacings'
-                     f' (the first at {flight.t[1:][off][0]:.2f} s; median {stamps:g} s) are'
-                     f' more than {PERIOD_JITTER:.0%} off it: lost samples, or a sample period'
-                     ' that changes in the bag (the detector and its level hold for one'
-                     ' period: split the bag)')
+                     f' the first stamps, but the stamps are {medians[off[0]]:g} s apart from'
+                     f' about {flight.t[off[0] * PERIOD_WINDOW]:.1f} s: the sample period'
+                     ' changes in the bag, and the detector and its level hold for one (split'
+                     ' the bag)')
     return found
 
 

@@ -294,7 +294,7 @@ def test_stamps_on_another_clock_than_the_log_times(tmp_path: Path) -> None:
             if k in (0, 150):
                 writer.write(truth, log, boolean(k == 150))
     record = read_flight(bag)
-    assert any('stamps and log times differ by 1.734e+09 s (two clocks)' in w
+    assert any('stamps and log times differ by 1.734e+09 s (two clocks' in w
                for w in record.warnings), record.warnings
     assert record.t[0] == 0.0 and record.t[-1] == pytest.approx(1.99)
     assert record.ground_truth_time == pytest.approx(record.t[150])
@@ -302,16 +302,18 @@ def test_stamps_on_another_clock_than_the_log_times(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize('offset', [0.95, 0.3, -0.08])
 def test_a_recorder_clock_ahead_of_the_rig(tmp_path: Path, offset: float) -> None:
-    """Log times off the stamps by under a second: the detection time is the bag's own."""
+    """Log times off the stamps by under a second: beyond 0.1 s another clock, within, latency."""
     source = Path(__file__).parents[1] / 'bags' / 'faulty_roll'
     expected = evaluate_bag(source, ToolParameters())
     bag = rewrite_with_rosbags(source, tmp_path / 'ahead', log_offset_ns=round(offset * 1e9))
     result = evaluate_bag(bag, ToolParameters())
     assert expected.score.detection_time == pytest.approx(1.9)
-    assert result.score.detection_time == pytest.approx(expected.score.detection_time)
+    other_clock = abs(offset) > 0.1
+    assert result.score.detection_time == pytest.approx(1.9 if other_clock else 1.9 - offset)
     assert np.array_equal(result.run.outputs['fault'], expected.run.outputs['fault'])
-    warned = any(f'differ by {offset:g} s (two clocks)' in w for w in result.warnings)
-    assert warned == (abs(offset) > 0.1), result.warnings
+    warned = any(f'differ by {offset:g} s (two clocks, or samples logged late)' in w
+                 for w in result.warnings)
+    assert warned == other_clock, result.warnings
 
 
 def test_decisions_recorded_twice_are_said_to_make_the_agreement_meaningless(
@@ -345,6 +347,11 @@ def test_commands_of_one_log_time_are_taken_in_stamp_order(tmp_path: Path) -> No
     assert (np.diff(log) == 0).sum() > 50            # the shipped bag's simulated-time ties
     result = evaluate_bag(bag, ToolParameters())
     assert np.array_equal(result.flight.command, expected.flight.command)
+    assert np.array_equal(result.run.outputs['fault'], expected.run.outputs['fault'])
+    assert result.warnings == expected.warnings
+    air = ToolParameters(detector={'use_dynamic_pressure': True})
+    expected, result = evaluate_bag(source, air), evaluate_bag(bag, air)
+    assert np.array_equal(result.flight.dynamic_pressure, expected.flight.dynamic_pressure)
     assert np.array_equal(result.run.outputs['fault'], expected.run.outputs['fault'])
     assert result.warnings == expected.warnings
 
@@ -406,6 +413,10 @@ def test_bag_of_another_tool(tmp_path: Path) -> None:
     assert_decoding_matches_rosbags(bag)
 
 
+#: Topics whose messages of one log time ``reverse_ties`` stores in the reverse order.
+TIED = ('/actuator/command', '/air_data/dynamic_pressure')
+
+
 def rewrite_with_rosbags(source: Path, target: Path, storage: StoragePlugin = StoragePlugin.MCAP,
                          compression: CompressionMode = CompressionMode.NONE,
                          joints: tuple[str, ...] = (), log_offset_ns: int = 0,
@@ -416,7 +427,7 @@ def rewrite_with_rosbags(source: Path, target: Path, storage: StoragePlugin = St
     With ``joints`` (the actuator's name among others), each position and command
     carries every joint, as a joint state broadcaster publishes them; every log time
     is moved by ``log_offset_ns`` (a recorder whose clock is off the rig's); with
-    ``reverse_ties``, commands of one log time are stored in the reverse order; the
+    ``reverse_ties``, commands and air data of one log time are stored in the reverse order; the
     messages of the topic ``twice`` are recorded twice.
     """
     writer = Writer(target, version=9, storage_plugin=storage)
@@ -429,7 +440,7 @@ def rewrite_with_rosbags(source: Path, target: Path, storage: StoragePlugin = St
         stored = list(reader.messages())
         if reverse_ties:
             stored = [stored[i] for i in sorted(range(len(stored)), key=lambda i: (
-                stored[i][1], -i if stored[i][0].topic == '/actuator/command' else i))]
+                stored[i][1], -i if stored[i][0].topic in TIED else i))]
         for connection, log_ns, data in stored:
             if joints and connection.topic in ('/actuator/position', '/actuator/command'):
                 msg = TYPESTORE.deserialize_cdr(data, JOINT_STATE)
@@ -516,6 +527,36 @@ def test_a_joint_state_broadcasters_bag_gives_the_actuators_joint(tmp_path: Path
     # The command line's joint.
     assert main(['evaluate', str(bag), '--actuator-id', 'rudder']) == 0
     assert main(['evaluate', str(bag), '--actuator-id', 'left_aileron']) == 2
+
+
+def test_other_joints_and_a_bad_fault_model_do_not_refuse_a_bag(tmp_path: Path) -> None:
+    """Messages of other joints are not 'no reading'; the optional x_M topic refuses nothing."""
+    bag = tmp_path / 'mixed'
+    with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        pos, cmd, model = (writer.add_connection(f'/{topic}', JOINT_STATE, typestore=TYPESTORE)
+                           for topic in ('actuator/position', 'actuator/command',
+                                         'fault_model/position'))
+        for k in range(100):
+            stamp = 10**18 + k * 10**7
+            if k < 60:                        # another driver's joints, then a NaN, then ours
+                msg = TYPESTORE.types[JOINT_STATE](
+                    header=TYPESTORE.types['std_msgs/msg/Header'](
+                        stamp=TYPESTORE.types['builtin_interfaces/msg/Time'](
+                            *divmod(stamp, 10**9)), frame_id=''),
+                    name=['elevator', 'rudder'], position=np.zeros(2), velocity=np.empty(0),
+                    effort=np.empty(0))
+                writer.write(pos, stamp, bytes(TYPESTORE.serialize_cdr(msg, JOINT_STATE)))
+            else:
+                writer.write(pos, stamp, joint_state(stamp, 'a', np.nan if k == 60 else 0.0))
+            writer.write(cmd, stamp, joint_state(stamp, 'a', 0.0))
+            writer.write(model, stamp, joint_state(10**18, 'a', 0.0))        # stamps unset
+    record = read_flight(bag)
+    assert len(record.t) == 39
+    assert any("60 /actuator/position messages without one position per joint name" in w
+               for w in record.warnings), record.warnings
+    assert any('1 of the 40 /actuator/position samples have a position that is not a reading'
+               in w for w in record.warnings), record.warnings
+    assert np.isnan(record.fault_model_position).all()
 
 
 @pytest.mark.parametrize('names, positions', [

@@ -266,14 +266,21 @@ def test_a_sample_period_that_changes_in_the_bag_is_warned_about(tmp_path: Path)
     bag = write_bag(tmp_path / 'changes', BagSignals(START_NS + np.round(t * 1e9).astype(
         np.int64), u, u))
     found = evaluate_bag(bag, ToolParameters()).warnings
-    assert any('took a sample period of 0.1 s from the first stamps, but 200 of the 299'
-               ' spacings (the first at 10.05 s; median 0.05 s) are more than 10% off it' in w
+    assert any('took a sample period of 0.1 s from the first stamps, but the stamps are 0.05 s'
+               ' apart from about 10.1 s: the sample period changes in the bag' in w
                for w in found), found
-    steady = write_bag(tmp_path / 'steady', BagSignals(START_NS + 10**8 * np.arange(300), u, u))
+    # Jitter (0.3 ms at 0.1 s) and lost samples (3 %) are no change of period.
+    rng = np.random.default_rng(3)
+    stamps = np.round(10**8 * np.arange(300) + 3e5 * rng.standard_normal(300)).astype(np.int64)
+    lossy = np.sort(rng.permutation(np.arange(12, 300))[:280])
+    steady = write_bag(tmp_path / 'steady', BagSignals(START_NS + np.concatenate(
+        [stamps[:12], stamps[lossy]]), u[:292], u[:292]))
     assert not any('sample period' in w for w in evaluate_bag(steady, ToolParameters()).warnings)
     given = evaluate_bag(bag, ToolParameters(detector={'sample_period': 0.1})).warnings
     assert any('the parameter file sets sample_period = 0.1 s but the stamps are 0.05 s apart'
                in w for w in given), given
+    from_stamps = evaluate_bag(bag, ToolParameters(detector={'sample_period': 0.0})).warnings
+    assert any('sample period changes in the bag' in w for w in from_stamps), from_stamps
 
 
 def test_commands_that_are_not_readings_are_dropped_and_stamps_without_a_period_refused(
