@@ -187,8 +187,9 @@ def _samples(bag: RawBag, name: str, topic: RawTopic, warnings: list[str],
         warnings.append(f'{bag.path}: {name} reaches {largest:g} m, beyond a control-surface'
                         ' actuator\'s stroke: INTERFACE.md gives positions in metres'
                         ' (millimetres?)')
-    if needed and 2 * len(np.unique(stamps[keep])) < keep.sum():
-        raise BagError(f'{bag.path}: {name} has {len(np.unique(stamps[keep]))} distinct'
+    distinct = len(np.unique(stamps[keep])) if needed else 0
+    if needed and 2 * distinct < keep.sum():
+        raise BagError(f'{bag.path}: {name} has {distinct} distinct'
                        f' header.stamp values in {int(keep.sum())} samples: stamps not set, or'
                        ' each message recorded several times (the detector pairs and times'
                        ' the samples by their stamps)')

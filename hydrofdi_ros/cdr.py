@@ -18,6 +18,8 @@ from collections.abc import Sequence
 import numpy as np
 from rosbags.typesys import Stores, get_typestore
 
+from .measurement import joint_index
+
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 JOINT_STATE = 'sensor_msgs/msg/JointState'
 BOOL = 'std_msgs/msg/Bool'
@@ -60,18 +62,9 @@ class _Layout:
         pos += -(pos - 4) % 8                             # CDR aligns from after its header
         self.checks = checks
         self.names = (start, checks[-1]) if count > 1 else (0, 0)
-        index = _joint_index(names, count, joint)
+        index = joint_index(names, count, joint)
         self.position = None if index is None else pos + 8 * index
         self.unnamed = count > 0 and index is None
-
-
-def _joint_index(names: Sequence[str], count: int, joint: str | None) -> int | None:
-    """Index of the actuator's position among ``count``: the only one, or ``joint``'s."""
-    if count == 1 and len(names) <= 1:
-        return 0
-    if count > 1 and len(names) == count and joint is not None and names.count(joint) == 1:
-        return list(names).index(joint)
-    return None
 
 
 def _stack(raws: Sequence[bytes], index: np.ndarray, length: int) -> np.ndarray:
@@ -87,7 +80,7 @@ def _field(rows: np.ndarray, offset: int, dtype: str) -> np.ndarray:
 def _slow_joint_state(raw: bytes, joint: str | None) -> tuple[int, float, bool]:
     msg = TYPESTORE.deserialize_cdr(raw, JOINT_STATE)
     stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
-    index = _joint_index(msg.name, len(msg.position), joint)
+    index = joint_index(msg.name, len(msg.position), joint)
     return (stamp, float('nan') if index is None else float(msg.position[index]),
             len(msg.position) > 0 and index is None)
 

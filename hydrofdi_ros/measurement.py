@@ -1,6 +1,8 @@
 """The rod position sensor: Gaussian noise, optional quantisation, and what a reading is."""
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 #: Largest |position| (m) of a reading: the rod position, the command and x_M. Control-surface
@@ -15,6 +17,21 @@ PLAUSIBLE_STROKE = 0.1
 #: The actuator's joint name in JointState messages (``actuator_id``) unless set: the nodes'
 #: default, and the offline tools' for picking it out of messages of several joints.
 DEFAULT_ACTUATOR_ID = 'actuator'
+
+
+def joint_index(names: Sequence[str], positions: int, joint: str | None) -> int | None:
+    """
+    Return which of a JointState's ``positions`` is the actuator's, or None if none is.
+
+    The only one, of at most one name; in a message of one position per name (a
+    ``ros2_control`` joint state broadcaster's), that of the one name ``joint``. The
+    nodes (``joint_value``) and the offline decoding (``cdr``) share this rule.
+    """
+    if positions == 1 and len(names) <= 1:
+        return 0
+    if positions > 1 and len(names) == positions and joint is not None and names.count(joint) == 1:
+        return list(names).index(joint)
+    return None
 
 
 def is_reading(value: np.ndarray | float) -> np.ndarray | bool:

@@ -17,7 +17,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.task import Future
 from sensor_msgs.msg import JointState
 
-from ..measurement import MAX_READING, is_reading
+from ..measurement import MAX_READING, is_reading, joint_index
 from ..parameters import ParameterError, ParameterSpec, check_range
 
 #: Sampled signals (JointState): reliable and keep-all, so that nothing is lost
@@ -92,16 +92,14 @@ def joint_value(msg: JointState, actuator_id: str, named: bool = True) -> float:
     reading (:func:`~hydrofdi_ros.measurement.is_reading`).
     """
     names, positions = list(msg.name), len(msg.position)
-    if positions > 1 and names.count(actuator_id) == 1 and len(names) == positions:
-        value = float(msg.position[names.index(actuator_id)])
-    elif positions != 1 or len(names) > 1 or (named and len(names) != 1):
+    index = joint_index(names, positions, actuator_id)
+    if index is None or (positions == 1 and named and len(names) != 1):
         raise ValueError(f'names {names} and {positions} positions (expected one position'
                          f' and {"one name" if named else "at most one name"}, or one position'
                          f' per name and exactly one {actuator_id!r})')
-    elif names and names[0] != actuator_id:
+    if positions == 1 and names and names[0] != actuator_id:
         raise ValueError(f'joint {names[0]!r} is not {actuator_id!r}')
-    else:
-        value = float(msg.position[0])
+    value = float(msg.position[index])
     if not is_reading(value):
         raise ValueError(f'position is {value} m (a reading is finite, within'
                          f' ±{MAX_READING:g} m)')
