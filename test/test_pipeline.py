@@ -66,7 +66,9 @@ def test_plant_waits_for_the_pipeline_and_says_for_what(start_node, probe):
     spin_until(probe, lambda: False, 4.0)
     assert not positions, 'no sample before a fault model and a detector are up'
     start_node('fault_model')
-    detector = start_node('detector')
+    # With the air data: the plant waits for that link too (CI once lost its first 19
+    # messages in a recorder, and so the flight's first 1.9 s offline).
+    detector = start_node('detector', '-p', 'use_dynamic_pressure:=true')
     assert plant.wait(60) == 0, plant.output()
     log = plant.output()
     waiting = next(line for line in log.splitlines() if 'waiting for the pipeline:' in line)

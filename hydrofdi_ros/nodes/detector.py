@@ -148,8 +148,10 @@ class DetectorNode(Node):
                                                  lambda msg, i=index: self._on_input(i, msg),
                                                  SIGNAL_QOS, **self._status.subscription_events())
                         for index, topic in enumerate(INPUTS)]
-        self._air_input = self.create_subscription(FluidPressure, AIR_DATA, self._on_air,
-                                                   SIGNAL_QOS)
+        # Reported too: the plant waits for it, whether or not the detector uses it now.
+        self._inputs.append(self.create_subscription(FluidPressure, AIR_DATA, self._on_air,
+                                                     SIGNAL_QOS,
+                                                     **self._status.subscription_events()))
 
     # Parameters --------------------------------------------------------------
 

@@ -59,6 +59,10 @@ NODE_DEFAULTS = {'actuator_id': DEFAULT_ACTUATOR_ID, 'time_scale': 1.0, 'publish
 BATCH = 50
 #: The pipeline's signal topics: a link is up once both of its ends have matched each other.
 PIPELINE_TOPICS = ('actuator/position', 'actuator/command', 'fault_model/position')
+#: The topics whose links the plant waits for: the pipeline's and the air data, which a
+#: detector with ``use_dynamic_pressure`` and a recorder lose from the start otherwise (a
+#: detector always subscribes to it, so the plant does not need to know whether it uses it).
+WAITED_TOPICS = (*PIPELINE_TOPICS, AIR_DATA)
 #: A detector publishes this (INTERFACE.md).
 DECISION_TOPIC = 'detector/fault'
 #: Grace for a node on those topics that does not report its matching on /diagnostics
@@ -165,7 +169,7 @@ class PlantSimulator(FinishingNode):
         """
         Return the links of the pipeline not yet matched both ways (empty: ready).
 
-        Needs a fault model and a detector, and, on each pipeline topic, every
+        Needs a fault model and a detector, and, on each of WAITED_TOPICS, every
         subscriber to have matched every publisher and every publisher every
         subscriber, by its report on /diagnostics (:mod:`.status`); this node's
         own publishers are asked directly, and a node that does not report is
@@ -176,7 +180,7 @@ class PlantSimulator(FinishingNode):
                  for name, namespace in self.get_node_names_and_namespaces()}
         reports = {node: counts for node, counts in self._reports.items() if node in alive}
         ends, full = {}, {}
-        for relative in PIPELINE_TOPICS:
+        for relative in WAITED_TOPICS:
             topic = self.resolve_topic_name(relative)
             ends[relative] = full[topic] = topic_ends(
                 topic, [end_name(e) for e in self.get_publishers_info_by_topic(topic)],
@@ -190,7 +194,7 @@ class PlantSimulator(FinishingNode):
             self.resolve_topic_name(DECISION_TOPIC))]
         missing = [] if pipeline_present(ends, detectors) else ['a fault model and a detector']
         own = {pub.topic_name: pub.get_subscription_count()
-               for pub in (self._position_pub, self._command_pub)}
+               for pub in (self._position_pub, self._command_pub, self._air_pub)}
         return missing + unmatched_links(self.get_fully_qualified_name(), full, reports, own,
                                          settled)
 
@@ -246,7 +250,7 @@ class PlantSimulator(FinishingNode):
 
     def _end_of_flight(self) -> None:
         self._timer.cancel()
-        for pub in (self._command_pub, self._position_pub, self._truth_pub):
+        for pub in (self._air_pub, self._command_pub, self._position_pub, self._truth_pub):
             pub.wait_for_all_acked(ACK_TIMEOUT)
         self.get_logger().info(f'flight over: {len(self._flight.t)} samples published')
         if not self._keep_alive:
