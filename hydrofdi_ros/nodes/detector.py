@@ -53,7 +53,7 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Bool, Float64
 
-from ..bag_reader import AIR_DATA
+from ..bag_reader import AIR_DATA, DECISIONS
 from ..detector import (DETECTOR_PARAMETER_SPECS, PRESETS, STATE_NAMES, DetectorOutput,
                         PeriodError, detector_defaults, make_detector,
                         untabulated_period_warning)
@@ -139,19 +139,22 @@ class DetectorNode(Node):
                                                  SIGNAL_QOS)
         self._residual_pub = self.create_publisher(Float64, 'detector/residual', SIGNAL_QOS)
         self._fault_pub = self.create_publisher(Bool, 'detector/fault', LATCHED_QOS)
-        self._decisions_pub = self.create_publisher(Bool, 'detector/decisions', SIGNAL_QOS)
         namespace = self.get_namespace().strip('/')
         self._status = StatusReporter(self, f'hydrofdi_ros: {namespace or self._actuator_id}',
                                       self._actuator_id, self._level, self._status_values,
-                                      lambda: self._inputs)
-        self._inputs = [self.create_subscription(JointState, topic,
-                                                 lambda msg, i=index: self._on_input(i, msg),
-                                                 SIGNAL_QOS, **self._status.subscription_events())
-                        for index, topic in enumerate(INPUTS)]
-        # Reported too: the plant waits for it, whether or not the detector uses it now.
-        self._inputs.append(self.create_subscription(FluidPressure, AIR_DATA, self._on_air,
-                                                     SIGNAL_QOS,
-                                                     **self._status.subscription_events()))
+                                      lambda: self._links)
+        self._decisions_pub = self.create_publisher(Bool, DECISIONS, SIGNAL_QOS,
+                                                    **self._status.publisher_events())
+        inputs = [self.create_subscription(JointState, topic,
+                                           lambda msg, i=index: self._on_input(i, msg),
+                                           SIGNAL_QOS, **self._status.subscription_events())
+                  for index, topic in enumerate(INPUTS)]
+        # The air data and the decisions are reported too: the plant waits for their links
+        # (whether or not this detector takes the air data now; a recorder keeps every
+        # decision).
+        air = self.create_subscription(FluidPressure, AIR_DATA, self._on_air, SIGNAL_QOS,
+                                       **self._status.subscription_events())
+        self._links = [*inputs, air, self._decisions_pub]
 
     # Parameters --------------------------------------------------------------
 

@@ -24,7 +24,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Bool
 
-from ..bag_reader import AIR_DATA
+from ..bag_reader import AIR_DATA, DECISIONS
 from ..parameters import ACTUATOR_PARAMETER_SPECS, ActuatorParameters, ParameterSpec
 from ..manoeuvres import MANOEUVRES
 from ..measurement import DEFAULT_ACTUATOR_ID
@@ -59,10 +59,12 @@ NODE_DEFAULTS = {'actuator_id': DEFAULT_ACTUATOR_ID, 'time_scale': 1.0, 'publish
 BATCH = 50
 #: The pipeline's signal topics: a link is up once both of its ends have matched each other.
 PIPELINE_TOPICS = ('actuator/position', 'actuator/command', 'fault_model/position')
-#: The topics whose links the plant waits for: the pipeline's and the air data, which a
+#: The topics whose links the plant waits for: the pipeline's, the air data, which a
 #: detector with ``use_dynamic_pressure`` and a recorder lose from the start otherwise (a
-#: detector always subscribes to it, so the plant does not need to know whether it uses it).
-WAITED_TOPICS = (*PIPELINE_TOPICS, AIR_DATA)
+#: detector always subscribes to it, so the plant does not need to know whether it uses it),
+#: and the decisions, which a recorder keeps one by one (CI once lost the first 1.9 s of a
+#: recorder's air data).
+WAITED_TOPICS = (*PIPELINE_TOPICS, AIR_DATA, DECISIONS)
 #: A detector publishes this (INTERFACE.md).
 DECISION_TOPIC = 'detector/fault'
 #: Grace for a node on those topics that does not report its matching on /diagnostics
