@@ -299,6 +299,25 @@ def _air_data(bag: RawBag, name: str, topic: RawTopic, stamps: np.ndarray,
     return held, stamps <= (q_stamps[-1] if len(q_stamps) else np.iinfo(np.int64).min)
 
 
+def _ground_truth_topic(bag: RawBag, ns: str, notes: list[str]) -> str:
+    """
+    Return the ground truth's topic: the namespace's, else the root's (the only actuator).
+
+    INTERFACE.md names are relative, but a rig may remap its actuator and not its
+    simulator's truth; in a bag of several actuators the root's is no one's (noted).
+    """
+    name, root = f'{ns}/{DISCONNECTED}', f'/{DISCONNECTED}'
+    if not ns or name in bag.topics or root not in bag.topics:
+        return name
+    if bag_namespaces(bag.topics) != [ns]:
+        notes.append(f'{bag.path}: the ground truth is at the root ({root}) and the bag has'
+                     f' several actuators: not taken as {ns}\'s (no ground truth)')
+        return name
+    notes.append(f'{bag.path}: the ground truth is at the root ({root}), the actuator under'
+                 f' {ns}: taken as its (the bag\'s only actuator)')
+    return root
+
+
 def read_flight(bag_path: Path | str, namespace: str | None = None,
                 air_data: bool = False, joint: str = DEFAULT_ACTUATOR_ID) -> FlightRecord:
     """
@@ -313,7 +332,8 @@ def read_flight(bag_path: Path | str, namespace: str | None = None,
     dynamic pressure, under the namespace or else at the root (one source for the
     aircraft), and the paired samples the detector node would not feed are dropped:
     those with no air data stamped at or before them, or none at or after them.
-    Without it the air data is not read.
+    Without it the air data is not read. The ground truth may be at the root too, for
+    the bag's only actuator (:func:`_ground_truth_topic`).
     """
     with open_bag(bag_path) as bag:
         ns = _choose_namespace(bag, namespace)
@@ -321,9 +341,11 @@ def read_flight(bag_path: Path | str, namespace: str | None = None,
         names = {rel: f'{ns}/{rel}' for rel in read + ((AIR_DATA,) if air_data else ())}
         if air_data and names[AIR_DATA] not in bag.topics and f'/{AIR_DATA}' in bag.topics:
             names[AIR_DATA] = f'/{AIR_DATA}'
+        notes: list[str] = []
+        names[DISCONNECTED] = _ground_truth_topic(bag, ns, notes)
         raw = bag.messages(names.values())
         topics = {rel: _topic(bag, raw, name, rel) for rel, name in names.items()}
-        warnings = list(bag.warnings)
+        warnings = list(bag.warnings) + notes
     for rel in (POSITION, COMMAND):
         if topics[rel] is None:
             raise BagError(f'{bag.path}: the bag has no topic {names[rel]}')

@@ -256,6 +256,32 @@ def test_namespaces(tmp_path: Path) -> None:
     assert_decoding_matches_rosbags(both)
 
 
+def test_a_root_ground_truth_is_the_only_actuators(tmp_path: Path) -> None:
+    """A rig remapped into a namespace, its simulator's truth left at the root."""
+    def write(bag: Path, namespaces: tuple[str, ...]) -> Path:
+        with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+            signals = [writer.add_connection(f'{ns}/actuator/{topic}', JOINT_STATE,
+                                             typestore=TYPESTORE)
+                       for ns in namespaces for topic in ('position', 'command')]
+            truth = writer.add_connection('/plant/disconnected', BOOL, typestore=TYPESTORE)
+            for k in range(100):
+                stamp = 10**18 + k * 10**7
+                for connection in signals:
+                    writer.write(connection, stamp, joint_state(stamp, 'a', k * TICK))
+                if k in (0, 60):
+                    writer.write(truth, stamp, boolean(k == 60))
+        return bag
+
+    one = read_flight(write(tmp_path / 'one', ('/left_aileron',)))
+    assert one.has_ground_truth and one.ground_truth_time == pytest.approx(0.6)
+    assert any('ground truth is at the root (/plant/disconnected), the actuator under'
+               ' /left_aileron: taken' in w for w in one.warnings), one.warnings
+    two = read_flight(write(tmp_path / 'two', ('/left_aileron', '/right_aileron')),
+                      'right_aileron')
+    assert not two.has_ground_truth and two.ground_truth_time is None
+    assert any('several actuators: not taken as /right_aileron' in w for w in two.warnings)
+
+
 def test_other_systems_topics_named_like_the_contract_make_no_namespace(tmp_path: Path) -> None:
     """A camera's ``detector/fault`` (another type) is not a second actuator's."""
     bag = tmp_path / 'aircraft'
