@@ -232,14 +232,27 @@ def _events(bag: RawBag, name: str, topic: RawTopic) -> tuple[np.ndarray, np.nda
                        ' Bool') from None
 
 
+def _repeats(bag: RawBag, name: str, stamps: np.ndarray, warnings: list[str]) -> int:
+    """Count the samples that repeat the stamp of one before them (warned: the first is taken)."""
+    repeated = len(stamps) - len(np.unique(stamps))
+    if repeated:
+        warnings.append(f'{bag.path}: {repeated} {name} samples repeat the stamp of one before'
+                        ' them (a message recorded twice?); the first is taken')
+    return repeated
+
+
 def _match(stamps: np.ndarray, other: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, int]:
-    """``values`` of ``other`` at each of ``stamps`` (NaN if absent), and unmatched count."""
+    """
+    ``values`` of ``other`` at each of ``stamps`` (NaN if absent), and the unmatched count.
+
+    Of several ``other`` of one stamp the first is taken; the rest are not unmatched.
+    """
     unique, first = np.unique(other, return_index=True)
     at = np.clip(np.searchsorted(unique, stamps), 0, max(len(unique) - 1, 0))
     hit = unique[at] == stamps if len(unique) else np.zeros(len(stamps), bool)
     out = np.full(len(stamps), np.nan)
     out[hit] = values[first[at[hit]]]
-    return out, len(other) - int(hit.sum())
+    return out, len(unique) - int(hit.sum())
 
 
 def _nearest_offset(stamps: np.ndarray, other: np.ndarray) -> int:
@@ -370,17 +383,15 @@ def read_flight(bag_path: Path | str, namespace: str | None = None,
     stamps, ip, ic = np.intersect1d(pos_stamps, every_stamp, return_indices=True)
     ic = every[ic]
     # A position of a stamp seen before is a duplicate (the first is taken), not unpaired.
-    repeated = len(pos_stamps) - len(np.unique(pos_stamps))
+    repeated = _repeats(bag, names[POSITION], pos_stamps, warnings)
     unpaired = {POSITION: len(pos_stamps) - repeated - len(stamps),
                 COMMAND: len(every) - len(stamps)}
-    if repeated:
-        warnings.append(f'{bag.path}: {repeated} {names[POSITION]} samples repeat the stamp of'
-                        ' one before them (a message recorded twice?); the first is taken')
     model = None
     if topics[FAULT_MODEL] is not None:
         model_stamps, model_values, _ = _samples(
             bag, names[FAULT_MODEL], topics[FAULT_MODEL], warnings, joint, needed=False)
         model, unpaired[FAULT_MODEL] = _match(stamps, model_stamps, model_values)
+        _repeats(bag, names[FAULT_MODEL], model_stamps, warnings)
         if np.isnan(model).any():
             warnings.append(f'{bag.path}: {int(np.isnan(model).sum())} paired samples have no'
                             f' {names[FAULT_MODEL]} sample (NaN there)')

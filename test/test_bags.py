@@ -361,6 +361,15 @@ def test_decisions_recorded_twice_are_said_to_make_the_agreement_meaningless(
                for w in result.warnings), result.warnings
     assert not any('unpaired' in w for w in result.warnings), result.warnings
     assert np.array_equal(result.run.outputs['fault'], shipped.run.outputs['fault'])
+    # So are x_M recorded twice.
+    bag = rewrite_with_rosbags(source, tmp_path / 'models', twice='/fault_model/position')
+    result = evaluate_bag(bag, ToolParameters())
+    assert any('600 /fault_model/position samples repeat the stamp of one before them' in w
+               for w in result.warnings), result.warnings
+    assert not any('unpaired' in w for w in result.warnings), result.warnings
+    assert result.flight.unpaired.get('fault_model/position') == 0
+    np.testing.assert_array_equal(result.flight.fault_model_position,
+                                  shipped.flight.fault_model_position)
 
 
 def test_commands_of_one_log_time_are_taken_in_stamp_order(tmp_path: Path) -> None:
