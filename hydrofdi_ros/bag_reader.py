@@ -79,7 +79,8 @@ class FlightRecord:
     """The command at each of ``commands_t``."""
     unpaired: dict[str, int] = field(default_factory=dict)
     """Samples of each JointState topic whose stamp has no partner (commands skipped for
-    their stamp, as the Fault Model node skips them, are warned about, not counted)."""
+    their stamp, as the Fault Model node skips them, and positions and x_M repeating a
+    stamp, the first taken, are warned about, not counted)."""
     warnings: list[str] = field(default_factory=list)
     online_topic: str | None = None
     """Relative name of the topic ``online_fault`` was read from (``detector/decisions``
@@ -320,9 +321,11 @@ def _ground_truth_topic(bag: RawBag, ns: str, notes: list[str]) -> str:
     simulator's truth; in a bag of several actuators the root's is no one's (noted).
     """
     name, root = f'{ns}/{DISCONNECTED}', f'/{DISCONNECTED}'
-    if not ns or name in bag.topics or root not in bag.topics:
+    if not ns or name in bag.topics or bag.topics.get(root) != CONTRACT_TOPICS[DISCONNECTED]:
         return name
-    if bag_namespaces(bag.topics) != [ns]:
+    # The actuators: every namespace with a contract topic, the root with a position.
+    owners = {n for n, rel in _actuator_topics(bag.topics) if n or rel == POSITION}
+    if owners != {ns}:
         notes.append(f'{bag.path}: the ground truth is at the root ({root}) and the bag has'
                      f' several actuators: not taken as {ns}\'s (no ground truth)')
         return name

@@ -258,28 +258,44 @@ def test_namespaces(tmp_path: Path) -> None:
 
 def test_a_root_ground_truth_is_the_only_actuators(tmp_path: Path) -> None:
     """A rig remapped into a namespace, its simulator's truth left at the root."""
-    def write(bag: Path, namespaces: tuple[str, ...]) -> Path:
+    def write(bag: Path, namespaces: tuple[str, ...], truths: tuple[str, ...] = ('',),
+              truth_type: str = BOOL) -> Path:
         with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
             signals = [writer.add_connection(f'{ns}/actuator/{topic}', JOINT_STATE,
                                              typestore=TYPESTORE)
                        for ns in namespaces for topic in ('position', 'command')]
-            truth = writer.add_connection('/plant/disconnected', BOOL, typestore=TYPESTORE)
+            truth = {ns: writer.add_connection(f'{ns}/plant/disconnected', truth_type,
+                                               typestore=TYPESTORE) for ns in truths}
+            text = TYPESTORE.types['std_msgs/msg/String'](data='on')
             for k in range(100):
                 stamp = 10**18 + k * 10**7
                 for connection in signals:
                     writer.write(connection, stamp, joint_state(stamp, 'a', k * TICK))
-                if k in (0, 60):
-                    writer.write(truth, stamp, boolean(k == 60))
+                for n, (ns, connection) in enumerate(truth.items()):
+                    if truth_type != BOOL:
+                        writer.write(connection, stamp, TYPESTORE.serialize_cdr(text, truth_type))
+                    elif k in (0, 60 + 10 * n):
+                        writer.write(connection, stamp, boolean(k > 0))
         return bag
 
     one = read_flight(write(tmp_path / 'one', ('/left_aileron',)))
     assert one.has_ground_truth and one.ground_truth_time == pytest.approx(0.6)
     assert any('ground truth is at the root (/plant/disconnected), the actuator under'
                ' /left_aileron: taken' in w for w in one.warnings), one.warnings
-    two = read_flight(write(tmp_path / 'two', ('/left_aileron', '/right_aileron')),
-                      'right_aileron')
-    assert not two.has_ground_truth and two.ground_truth_time is None
-    assert any('several actuators: not taken as /right_aileron' in w for w in two.warnings)
+    # The namespace's own truth comes first; the root's is not the root actuator's alone.
+    own = read_flight(write(tmp_path / 'own', ('/left_aileron',), ('', '/left_aileron')))
+    assert own.ground_truth_time == pytest.approx(0.7) and not own.warnings, own.warnings
+    for name, namespaces, truths in (('two', ('/left_aileron', '/right_aileron'), ('',)),
+                                     ('root', ('', '/right_aileron'), ('',)),
+                                     ('other', ('/right_aileron',), ('', '/left_aileron'))):
+        two = read_flight(write(tmp_path / name, namespaces, truths), 'right_aileron')
+        assert not two.has_ground_truth and two.ground_truth_time is None, name
+        assert any('several actuators: not taken as /right_aileron' in w
+                   for w in two.warnings), (name, two.warnings)
+    # A root topic of that name but another type is not a ground truth (nor an error).
+    other = read_flight(write(tmp_path / 'string', ('/left_aileron',),
+                              truth_type='std_msgs/msg/String'))
+    assert not other.has_ground_truth and not other.warnings, other.warnings
 
 
 def test_other_systems_topics_named_like_the_contract_make_no_namespace(tmp_path: Path) -> None:

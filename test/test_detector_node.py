@@ -302,6 +302,8 @@ def test_bad_input_is_counted_reported_and_harmless(start_node, probe, nominal_f
     # Its inputs' links, as the plant simulator's wait_for_pipeline reads them.
     assert counters(status)['node'] == '/detector'
     assert all(counters(status)[f'publishers matched: /{topic}'] == '1' for topic in INPUTS)
+    assert 'publishers matched: /air_data/dynamic_pressure' in counters(status)
+    assert counters(status)['subscribers matched: /detector/decisions'] == '1'
 
     # A duplicate and an out-of-order stamp.
     feeder.send(0, joint_state(flight['stamp'][39], ACTUATOR_ID, flight['x'][39]))

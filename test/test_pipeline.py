@@ -83,6 +83,10 @@ def test_plant_waits_for_the_pipeline_and_says_for_what(start_node, probe):
     assert spin_until(probe, lambda: any(
         matched_counts(s)[0] == '/detector' and counters(s).get('samples') == '50'
         for s in statuses), 30), [counters(s) for s in statuses[-2:]]
+    # The detector reported the links the plant waited for: air data and decisions too.
+    keys = {kv.key for s in statuses if matched_counts(s)[0] == '/detector' for kv in s.values}
+    assert {'publishers matched: /air_data/dynamic_pressure',
+            'subscribers matched: /detector/decisions'} <= keys, keys
     assert detector.stop() == 0
     assert 'samples 50; bad 0' in detector.output(), detector.output()
 
@@ -108,6 +112,18 @@ def test_a_link_the_graph_does_not_show_yet_is_waited_for():
     ends = {command: topic_ends(command, [me], ['/fault_model'], reports)}
     assert unmatched_links(me, ends, reports, {command: 1}, settled={'/fault_model'}) == [
         f'{me} (subscribers of {command})']
+    # The decisions: the detector has not matched the recorder yet, which has matched it.
+    # A detector whose report lacks the link (another project's) has the grace.
+    decisions = '/detector/decisions'
+    reports = {'/detector': {('subscribers', decisions): 0},
+               '/recorder': {('publishers', decisions): 1}}
+    ends = {decisions: topic_ends(decisions, ['/detector'], ['/recorder'], reports)}
+    assert unmatched_links(me, ends, reports, {}, settled={'/detector', '/recorder'}) == [
+        f'/detector (subscribers of {decisions})']
+    reports['/detector'] = {}
+    assert unmatched_links(me, ends, reports, {}, settled=()) == [
+        f'/detector (subscribers of {decisions})']
+    assert unmatched_links(me, ends, reports, {}, settled={'/detector'}) == []
 
 
 def test_a_recorder_does_not_stand_in_for_the_detector():

@@ -59,11 +59,11 @@ NODE_DEFAULTS = {'actuator_id': DEFAULT_ACTUATOR_ID, 'time_scale': 1.0, 'publish
 BATCH = 50
 #: The pipeline's signal topics: a link is up once both of its ends have matched each other.
 PIPELINE_TOPICS = ('actuator/position', 'actuator/command', 'fault_model/position')
-#: The topics whose links the plant waits for: the pipeline's, the air data, which a
-#: detector with ``use_dynamic_pressure`` and a recorder lose from the start otherwise (a
-#: detector always subscribes to it, so the plant does not need to know whether it uses it),
-#: and the decisions, which a recorder keeps one by one (CI once lost the first 1.9 s of a
-#: recorder's air data).
+#: The topics whose links the plant waits for: the pipeline's; the air data, which a
+#: detector with ``use_dynamic_pressure`` and a recorder otherwise lose from the start (CI
+#: once lost a recorder the first 1.9 s of it; a detector always subscribes to it, so the
+#: plant need not know whether it takes it); and the decisions, which a recorder keeps one
+#: by one for the offline agreement. ΔE_S and r, for plots only, are not waited for.
 WAITED_TOPICS = (*PIPELINE_TOPICS, AIR_DATA, DECISIONS)
 #: A detector publishes this (INTERFACE.md).
 DECISION_TOPIC = 'detector/fault'

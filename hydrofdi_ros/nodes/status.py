@@ -131,17 +131,18 @@ def unmatched_links(me: str, ends: Mapping[str, Ends], reports: Mapping[str, Cou
     ``ends`` are each topic's ends (:func:`topic_ends`), ``reports`` the
     counts of the nodes that report (:func:`matched_counts`), ``own`` the
     subscribers matched by ``me``'s own publishers, per topic. A node that
-    does not report is taken as matched once it is in ``settled``.
+    does not report a link (no report, or one without that link: another
+    project's detector) is taken as matched once it is in ``settled``.
     """
     missing = []
     for topic, (publishers, subscribers) in ends.items():
         for kind, nodes, needed in (('publishers', subscribers, len(publishers)),
                                     ('subscribers', publishers, len(subscribers))):
             for node in dict.fromkeys(nodes):
-                report = reports.get(node)
-                if node == me or (report is None and node in settled):
+                count = reports.get(node, {}).get((kind, topic))
+                if node == me or (count is None and node in settled):
                     continue
-                if report is None or report.get((kind, topic), 0) < needed:
+                if count is None or count < needed:
                     missing.append(f'{node} ({kind} of {topic})')
         if topic in own and own[topic] < len(subscribers):
             missing.append(f'{me} (subscribers of {topic})')
