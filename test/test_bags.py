@@ -227,6 +227,23 @@ def test_bag_missing_a_needed_topic(tmp_path: Path) -> None:
         read_flight(bag)
 
 
+def test_flights_recorded_one_per_file_in_one_folder_are_not_one_bag(tmp_path: Path) -> None:
+    """Two flights from one start time, their files copied into one folder: refused, named."""
+    folder = tmp_path / 'flights'
+    folder.mkdir()
+    for name, fault in (('first', 1.0), ('second', None)):
+        bag = write_synthetic_flight(tmp_path / name, SyntheticFlight(
+            duration=5.0, ground_truth_time=fault))
+        shutil.copy(bag / f'{name}.mcap', folder / f'{name}.mcap')
+    with pytest.raises(BagError, match=r'flights: its files first.mcap and second.mcap overlap'
+                                       r' by 4\.99 s of log time: not the splits of one'
+                                       r' recording; flights recorded one per file\? Give'):
+        read_flight(folder)
+    for name, fault in (('first', 1.0), ('second', None)):   # each file is a bag
+        flight = read_flight(folder / f'{name}.mcap')
+        assert len(flight.t) == 500 and flight.ground_truth_time == fault
+
+
 def test_player_refuses_an_unreadable_bag_in_one_line(tmp_path: Path) -> None:
     run = subprocess.run([PYTHON, '-m', 'hydrofdi_ros.nodes.bag_player', '--ros-args', '-p',
                           f'bag:={tmp_path / "absent"}'], capture_output=True, text=True,
