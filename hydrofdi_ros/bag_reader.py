@@ -27,7 +27,8 @@ import numpy as np
 from .bag_storage import BagError, RawBag, RawTopic, open_bag
 from .cdr import (BOOL, FLUID_PRESSURE, JOINT_STATE, TYPESTORE, decode_bools,
                   decode_fluid_pressures, decode_joint_states)
-from .measurement import DEFAULT_ACTUATOR_ID, MAX_READING, PLAUSIBLE_STROKE, is_reading
+from .measurement import (DEFAULT_ACTUATOR_ID, MAX_READING, PLAUSIBLE_STROKE,
+                          RESTART_JUMP_NS, is_reading)
 
 __all__ = ['BagError', 'FlightRecord', 'read_flight', 'bag_namespaces', 'split_topic',
            'normalise_namespace', 'CONTRACT_TOPICS', 'DECISIONS']
@@ -140,7 +141,13 @@ def _choose_namespace(bag: RawBag, namespace: str | None) -> str:
 
 
 def _topic(bag: RawBag, raw: dict[str, RawTopic], name: str, rel: str) -> RawTopic | None:
-    if name not in raw:
+    """
+    Return the messages of a contract topic; None if it is absent or empty.
+
+    Empty: a recorder's connection for a topic nobody published (a rig without the
+    simulator's ground truth, a detector without ``detector/decisions``).
+    """
+    if name not in raw or not raw[name].data:
         return None
     if raw[name].msgtype not in ('', CONTRACT_TOPICS[rel]):
         raise BagError(f'{bag.path}: topic {name} is {raw[name].msgtype},'
@@ -167,12 +174,18 @@ def _samples(bag: RawBag, name: str, topic: RawTopic, warnings: list[str],
                        f' JointState ({type(exc).__name__})') from None
     if unnamed.any():
         first = TYPESTORE.deserialize_cdr(topic.data[int(np.argmax(unnamed))], JOINT_STATE)
-        problem = (f'{bag.path}: {int(unnamed.sum())} {name} messages without one position'
-                   f' per joint name and exactly one joint {joint!r} (the first: names'
-                   f' {list(first.name)}, {len(first.position)} positions)')
+        if len(first.position):
+            problem = (f'{bag.path}: {int(unnamed.sum())} {name} messages without one position'
+                       f' per joint name and exactly one joint {joint!r} (the first: names'
+                       f' {list(first.name)}, {len(first.position)} positions)')
+            hint = ('name the actuator\'s joint (actuator_id in --params, or --actuator-id)')
+        else:
+            problem = (f'{bag.path}: {int(unnamed.sum())} {name} messages carry no position'
+                       f' (the first: names {list(first.name)}, {len(first.velocity)}'
+                       f' velocities, {len(first.effort)} efforts)')
+            hint = 'INTERFACE.md puts the actuator\'s position in JointState.position'
         if unnamed.all():
-            raise BagError(problem + '; that is every one: name the actuator\'s joint'
-                           ' (actuator_id in --params, or --actuator-id)')
+            raise BagError(f'{problem}; that is every one: {hint}')
         warnings.append(problem + ' (dropped)')
     keep = is_reading(values)
     bad = ~keep & ~unnamed
@@ -231,6 +244,36 @@ def _events(bag: RawBag, name: str, topic: RawTopic) -> tuple[np.ndarray, np.nda
     except IndexError:
         raise BagError(f'{bag.path}: topic {name} holds a message that is not a valid'
                        ' Bool') from None
+
+
+def _positions_as_fed(bag: RawBag, name: str, stamps: np.ndarray, values: np.ndarray,
+                      log: np.ndarray, warnings: list[str]
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """
+    Return the positions the detector node takes: in arrival order, each later than all before.
+
+    It drops a repeated stamp (the first is taken) and an out-of-order one, as here
+    (warned). Stamps that jump back more than RESTART_JUMP_NS restart its detector (a
+    clock reset, a bag replayed again): two flights, which one evaluation cannot
+    score, so a BagError.
+    """
+    arrival = _arrival_order(stamps, log)
+    stamps, values, log = stamps[arrival], values[arrival], log[arrival]
+    latest = np.maximum.accumulate(stamps)
+    back = np.flatnonzero(stamps[1:] < latest[:-1] - RESTART_JUMP_NS)
+    if back.size:
+        k = int(back[0]) + 1
+        raise BagError(f'{bag.path}: the {name} stamps jump back'
+                       f' {(latest[k - 1] - stamps[k]) / 1e9:.6g} s at the sample logged'
+                       f' {(log[k] - log[0]) / 1e9:.6g} s into the bag (a clock reset, or a'
+                       ' bag replayed again), where the detector node restarts: two flights'
+                       ' in one bag; split it there')
+    later = _later_than_all_before(stamps)
+    repeated = _repeats(bag, name, stamps, warnings)
+    if (~later).sum() > repeated:
+        warnings.append(f'{bag.path}: {int((~later).sum()) - repeated} {name} samples stamped'
+                        ' before one before them (dropped, as the detector node drops them)')
+    return stamps[later], values[later], log[later]
 
 
 def _repeats(bag: RawBag, name: str, stamps: np.ndarray, warnings: list[str]) -> int:
@@ -364,12 +407,16 @@ def read_flight(bag_path: Path | str, namespace: str | None = None,
         warnings = list(bag.warnings) + notes
     for rel in (POSITION, COMMAND):
         if topics[rel] is None:
-            raise BagError(f'{bag.path}: the bag has no topic {names[rel]}')
+            raise BagError(f'{bag.path}: the bag has no topic {names[rel]}'
+                           if names[rel] not in bag.topics else
+                           f'{bag.path}: topic {names[rel]} holds no message')
     if air_data and topics[AIR_DATA] is None:
         where = names[AIR_DATA] + (f' nor /{AIR_DATA}' if ns else '')
         raise BagError(f'{bag.path}: the bag has no topic {where} (use_dynamic_pressure is set)')
     pos_stamps, pos, pos_log = _samples(bag, names[POSITION], topics[POSITION], warnings,
                                         joint)
+    pos_stamps, pos, pos_log = _positions_as_fed(bag, names[POSITION], pos_stamps, pos,
+                                                 pos_log, warnings)
     shift = _clock_shift(bag, names[POSITION], pos_stamps, pos_log, warnings)
     cmd_stamps, cmd, cmd_log = _samples(bag, names[COMMAND], topics[COMMAND], warnings, joint)
     # The commands the Fault Model node integrates: in arrival order, each one stamped after
@@ -382,13 +429,10 @@ def read_flight(bag_path: Path | str, namespace: str | None = None,
         warnings.append(f'{bag.path}: {len(cmd_stamps) - len(every)} {names[COMMAND]} messages'
                         ' stamped no later than one before them (skipped, as the Fault Model'
                         ' node skips them)')
-    # Common stamps, ascending, with the index of the first sample of each in both topics.
+    # Common stamps, ascending, with the index of each in both topics.
     stamps, ip, ic = np.intersect1d(pos_stamps, every_stamp, return_indices=True)
     ic = every[ic]
-    # A position of a stamp seen before is a duplicate (the first is taken), not unpaired.
-    repeated = _repeats(bag, names[POSITION], pos_stamps, warnings)
-    unpaired = {POSITION: len(pos_stamps) - repeated - len(stamps),
-                COMMAND: len(every) - len(stamps)}
+    unpaired = {POSITION: len(pos_stamps) - len(stamps), COMMAND: len(every) - len(stamps)}
     model = None
     if topics[FAULT_MODEL] is not None:
         model_stamps, model_values, _ = _samples(
@@ -430,12 +474,19 @@ def read_flight(bag_path: Path | str, namespace: str | None = None,
     if topics[DISCONNECTED] is not None:
         log, value = _events(bag, names[DISCONNECTED], topics[DISCONNECTED])
         if value.any():
-            truth_time = (int(log[np.argmax(value)]) - start) / 1e9
+            first = int(np.argmax(value))
+            truth_time = (int(log[first]) - start) / 1e9
+            if not value[first:].all():
+                again = first + int(np.argmin(value[first:]))
+                warnings.append(f'{bag.path}: the ground truth {names[DISCONNECTED]} turns'
+                                f' false again {(log[again] - log[first]) / 1e9:.6g} s after'
+                                ' it turned true (a disconnection is permanent): the first'
+                                ' true is taken')
     fault_t = fault = None
     # Every decision if the bag has them. A recorder subscribed to detector/decisions while
-    # the detector did not publish it (an older one, another tool's) leaves it empty.
+    # the detector did not publish it (an older one, another tool's) leaves it empty: absent.
     online = None
-    if topics[DECISIONS] is not None and topics[DECISIONS].data:
+    if topics[DECISIONS] is not None:
         online = DECISIONS
     elif topics[FAULT] is not None:
         online = FAULT

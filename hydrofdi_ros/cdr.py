@@ -36,7 +36,7 @@ class _Layout:
     ``names`` the byte span of the joint names, which must be equal too when there
     are several joints; ``position`` the offset of the position of ``joint`` (see
     :func:`decode_joint_states`), or None when there is none; ``unnamed`` whether
-    there are positions but none is the actuator's.
+    none is the actuator's (no position at all, or none of this joint).
     """
 
     __slots__ = ('checks', 'names', 'position', 'unnamed')
@@ -64,7 +64,7 @@ class _Layout:
         self.names = (start, checks[-1]) if count > 1 else (0, 0)
         index = joint_index(names, count, joint)
         self.position = None if index is None else pos + 8 * index
-        self.unnamed = count > 0 and index is None
+        self.unnamed = index is None
 
 
 def _stack(raws: Sequence[bytes], index: np.ndarray, length: int) -> np.ndarray:
@@ -81,8 +81,7 @@ def _slow_joint_state(raw: bytes, joint: str | None) -> tuple[int, float, bool]:
     msg = TYPESTORE.deserialize_cdr(raw, JOINT_STATE)
     stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
     index = joint_index(msg.name, len(msg.position), joint)
-    return (stamp, float('nan') if index is None else float(msg.position[index]),
-            len(msg.position) > 0 and index is None)
+    return (stamp, float('nan') if index is None else float(msg.position[index]), index is None)
 
 
 def decode_joint_states(raws: Sequence[bytes], joint: str | None = None
@@ -92,8 +91,8 @@ def decode_joint_states(raws: Sequence[bytes], joint: str | None = None
 
     The position is a message's only one (of at most one name); in a message of one
     position per name, that of the one named ``joint``; else NaN. The third array
-    marks the messages whose positions are none of them the actuator's (as the nodes'
-    ``joint_value`` refuses them).
+    marks the messages without the actuator's position (none at all, or none of
+    ``joint``), as the nodes' ``joint_value`` refuses them.
     """
     n = len(raws)
     stamps = np.empty(n, np.int64)

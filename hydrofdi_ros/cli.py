@@ -156,6 +156,8 @@ def _large_bag_progress(label: str) -> Callable[[int, int], None]:
 
 def _outcome(record: dict[str, Any]) -> str:
     flagged = record['first_alarm_time'] is not None
+    if not record['decided']:
+        return 'no decision'
     if record['faulty'] is None:
         return 'flagged' if flagged else 'not flagged'
     if record['false_alarm']:

@@ -32,7 +32,8 @@ import numpy as np
 from .bag_reader import DECISIONS, BagError, FlightRecord, read_flight
 from .bag_storage import MCAP
 from .calibration import Flight, calibrate_simulated, calibrate_threshold
-from .detector import PRESETS, PeriodError, run_detector, untabulated_period_warning
+from .detector import (FAULT, MONITORING, PERIOD_SPACINGS, PRESETS, PeriodError, run_detector,
+                       untabulated_period_warning)
 from .evaluation import RunScore, first_alarm, summarise
 from .fault_model import FaultModel
 from .params_file import ToolParameters
@@ -219,6 +220,11 @@ class BagEvaluation:
     online: OnlineAgreement | None
     warnings: list[str] = field(default_factory=list)
 
+    @property
+    def decided(self) -> bool:
+        """Whether the detector took any decision (monitored, or flagged): else not scored."""
+        return bool(np.isin(self.run.outputs['state'], (MONITORING, FAULT)).any())
+
     def to_dict(self) -> dict[str, Any]:
         """Return the JSON record (INTERFACE of ``hydrofdi evaluate --json``)."""
         s, f = self.score, self.flight
@@ -235,7 +241,7 @@ class BagEvaluation:
             'sample_period': self.run.sample_period, 'samples': len(f.t),
             'duration': float(f.t[-1] - f.t[0]) if len(f.t) else 0.0,
             'online_agreement': self.online.to_dict() if self.online else None,
-            'warnings': self.warnings,
+            'decided': self.decided, 'warnings': self.warnings,
         }
 
 
@@ -267,6 +273,19 @@ def _period_warnings(flight: FlightRecord, run: FlightRun, params: ToolParameter
     return found
 
 
+def _decision_warnings(flight: FlightRecord, run: FlightRun) -> list[str]:
+    """Say why a flight on which the detector took no decision is not scored."""
+    if np.isin(run.outputs['state'], (MONITORING, FAULT)).any():
+        return []
+    if run.sample_period is None:
+        why = (f'{len(flight.t)} paired samples, too few for the detector to take its sample'
+               f' period from their stamps ({PERIOD_SPACINGS + 1} needed)')
+    else:
+        why = ('the Fault Model never moved faster than motion_threshold: no motion, and'
+               ' at rest the detector takes no decision (Remark 1)')
+    return [f'{flight.name}: the detector took no decision: {why}; not scored']
+
+
 def score_flight(flight: FlightRecord, fault: np.ndarray) -> RunScore:
     """Score the decisions against the bag's ground truth (faulty None without one)."""
     faulty = flight.ground_truth_time is not None if flight.has_ground_truth else None
@@ -285,12 +304,17 @@ def evaluate_bag(path: Path | str, params: ToolParameters, namespace: str | None
     return BagEvaluation(path=path, flight=flight, run=run, score=score_flight(flight, fault),
                          preset=params.preset, online=online,
                          warnings=(flight.warnings + _period_warnings(flight, run, params)
-                                   + _agreement_warnings(flight, online)))
+                                   + _agreement_warnings(flight, online)
+                                   + _decision_warnings(flight, run)))
 
 
 def summary(evaluations: Sequence[BagEvaluation], failed: int = 0) -> dict[str, Any]:
-    """Return the paper's table over the bags that have a ground truth, with bag counts."""
-    scored = [e.score for e in evaluations if e.score.faulty is not None]
+    """
+    Return the paper's table over the bags that have a ground truth, with bag counts.
+
+    A bag on which the detector took no decision (too short, no motion) is not scored.
+    """
+    scored = [e.score for e in evaluations if e.score.faulty is not None and e.decided]
     return {**summarise(scored), 'bags': len(evaluations), 'scored_bags': len(scored),
             'failed_bags': failed}
 

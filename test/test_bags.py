@@ -244,6 +244,99 @@ def test_flights_recorded_one_per_file_in_one_folder_are_not_one_bag(tmp_path: P
         assert len(flight.t) == 500 and flight.ground_truth_time == fault
 
 
+def test_topics_recorded_without_messages_are_absent(tmp_path: Path) -> None:
+    """A recorder's connections for topics nobody published: no truth, x_M computed."""
+    source = Path(__file__).parents[1] / 'bags' / 'faulty_roll'
+    empty = {'/plant/disconnected', '/detector/decisions', '/detector/fault',
+             '/fault_model/position'}
+    bag = tmp_path / 'rig'
+    with Reader(source) as reader, Writer(bag, version=9,
+                                          storage_plugin=StoragePlugin.MCAP) as writer:
+        out = {c.id: writer.add_connection(c.topic, c.msgtype, typestore=TYPESTORE)
+               for c in reader.connections}
+        for connection, log_ns, data in reader.messages():
+            if connection.topic not in empty:
+                writer.write(out[connection.id], log_ns, data)
+    result, shipped = evaluate_bag(bag, ToolParameters()), evaluate_bag(source, ToolParameters())
+    assert not result.flight.has_ground_truth and result.score.faulty is None
+    assert result.online is None and result.flight.fault_model_position is None
+    assert np.array_equal(result.run.outputs['fault'], shipped.run.outputs['fault'])
+    assert not result.warnings, result.warnings
+    for topic in ('position', 'command'):
+        bare = tmp_path / f'no_{topic}'
+        with Writer(bare, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+            for name in ('position', 'command'):
+                connection = writer.add_connection(f'/actuator/{name}', JOINT_STATE,
+                                                   typestore=TYPESTORE)
+                for k in range(20 if name != topic else 0):
+                    writer.write(connection, 10**9 + k, joint_state(10**9 + k, 'a', 0.0))
+        with pytest.raises(BagError, match=f'topic /actuator/{topic} holds no message$'):
+            read_flight(bare)
+
+
+def test_positions_without_a_position_are_said_to_be(tmp_path: Path) -> None:
+    """Velocities only: the message says so, not 'millimetres'."""
+    bag = tmp_path / 'velocity'
+    message = TYPESTORE.types[JOINT_STATE]
+    with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        pos, cmd = (writer.add_connection(f'/actuator/{t}', JOINT_STATE, typestore=TYPESTORE)
+                    for t in ('position', 'command'))
+        for k in range(20):
+            stamp = 10**18 + k * 10**7
+            header = TYPESTORE.types['std_msgs/msg/Header'](
+                stamp=TYPESTORE.types['builtin_interfaces/msg/Time'](*divmod(stamp, 10**9)),
+                frame_id='')
+            writer.write(pos, stamp, TYPESTORE.serialize_cdr(message(
+                header=header, name=['actuator'], position=np.empty(0), velocity=np.ones(1),
+                effort=np.empty(0)), JOINT_STATE))
+            writer.write(cmd, stamp, joint_state(stamp, 'a', 0.0))
+    with pytest.raises(BagError, match=r'20 /actuator/position messages carry no position'
+                                       r' \(the first: names \[.actuator.\], 1 velocities,'
+                                       r' 0 efforts\); that is every one: INTERFACE.md puts'):
+        read_flight(bag)
+
+
+def test_stamps_that_go_back_are_taken_as_the_detector_node_takes_them(tmp_path: Path) -> None:
+    """A position logged out of order is dropped; a clock reset (> 1 s back) is two flights."""
+    n, ts = 300, 10**7
+    u = 1e-3 * np.sin(np.arange(n) * 0.05)
+
+    def write(bag: Path, position_sample: dict[int, int], back: int = 0) -> Path:
+        # Logged in order every 10 ms; position k carries sample position_sample[k]; from
+        # sample 200 on the rig's clock is ``back`` samples behind.
+        with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+            pos, cmd = (writer.add_connection(f'/actuator/{t}', JOINT_STATE,
+                                              typestore=TYPESTORE)
+                        for t in ('position', 'command'))
+            for k in range(n):
+                log = 10**18 + ts * k
+                stamp = log - (back * ts if k >= 200 else 0)
+                writer.write(cmd, log, joint_state(stamp, 'a', u[k]))
+                j = position_sample.get(k, k)
+                writer.write(pos, log, joint_state(stamp + (j - k) * ts, 'a', u[j]))
+        return bag
+
+    flight = read_flight(write(tmp_path / 'late', {100: 101, 101: 100}))
+    assert len(flight.t) == n - 1 and flight.unpaired['actuator/command'] == 1
+    assert any('1 /actuator/position samples stamped before one before them (dropped, as the'
+               ' detector node drops them)' in w for w in flight.warnings), flight.warnings
+    with pytest.raises(BagError, match=r'/actuator/position stamps jump back 1.49 s at the'
+                                       r' sample logged 2 s into the bag \(a clock reset'):
+        read_flight(write(tmp_path / 'reset', {}, back=150))
+
+
+def test_a_ground_truth_that_turns_false_again_is_warned_about(tmp_path: Path) -> None:
+    n = 400
+    truth = np.zeros(n, bool)
+    truth[100:150] = truth[250:] = True
+    bag = write_bag(tmp_path / 'toggle', BagSignals(
+        10**18 + 10**7 * np.arange(n), np.zeros(n), np.zeros(n), disconnected=truth))
+    flight = read_flight(bag)
+    assert flight.ground_truth_time == pytest.approx(1.0)
+    assert any('the ground truth /plant/disconnected turns false again 0.5 s after it turned'
+               ' true (a disconnection is permanent)' in w for w in flight.warnings)
+
+
 def test_player_refuses_an_unreadable_bag_in_one_line(tmp_path: Path) -> None:
     run = subprocess.run([PYTHON, '-m', 'hydrofdi_ros.nodes.bag_player', '--ros-args', '-p',
                           f'bag:={tmp_path / "absent"}'], capture_output=True, text=True,
@@ -655,7 +748,7 @@ def test_live_and_offline_take_the_same_joint(names: list[str], positions: list[
         for endian in (True, False)]
     _, offline, unnamed = decode_joint_states(raws, 'actuator')
     if live is None:
-        assert np.isnan(offline).all() and unnamed.all() == bool(positions)
+        assert np.isnan(offline).all() and unnamed.all()
     else:
         assert offline.tolist() == [live] * 3 and not unnamed.any()
 

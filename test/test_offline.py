@@ -5,6 +5,7 @@ The bags hold simulated flights, bagged with rosbags.
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -308,6 +309,27 @@ def test_commands_that_are_not_readings_are_dropped_and_stamps_without_a_period_
     close = write_bag(tmp_path / 'close', BagSignals(START_NS + 100 * np.arange(n), u, u))
     with pytest.raises(BagError, match='derive the sample period'):
         evaluate_bag(close, ToolParameters())
+
+
+def test_a_flight_the_detector_takes_no_decision_on_is_not_scored(
+        tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    """Too short for a sample period, or without motion: 'no decision', out of the rates."""
+    n = PERIOD_SPACINGS
+    short = write_bag(tmp_path / 'short', BagSignals(
+        START_NS + 10**7 * np.arange(n), np.zeros(n), np.zeros(n), disconnected=np.ones(n, bool)))
+    still = write_scenario_bag(tmp_path / 'still', dataclasses.replace(FAULTY, amplitude=0.0))
+    for bag, why in ((short, f'{n} paired samples, too few for the detector to take its sample'
+                      f' period from their stamps ({PERIOD_SPACINGS + 1} needed)'),
+                     (still, 'the Fault Model never moved faster than motion_threshold')):
+        result = evaluate_bag(bag, ToolParameters())
+        assert not result.decided and result.score.faulty
+        assert any(f'the detector took no decision: {why}' in w and 'not scored' in w
+                   for w in result.warnings), result.warnings
+    assert run_cli('evaluate', short, still, '--json', tmp_path / 'out.json') == 0
+    out = json.loads((tmp_path / 'out.json').read_text())
+    assert [b['decided'] for b in out['bags']] == [False, False]
+    assert out['summary']['bags'] == 2 and out['summary']['scored_bags'] == 0
+    assert capsys.readouterr().out.count('| no decision |') == 2
 
 
 def position_only_bag(path: Path) -> Path:

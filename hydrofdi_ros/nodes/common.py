@@ -67,10 +67,6 @@ def sec_to_ns(seconds: float) -> int:
     return round(seconds * NS_PER_S)
 
 
-#: A stamp this far before the last one means the source restarted (a bag replayed again).
-RESTART_JUMP_NS = NS_PER_S
-
-
 def joint_state(stamp_ns: int, actuator_id: str, value: float) -> JointState:
     """Return a contract JointState: ``name=[actuator_id]``, ``position=[value]``."""
     msg = JointState()

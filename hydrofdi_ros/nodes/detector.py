@@ -57,12 +57,11 @@ from ..bag_reader import AIR_DATA, DECISIONS
 from ..detector import (DETECTOR_PARAMETER_SPECS, PRESETS, STATE_NAMES, DetectorOutput,
                         PeriodError, detector_defaults, make_detector,
                         untabulated_period_warning)
-from ..measurement import DEFAULT_ACTUATOR_ID, PLAUSIBLE_STROKE
+from ..measurement import DEFAULT_ACTUATOR_ID, PLAUSIBLE_STROKE, RESTART_JUMP_NS
 from ..parameters import (ACTUATOR_PARAMETER_SPECS, ActuatorParameters, ParameterError,
                           ParameterSpec)
-from .common import (ACTUATOR_ID_SPEC, LATCHED_QOS, NS_PER_S,
-                     RESTART_JUMP_NS, SIGNAL_QOS, ChoiceSpec, declare_parameters, joint_value,
-                     log_at_exit, run_node, stamp_to_ns)
+from .common import (ACTUATOR_ID_SPEC, LATCHED_QOS, NS_PER_S, SIGNAL_QOS, ChoiceSpec,
+                     declare_parameters, joint_value, log_at_exit, run_node, stamp_to_ns)
 from .status import Level, StatusReporter
 
 #: The three inputs, in the order of a paired sample (x, u, x_M).

@@ -7,11 +7,10 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from ..fault_model import FaultModel
-from ..measurement import DEFAULT_ACTUATOR_ID
+from ..measurement import DEFAULT_ACTUATOR_ID, RESTART_JUMP_NS
 from ..parameters import ACTUATOR_PARAMETER_SPECS, ActuatorParameters
-from .common import (ACTUATOR_ID_SPEC, NS_PER_S, RESTART_JUMP_NS,
-                     SIGNAL_QOS, declare_parameters, joint_state, joint_value, log_at_exit,
-                     run_node, stamp_to_ns)
+from .common import (ACTUATOR_ID_SPEC, NS_PER_S, SIGNAL_QOS, declare_parameters, joint_state,
+                     joint_value, log_at_exit, run_node, stamp_to_ns)
 from .status import Level, StatusReporter
 
 #: A skipped command keeps the status at WARN for this long (s, steady clock).
