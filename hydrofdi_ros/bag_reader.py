@@ -184,7 +184,7 @@ def _samples(bag: RawBag, name: str, topic: RawTopic, warnings: list[str],
                        f' (the first: names {list(first.name)}, {len(first.velocity)}'
                        f' velocities, {len(first.effort)} efforts)')
             hint = 'INTERFACE.md puts the actuator\'s position in JointState.position'
-        if unnamed.all():
+        if unnamed.all() and needed:
             raise BagError(f'{problem}; that is every one: {hint}')
         warnings.append(problem + ' (dropped)')
     keep = is_reading(values)
@@ -246,34 +246,29 @@ def _events(bag: RawBag, name: str, topic: RawTopic) -> tuple[np.ndarray, np.nda
                        ' Bool') from None
 
 
-def _positions_as_fed(bag: RawBag, name: str, stamps: np.ndarray, values: np.ndarray,
-                      log: np.ndarray, warnings: list[str]
-                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _refuse_restarts(bag: RawBag, name: str, stamps: np.ndarray, log: np.ndarray,
+                     partners: np.ndarray) -> None:
     """
-    Return the positions the detector node takes: in arrival order, each later than all before.
+    Refuse a bag whose paired samples' stamps jump back more than RESTART_JUMP_NS.
 
-    It drops a repeated stamp (the first is taken) and an out-of-order one, as here
-    (warned). Stamps that jump back more than RESTART_JUMP_NS restart its detector (a
-    clock reset, a bag replayed again): two flights, which one evaluation cannot
-    score, so a BagError.
+    In arrival order, against the latest paired stamp before (the detector node's
+    last fed sample, where it restarts): a rig's clock reset or a bag replayed again,
+    or else the recorder's clock stepped back. Either way two runs of stamps that one
+    evaluation cannot place, so a BagError. ``partners`` are the other topic's stamps
+    (a stray sample without one is no restart).
     """
     arrival = _arrival_order(stamps, log)
-    stamps, values, log = stamps[arrival], values[arrival], log[arrival]
+    paired = np.isin(stamps[arrival], partners)
+    stamps, log = stamps[arrival][paired], log[arrival][paired]
     latest = np.maximum.accumulate(stamps)
     back = np.flatnonzero(stamps[1:] < latest[:-1] - RESTART_JUMP_NS)
     if back.size:
         k = int(back[0]) + 1
         raise BagError(f'{bag.path}: the {name} stamps jump back'
                        f' {(latest[k - 1] - stamps[k]) / 1e9:.6g} s at the sample logged'
-                       f' {(log[k] - log[0]) / 1e9:.6g} s into the bag (a clock reset, or a'
-                       ' bag replayed again), where the detector node restarts: two flights'
-                       ' in one bag; split it there')
-    later = _later_than_all_before(stamps)
-    repeated = _repeats(bag, name, stamps, warnings)
-    if (~later).sum() > repeated:
-        warnings.append(f'{bag.path}: {int((~later).sum()) - repeated} {name} samples stamped'
-                        ' before one before them (dropped, as the detector node drops them)')
-    return stamps[later], values[later], log[later]
+                       f' {(log[k] - log[0]) / 1e9:.6g} s into the bag, against its log times'
+                       ' (the rig\'s clock reset, a bag replayed again, or the recorder\'s'
+                       ' clock stepped back); the detector node restarts there: split the bag')
 
 
 def _repeats(bag: RawBag, name: str, stamps: np.ndarray, warnings: list[str]) -> int:
@@ -356,7 +351,11 @@ def _air_data(bag: RawBag, name: str, topic: RawTopic, stamps: np.ndarray,
     return held, stamps <= (q_stamps[-1] if len(q_stamps) else np.iinfo(np.int64).min)
 
 
-def _ground_truth_topic(bag: RawBag, ns: str, notes: list[str]) -> str:
+def _has_messages(raw: dict[str, RawTopic], name: str) -> bool:
+    return name in raw and bool(raw[name].data)
+
+
+def _ground_truth_topic(bag: RawBag, raw: dict[str, RawTopic], ns: str, notes: list[str]) -> str:
     """
     Return the ground truth's topic: the namespace's, else the root's (the only actuator).
 
@@ -364,7 +363,8 @@ def _ground_truth_topic(bag: RawBag, ns: str, notes: list[str]) -> str:
     simulator's truth; in a bag of several actuators the root's is no one's (noted).
     """
     name, root = f'{ns}/{DISCONNECTED}', f'/{DISCONNECTED}'
-    if not ns or name in bag.topics or bag.topics.get(root) != CONTRACT_TOPICS[DISCONNECTED]:
+    if (not ns or _has_messages(raw, name) or not _has_messages(raw, root)
+            or bag.topics.get(root) != CONTRACT_TOPICS[DISCONNECTED]):
         return name
     # The actuators: every namespace with a contract topic, the root with a position.
     owners = {n for n, rel in _actuator_topics(bag.topics) if n or rel == POSITION}
@@ -398,11 +398,14 @@ def read_flight(bag_path: Path | str, namespace: str | None = None,
         ns = _choose_namespace(bag, namespace)
         read = (POSITION, COMMAND, FAULT_MODEL, DISCONNECTED, FAULT, DECISIONS)
         names = {rel: f'{ns}/{rel}' for rel in read + ((AIR_DATA,) if air_data else ())}
-        if air_data and names[AIR_DATA] not in bag.topics and f'/{AIR_DATA}' in bag.topics:
+        # The root's air data and ground truth stand in for an empty or absent namespace's.
+        roots = [f'/{rel}' for rel in (DISCONNECTED, AIR_DATA) if rel in names]
+        raw = bag.messages([*names.values(), *roots])
+        if (air_data and not _has_messages(raw, names[AIR_DATA])
+                and _has_messages(raw, f'/{AIR_DATA}')):
             names[AIR_DATA] = f'/{AIR_DATA}'
         notes: list[str] = []
-        names[DISCONNECTED] = _ground_truth_topic(bag, ns, notes)
-        raw = bag.messages(names.values())
+        names[DISCONNECTED] = _ground_truth_topic(bag, raw, ns, notes)
         topics = {rel: _topic(bag, raw, name, rel) for rel, name in names.items()}
         warnings = list(bag.warnings) + notes
     for rel in (POSITION, COMMAND):
@@ -415,10 +418,10 @@ def read_flight(bag_path: Path | str, namespace: str | None = None,
         raise BagError(f'{bag.path}: the bag has no topic {where} (use_dynamic_pressure is set)')
     pos_stamps, pos, pos_log = _samples(bag, names[POSITION], topics[POSITION], warnings,
                                         joint)
-    pos_stamps, pos, pos_log = _positions_as_fed(bag, names[POSITION], pos_stamps, pos,
-                                                 pos_log, warnings)
     shift = _clock_shift(bag, names[POSITION], pos_stamps, pos_log, warnings)
     cmd_stamps, cmd, cmd_log = _samples(bag, names[COMMAND], topics[COMMAND], warnings, joint)
+    _refuse_restarts(bag, names[POSITION], pos_stamps, pos_log, cmd_stamps)
+    _refuse_restarts(bag, names[COMMAND], cmd_stamps, cmd_log, pos_stamps)
     # The commands the Fault Model node integrates: in arrival order, each one stamped after
     # every one before it (it skips a duplicate or an out-of-order stamp).
     arrival = _arrival_order(cmd_stamps, cmd_log)
@@ -429,10 +432,13 @@ def read_flight(bag_path: Path | str, namespace: str | None = None,
         warnings.append(f'{bag.path}: {len(cmd_stamps) - len(every)} {names[COMMAND]} messages'
                         ' stamped no later than one before them (skipped, as the Fault Model'
                         ' node skips them)')
-    # Common stamps, ascending, with the index of each in both topics.
+    # Common stamps, ascending, with the index of the first sample of each in both topics.
     stamps, ip, ic = np.intersect1d(pos_stamps, every_stamp, return_indices=True)
     ic = every[ic]
-    unpaired = {POSITION: len(pos_stamps) - len(stamps), COMMAND: len(every) - len(stamps)}
+    # A position of a stamp seen before is a duplicate (the first is taken), not unpaired.
+    repeated = _repeats(bag, names[POSITION], pos_stamps, warnings)
+    unpaired = {POSITION: len(pos_stamps) - repeated - len(stamps),
+                COMMAND: len(every) - len(stamps)}
     model = None
     if topics[FAULT_MODEL] is not None:
         model_stamps, model_values, _ = _samples(

@@ -156,16 +156,15 @@ def _read_linearly(path: Path, files: list[Path], warnings: list[str]) -> RawBag
     log: dict[str, list[int]] = {}
     data: dict[str, list[bytes]] = {}
     problems: list[str] = []
-    spans: list[tuple[Path, int, int]] = []
+    spans: list[tuple[Path, dict[str, tuple[int, int]]]] = []
     for file in files:
         before = {topic: len(times) for topic, times in log.items()}
         problem = _scan_file(file, topics, log, data)
         if problem:
             problems.append(problem)
             warnings.append(problem)
-        new = [t for topic, times in log.items() for t in times[before.get(topic, 0):]]
-        if new:
-            spans.append((file, min(new), max(new)))
+        new = {topic: times[before.get(topic, 0):] for topic, times in log.items()}
+        spans.append((file, {topic: (min(t), max(t)) for topic, t in new.items() if len(t) > 1}))
     _check_splits(path, spans)
     count = sum(len(v) for v in log.values())
     if not count:
@@ -179,25 +178,30 @@ def _read_linearly(path: Path, files: list[Path], warnings: list[str]) -> RawBag
     return RawBag(path, topics, start, warnings, None, loaded)
 
 
-#: How far (ns) a file's first log time may precede the previous file's last in the splits of
-#: one recording (a recorder writes in order of receipt; a little reordering at a split).
+#: How far (ns) a topic's first log time in a file may precede its last in the file before,
+#: in the splits of one recording (a recorder writes in order of receipt; a little
+#: reordering at a split).
 SPLIT_OVERLAP_NS = 1_000_000_000
 
 
-def _check_splits(path: Path, spans: list[tuple[Path, int, int]]) -> None:
+def _check_splits(path: Path, spans: list[tuple[Path, dict[str, tuple[int, int]]]]) -> None:
     """
     Refuse files that overlap in log time: not the splits of one recording.
 
-    ``spans`` are each file's (path, first, last log time ns), in reading order. Flights
-    recorded one per file into one folder (each from simulated time 0, say) would
-    otherwise be read as one flight.
+    ``spans`` are each file's path and, per topic of more than one message there, its
+    first and last log time (ns), in reading order: per topic, as a tool may log each
+    at its stamp, on clocks of its own, and repeat a latched message into each split.
+    Flights recorded one per file into one folder (each from simulated time 0, say)
+    would otherwise be read as one flight.
     """
-    for (a, _, end), (b, start, _) in zip(spans, spans[1:]):
-        if start < end - SPLIT_OVERLAP_NS:
-            raise BagError(f'{path}: its files {a.name} and {b.name} overlap by'
-                           f' {(end - start) / 1e9:.6g} s of log time: not the splits of one'
-                           ' recording; flights recorded one per file? Give the files one by'
-                           f' one ({path}/*{MCAP})')
+    for (a, before), (b, after) in zip(spans, spans[1:]):
+        for topic in sorted(before.keys() & after.keys()):
+            end, start = before[topic][1], after[topic][0]
+            if start < end - SPLIT_OVERLAP_NS:
+                raise BagError(f'{path}: its files {a.name} and {b.name} overlap by'
+                               f' {(end - start) / 1e9:.6g} s of log time ({topic}): not the'
+                               ' splits of one recording; flights recorded one per file?'
+                               f' Give the files one by one ({path}/*{MCAP})')
 
 
 def _compressed_messages(record: Metadata) -> bool:

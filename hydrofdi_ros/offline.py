@@ -32,7 +32,7 @@ import numpy as np
 from .bag_reader import DECISIONS, BagError, FlightRecord, read_flight
 from .bag_storage import MCAP
 from .calibration import Flight, calibrate_simulated, calibrate_threshold
-from .detector import (FAULT, MONITORING, PERIOD_SPACINGS, PRESETS, PeriodError, run_detector,
+from .detector import (PERIOD_SPACINGS, PRESETS, PeriodError, run_detector,
                        untabulated_period_warning)
 from .evaluation import RunScore, first_alarm, summarise
 from .fault_model import FaultModel
@@ -219,11 +219,9 @@ class BagEvaluation:
     preset: str
     online: OnlineAgreement | None
     warnings: list[str] = field(default_factory=list)
-
-    @property
-    def decided(self) -> bool:
-        """Whether the detector took any decision (monitored, or flagged): else not scored."""
-        return bool(np.isin(self.run.outputs['state'], (MONITORING, FAULT)).any())
+    decided: bool = True
+    """Whether the detector could decide: it took a sample period and the Fault Model
+    moved (else no decision was possible, and the bag is not scored)."""
 
     def to_dict(self) -> dict[str, Any]:
         """Return the JSON record (INTERFACE of ``hydrofdi evaluate --json``)."""
@@ -273,17 +271,22 @@ def _period_warnings(flight: FlightRecord, run: FlightRun, params: ToolParameter
     return found
 
 
-def _decision_warnings(flight: FlightRecord, run: FlightRun) -> list[str]:
-    """Say why a flight on which the detector took no decision is not scored."""
-    if np.isin(run.outputs['state'], (MONITORING, FAULT)).any():
-        return []
+def decidable(run: FlightRun, params: ToolParameters) -> str | None:
+    """
+    Say why the detector could take no decision on a flight, or None if it could.
+
+    It needs a sample period from the stamps, and motion: a Fault Model speed above
+    ``motion_threshold`` (Remark 1's gate). A flight that moves but ends before a
+    statistic is ready (the paper's prefilter) could be decided: a miss is a miss.
+    """
     if run.sample_period is None:
-        why = (f'{len(flight.t)} paired samples, too few for the detector to take its sample'
-               f' period from their stamps ({PERIOD_SPACINGS + 1} needed)')
-    else:
-        why = ('the Fault Model never moved faster than motion_threshold: no motion, and'
-               ' at rest the detector takes no decision (Remark 1)')
-    return [f'{flight.name}: the detector took no decision: {why}; not scored']
+        return (f'{len(run.x_m)} paired samples, too few for the detector to take its sample'
+                f' period from their stamps ({PERIOD_SPACINGS + 1} needed)')
+    threshold = params.make_detector().config.motion_threshold
+    if not np.any(np.abs(np.diff(run.x_m)) > threshold * run.sample_period):
+        return (f'the Fault Model never moved faster than motion_threshold ({threshold:g} m/s):'
+                ' at rest the detector takes no decision (Remark 1)')
+    return None
 
 
 def score_flight(flight: FlightRecord, fault: np.ndarray) -> RunScore:
@@ -301,11 +304,14 @@ def evaluate_bag(path: Path | str, params: ToolParameters, namespace: str | None
     run = run_flight(flight, params, progress)
     fault = run.outputs['fault']
     online = online_agreement(flight, fault)
+    why = decidable(run, params)
+    undecided = [f'{flight.name}: the detector could take no decision: {why}; not scored'
+                 ] if why else []
     return BagEvaluation(path=path, flight=flight, run=run, score=score_flight(flight, fault),
                          preset=params.preset, online=online,
                          warnings=(flight.warnings + _period_warnings(flight, run, params)
-                                   + _agreement_warnings(flight, online)
-                                   + _decision_warnings(flight, run)))
+                                   + _agreement_warnings(flight, online) + undecided),
+                         decided=why is None)
 
 
 def summary(evaluations: Sequence[BagEvaluation], failed: int = 0) -> dict[str, Any]:
@@ -316,7 +322,7 @@ def summary(evaluations: Sequence[BagEvaluation], failed: int = 0) -> dict[str, 
     """
     scored = [e.score for e in evaluations if e.score.faulty is not None and e.decided]
     return {**summarise(scored), 'bags': len(evaluations), 'scored_bags': len(scored),
-            'failed_bags': failed}
+            'undecided_bags': sum(not e.decided for e in evaluations), 'failed_bags': failed}
 
 
 # Calibration ------------------------------------------------------------------

@@ -236,12 +236,31 @@ def test_flights_recorded_one_per_file_in_one_folder_are_not_one_bag(tmp_path: P
             duration=5.0, ground_truth_time=fault))
         shutil.copy(bag / f'{name}.mcap', folder / f'{name}.mcap')
     with pytest.raises(BagError, match=r'flights: its files first.mcap and second.mcap overlap'
-                                       r' by 4\.99 s of log time: not the splits of one'
-                                       r' recording; flights recorded one per file\? Give'):
+                                       r' by 4\.99 s of log time \(/actuator/command\): not'
+                                       r' the splits of one recording; flights recorded one'
+                                       r' per file\? Give'):
         read_flight(folder)
     for name, fault in (('first', 1.0), ('second', None)):   # each file is a bag
         flight = read_flight(folder / f'{name}.mcap')
         assert len(flight.t) == 500 and flight.ground_truth_time == fault
+    # Splits of one recording whose topics log on clocks of their own (the signals at their
+    # stamps from 1 s, another topic at epoch times): read as one.
+    splits = tmp_path / 'splits'
+    splits.mkdir()
+    for part in range(2):
+        bag = tmp_path / f'part_{part}'
+        with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+            pos, cmd = (writer.add_connection(f'/actuator/{t}', JOINT_STATE,
+                                              typestore=TYPESTORE)
+                        for t in ('position', 'command'))
+            other = writer.add_connection('/other', BOOL, typestore=TYPESTORE)
+            for k in range(100 * part, 100 * part + 100):
+                stamp = 10**9 + k * 10**7
+                writer.write(pos, stamp, joint_state(stamp, 'a', k * TICK))
+                writer.write(cmd, stamp, joint_state(stamp, 'a', k * TICK))
+                writer.write(other, 1_700_000_000 * 10**9 + k * 10**7, boolean(False))
+        shutil.copy(bag / f'part_{part}.mcap', splits / f'splits_{part}.mcap')
+    assert ticks(read_flight(splits).position) == list(range(200))
 
 
 def test_topics_recorded_without_messages_are_absent(tmp_path: Path) -> None:
@@ -296,33 +315,36 @@ def test_positions_without_a_position_are_said_to_be(tmp_path: Path) -> None:
         read_flight(bag)
 
 
-def test_stamps_that_go_back_are_taken_as_the_detector_node_takes_them(tmp_path: Path) -> None:
-    """A position logged out of order is dropped; a clock reset (> 1 s back) is two flights."""
+def test_stamps_that_jump_back_against_the_log_times_are_refused(tmp_path: Path) -> None:
+    """A clock reset (> 1 s back), the rig's or the recorder's, is two runs of stamps."""
     n, ts = 300, 10**7
     u = 1e-3 * np.sin(np.arange(n) * 0.05)
 
-    def write(bag: Path, position_sample: dict[int, int], back: int = 0) -> Path:
-        # Logged in order every 10 ms; position k carries sample position_sample[k]; from
-        # sample 200 on the rig's clock is ``back`` samples behind.
+    def write(bag: Path, stamp_back: int = 0, log_back: int = 0,
+              swap: tuple[int, int] | None = None) -> Path:
+        # Every 10 ms; from sample 200 on the rig's stamps (or the recorder's log times)
+        # are that many samples behind; ``swap``: two positions arrive in each other's place.
         with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
             pos, cmd = (writer.add_connection(f'/actuator/{t}', JOINT_STATE,
                                               typestore=TYPESTORE)
                         for t in ('position', 'command'))
             for k in range(n):
-                log = 10**18 + ts * k
-                stamp = log - (back * ts if k >= 200 else 0)
+                log = 10**18 + ts * (k - (log_back if k >= 200 else 0))
+                stamp = 10**18 + ts * (k - (stamp_back if k >= 200 else 0))
                 writer.write(cmd, log, joint_state(stamp, 'a', u[k]))
-                j = position_sample.get(k, k)
+                j = dict([swap, swap[::-1]]).get(k, k) if swap else k
                 writer.write(pos, log, joint_state(stamp + (j - k) * ts, 'a', u[j]))
         return bag
 
-    flight = read_flight(write(tmp_path / 'late', {100: 101, 101: 100}))
-    assert len(flight.t) == n - 1 and flight.unpaired['actuator/command'] == 1
-    assert any('1 /actuator/position samples stamped before one before them (dropped, as the'
-               ' detector node drops them)' in w for w in flight.warnings), flight.warnings
-    with pytest.raises(BagError, match=r'/actuator/position stamps jump back 1.49 s at the'
-                                       r' sample logged 2 s into the bag \(a clock reset'):
-        read_flight(write(tmp_path / 'reset', {}, back=150))
+    # Out of order by a sample: paired by stamp, as before.
+    flight = read_flight(write(tmp_path / 'late', swap=(100, 101)))
+    assert len(flight.t) == n and not flight.warnings, flight.warnings
+    np.testing.assert_array_equal(flight.position, u)
+    for name, back in (('rig', {'stamp_back': 150}), ('recorder', {'log_back': 150})):
+        with pytest.raises(BagError, match=r'/actuator/position stamps jump back 1.49 s at the'
+                                           r' sample logged .* into the bag, against its log'
+                                           r' times \(the rig.s clock reset'):
+            read_flight(write(tmp_path / name, **back))
 
 
 def test_a_ground_truth_that_turns_false_again_is_warned_about(tmp_path: Path) -> None:
@@ -369,7 +391,7 @@ def test_namespaces(tmp_path: Path) -> None:
 def test_a_root_ground_truth_is_the_only_actuators(tmp_path: Path) -> None:
     """A rig remapped into a namespace, its simulator's truth left at the root."""
     def write(bag: Path, namespaces: tuple[str, ...], truths: tuple[str, ...] = ('',),
-              truth_type: str = BOOL) -> Path:
+              truth_type: str = BOOL, silent: tuple[str, ...] = ()) -> Path:
         with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
             signals = [writer.add_connection(f'{ns}/actuator/{topic}', JOINT_STATE,
                                              typestore=TYPESTORE)
@@ -382,6 +404,8 @@ def test_a_root_ground_truth_is_the_only_actuators(tmp_path: Path) -> None:
                 for connection in signals:
                     writer.write(connection, stamp, joint_state(stamp, 'a', k * TICK))
                 for n, (ns, connection) in enumerate(truth.items()):
+                    if ns in silent:
+                        continue
                     if truth_type != BOOL:
                         writer.write(connection, stamp, TYPESTORE.serialize_cdr(text, truth_type))
                     elif k in (0, 60 + 10 * n):
@@ -392,6 +416,10 @@ def test_a_root_ground_truth_is_the_only_actuators(tmp_path: Path) -> None:
     assert one.has_ground_truth and one.ground_truth_time == pytest.approx(0.6)
     assert any('ground truth is at the root (/plant/disconnected), the actuator under'
                ' /left_aileron: taken' in w for w in one.warnings), one.warnings
+    # The recorder's empty connection of the namespace's own truth does not hide the root's.
+    empty = read_flight(write(tmp_path / 'empty', ('/left_aileron',), ('', '/left_aileron'),
+                              silent=('/left_aileron',)))
+    assert empty.ground_truth_time == pytest.approx(0.6), empty.warnings
     # The namespace's own truth comes first; the root's is not the root actuator's alone.
     own = read_flight(write(tmp_path / 'own', ('/left_aileron',), ('', '/left_aileron')))
     assert own.ground_truth_time == pytest.approx(0.7) and not own.warnings, own.warnings

@@ -321,14 +321,20 @@ def test_a_flight_the_detector_takes_no_decision_on_is_not_scored(
     for bag, why in ((short, f'{n} paired samples, too few for the detector to take its sample'
                       f' period from their stamps ({PERIOD_SPACINGS + 1} needed)'),
                      (still, 'the Fault Model never moved faster than motion_threshold')):
-        result = evaluate_bag(bag, ToolParameters())
-        assert not result.decided and result.score.faulty
-        assert any(f'the detector took no decision: {why}' in w and 'not scored' in w
-                   for w in result.warnings), result.warnings
+        for preset in PRESETS:
+            result = evaluate_bag(bag, ToolParameters(preset=preset))
+            assert not result.decided and result.score.faulty
+            assert any(f'the detector could take no decision: {why}' in w and 'not scored' in w
+                       for w in result.warnings), result.warnings
+    # A moving flight that ends before the paper's prefilter is full is decided: a miss.
+    brief = write_scenario_bag(tmp_path / 'brief', dataclasses.replace(
+        FAULTY, sample_period=0.1, duration=4.0, fault_time=1.0))
+    assert evaluate_bag(brief, ToolParameters(preset='paper')).decided
     assert run_cli('evaluate', short, still, '--json', tmp_path / 'out.json') == 0
     out = json.loads((tmp_path / 'out.json').read_text())
     assert [b['decided'] for b in out['bags']] == [False, False]
     assert out['summary']['bags'] == 2 and out['summary']['scored_bags'] == 0
+    assert out['summary']['undecided_bags'] == 2
     assert capsys.readouterr().out.count('| no decision |') == 2
 
 
