@@ -47,6 +47,15 @@ PERIOD_TOLERANCE = 0.01
 #: the relative difference that is a sample period changing in the bag.
 PERIOD_WINDOW = 50
 PERIOD_CHANGE = 0.1
+#: x and x_M further apart in time than this (s), fitted over the flight's motion, are warned
+#: about: commands stamped apart from the positions they drove. Nominal flights of seeds 7 and
+#: 11 on our plant and P10-P12 fit at most 23 ms (the loop's lag and the load's signature); a
+#: command stamped one sample late at 0.1 s, 77-112 ms.
+STAMP_OFFSET = 0.06
+#: Speed of x_M (m/s) above which a sample enters that fit, and the fit's significance (its
+#: delay over its standard error) below which it says nothing.
+STAMP_OFFSET_SPEED = 1e-3
+STAMP_OFFSET_Z = 10.0
 
 Progress = Callable[[int, int], None]
 
@@ -289,6 +298,42 @@ def decidable(run: FlightRun, params: ToolParameters) -> str | None:
     return None
 
 
+def stamp_offset(t: np.ndarray, x: np.ndarray, x_m: np.ndarray) -> float | None:
+    """
+    Return the delay (s) of x behind x_M over the flight's motion, or None if not significant.
+
+    Least squares of x - x_M on -dx_M/dt and a constant over the samples moving faster
+    than STAMP_OFFSET_SPEED: x(t) ≈ x_M(t - τ). Negative: x ahead of x_M, as when
+    each command is stamped later than the positions it drove.
+    """
+    if len(t) < 3:
+        return None
+    v = np.gradient(x_m, t)
+    moving = np.abs(v) > STAMP_OFFSET_SPEED
+    if moving.sum() < 20:
+        return None
+    regressors = np.column_stack([-v[moving], np.ones(int(moving.sum()))])
+    y = (x - x_m)[moving]
+    coef, *_ = np.linalg.lstsq(regressors, y, rcond=None)
+    residual = y - regressors @ coef
+    variance = float(residual @ residual) / (len(y) - 2)
+    se = math.sqrt(np.linalg.inv(regressors.T @ regressors)[0, 0] * variance)
+    return float(coef[0]) if abs(coef[0]) > STAMP_OFFSET_Z * se else None
+
+
+def _stamp_warnings(flight: FlightRecord, run: FlightRun) -> list[str]:
+    """Warn when x and x_M are further apart in time than the loop explains."""
+    tau = stamp_offset(flight.t, flight.position, run.x_m)
+    if tau is None or abs(tau) <= STAMP_OFFSET:
+        return []
+    side = 'behind' if tau > 0 else 'ahead of'
+    return [f'{flight.name}: the positions run {abs(tau) * 1e3:.0f} ms {side} x_M over the'
+            f' flight, where the loop explains a few ms: commands stamped apart from the'
+            ' positions they drove (a command stamped one sample late?); INTERFACE.md stamps'
+            ' both with the sample time, and the detector loses the load\'s signature in'
+            ' that misfit']
+
+
 def score_flight(flight: FlightRecord, fault: np.ndarray) -> RunScore:
     """Score the decisions against the bag's ground truth (faulty None without one)."""
     faulty = flight.ground_truth_time is not None if flight.has_ground_truth else None
@@ -310,7 +355,8 @@ def evaluate_bag(path: Path | str, params: ToolParameters, namespace: str | None
     return BagEvaluation(path=path, flight=flight, run=run, score=score_flight(flight, fault),
                          preset=params.preset, online=online,
                          warnings=(flight.warnings + _period_warnings(flight, run, params)
-                                   + _agreement_warnings(flight, online) + undecided),
+                                   + _agreement_warnings(flight, online)
+                                   + _stamp_warnings(flight, run) + undecided),
                          decided=why is None)
 
 

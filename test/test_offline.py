@@ -338,6 +338,24 @@ def test_a_flight_the_detector_takes_no_decision_on_is_not_scored(
     assert capsys.readouterr().out.count('| no decision |') == 2
 
 
+def test_commands_stamped_a_sample_late_are_warned_about(tmp_path: Path) -> None:
+    """Each command stamped with the next sample's time: x runs ahead of x_M, said so."""
+    scenario = dataclasses.replace(FAULTY, sample_period=0.1, amplitude=0.005)
+    flight = simulate(scenario, ACTUATOR)
+    stamps = START_NS + np.round(flight.t * 1e9).astype(np.int64)
+    late = np.r_[flight.command[0], flight.command[:-1]]
+    warned = []
+    for name, command in (('aligned', flight.command), ('late', late)):
+        bag = write_bag(tmp_path / name, BagSignals(stamps, command, flight.position,
+                                                    disconnected=flight.disconnected))
+        result = evaluate_bag(bag, ToolParameters())
+        warned.append([w for w in result.warnings if 'commands stamped apart' in w])
+    assert not warned[0], warned[0]
+    assert len(warned[1]) == 1 and 'ms ahead of x_M' in warned[1][0], warned[1]
+    tau = float(warned[1][0].split('the positions run ')[1].split(' ms')[0])
+    assert 80 <= tau <= 120, tau
+
+
 def position_only_bag(path: Path) -> Path:
     with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
         conn = writer.add_connection('/actuator/position', JOINT_STATE, typestore=TYPESTORE)
