@@ -147,7 +147,7 @@ def _topic(bag: RawBag, raw: dict[str, RawTopic], name: str, rel: str) -> RawTop
     Empty: a recorder's connection for a topic nobody published (a rig without the
     simulator's ground truth, a detector without ``detector/decisions``).
     """
-    if name not in raw or not raw[name].data:
+    if not _has_messages(raw, name):
         return None
     if raw[name].msgtype not in ('', CONTRACT_TOPICS[rel]):
         raise BagError(f'{bag.path}: topic {name} is {raw[name].msgtype},'
