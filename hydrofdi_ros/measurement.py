@@ -14,9 +14,12 @@ MAX_READING = 1.0
 #: millimetres, so values beyond it were most likely sent in millimetres (INTERFACE.md: metres).
 PLAUSIBLE_STROKE = 0.1
 
+#: Nanoseconds per second: stamps are integer nanoseconds (``builtin_interfaces/Time``).
+NS_PER_S = 1_000_000_000
+
 #: A stamp this far (ns) before the latest one means the source restarted (a clock reset, a
 #: bag replayed again): the nodes restart their models there, the offline tools refuse it.
-RESTART_JUMP_NS = 1_000_000_000
+RESTART_JUMP_NS = NS_PER_S
 
 #: The actuator's joint name in JointState messages (``actuator_id``) unless set: the nodes'
 #: default, and the offline tools' for picking it out of messages of several joints.

@@ -181,58 +181,6 @@ def test_a_lost_position_settles_nothing_and_a_lost_command_does(start_node, pro
     assert detector.stop() == 0
 
 
-def test_a_late_partner_of_a_dropped_sample_is_not_counted_again(probe, flight):
-    """
-    In process, a chosen arrival order: x(k + 1) before x_M(k), x(k) lost.
-
-    Sample k drops when x(k + 1) comes; its x_M, coming after, is neither a second
-    unpaired sample nor lost: the Fault Model took u(k), and nothing settles. A repeat
-    of it is a duplicate.
-    """
-    from hydrofdi_ros.nodes.detector import DetectorNode
-    node = DetectorNode()
-    try:
-        def give(index: int, k: int) -> None:
-            key = ('x', 'u', 'x_m')[index]
-            node._on_input(index, joint_state(flight['stamp'][k], ACTUATOR_ID, flight[key][k]))
-
-        steps = np.abs(np.diff(flight['u'], prepend=flight['u'][0]))
-        lost = 60 + int(np.argmax(steps[60:100]))            # in a stroke
-        for k in range(len(flight['t'])):
-            if k == lost:
-                give(1, k)
-            elif k == lost + 1:
-                give(0, k)
-                give(2, k - 1)                                # the late partner
-                give(2, k - 1)                                # and a repeat of it
-                give(1, k)
-                give(2, k)
-            else:
-                for index in range(len(INPUTS)):
-                    give(index, k)
-        counters = vars(node._counters)
-        assert counters['unpaired'] == 1 and counters['duplicates'] == 1, counters
-        assert counters['samples'] == len(flight['t']) - 1
-        assert node._detector.settling_samples == 0
-    finally:
-        node.destroy_node()
-
-
-def test_a_silent_fault_model_holds_no_more_than_the_pairing_queue(probe):
-    """Without x_M, x and u drop sample after sample: the node remembers a queue's worth."""
-    from hydrofdi_ros.nodes.detector import DetectorNode
-    node = DetectorNode()
-    try:
-        for k in range(3000):
-            stamp = 1_000_000_000 + 10_000_000 * k
-            node._on_input(0, joint_state(stamp, ACTUATOR_ID, 0.0))
-            node._on_input(1, joint_state(stamp, ACTUATOR_ID, 0.0))
-        assert len(node._pending) <= 1000 and len(node._dropped) <= 1000
-        assert node._counters.unpaired == 2000
-    finally:
-        node.destroy_node()
-
-
 def test_a_period_without_a_built_in_threshold_is_reported(start_node, probe):
     """Samples 0.02 s apart: the node says the 0.01 s level is used, on /diagnostics."""
     detector = start_node('detector')

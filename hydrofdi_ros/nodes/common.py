@@ -17,7 +17,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.task import Future
 from sensor_msgs.msg import JointState
 
-from ..measurement import MAX_READING, is_reading, joint_index
+from ..measurement import MAX_READING, NS_PER_S, is_reading, joint_index
 from ..parameters import ParameterError, ParameterSpec, check_range
 
 #: Sampled signals (JointState): reliable and keep-all, so that nothing is lost
@@ -32,8 +32,6 @@ SIGNAL_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL,
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                          reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
-
-NS_PER_S = 1_000_000_000
 
 
 @dataclass(frozen=True)

@@ -2,8 +2,9 @@
 Detector node: pairs x, u and x_M by stamp and runs the energy-balance detector.
 
 Inputs (stamped JointState): ``actuator/position`` (x), ``actuator/command``
-(u), ``fault_model/position`` (x_M). Samples are paired by exact stamp and fed
-to :class:`hydrofdi_ros.detector.StreamingDetector` in stamp order; each fed
+(u), ``fault_model/position`` (x_M). Samples are paired by exact stamp
+(:class:`hydrofdi_ros.pairing.StampPairing`) and fed to
+:class:`hydrofdi_ros.detector.StreamingDetector` in stamp order; each fed
 sample gives ``detector/energy_difference``, ``detector/residual``,
 ``detector/fault`` and ``detector/decisions``. ``/diagnostics`` carries one
 status for this actuator at about 1 Hz and whenever its level or message
@@ -40,9 +41,7 @@ s) and none set is logged once, reported as the last problem and kept on
 """
 from __future__ import annotations
 
-import heapq
 import math
-from collections import deque
 from dataclasses import dataclass
 
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -57,7 +56,8 @@ from ..bag_reader import AIR_DATA, DECISIONS
 from ..detector import (DETECTOR_PARAMETER_SPECS, PRESETS, STATE_NAMES, DetectorOutput,
                         PeriodError, detector_defaults, make_detector,
                         untabulated_period_warning)
-from ..measurement import DEFAULT_ACTUATOR_ID, PLAUSIBLE_STROKE, RESTART_JUMP_NS
+from ..measurement import DEFAULT_ACTUATOR_ID, PLAUSIBLE_STROKE
+from ..pairing import PairedSample, StampPairing, Step
 from ..parameters import (ACTUATOR_PARAMETER_SPECS, ActuatorParameters, ParameterError,
                           ParameterSpec)
 from .common import (ACTUATOR_ID_SPEC, LATCHED_QOS, NS_PER_S, SIGNAL_QOS, ChoiceSpec,
@@ -88,10 +88,6 @@ class Counters:
 
     samples: int = 0
     bad: int = 0
-    duplicates: int = 0
-    out_of_order: int = 0
-    unpaired: int = 0
-    restarts: int = 0
 
 
 class DetectorNode(Node):
@@ -104,7 +100,6 @@ class DetectorNode(Node):
         options = declare_parameters(self, NODE_PARAMETER_SPECS, NODE_DEFAULTS)
         self._actuator_id: str = options['actuator_id']
         self._timeout_ns = int(options['staleness_timeout'] * NS_PER_S)
-        self._queue_limit: int = options['pairing_queue']
         self._actuator = declare_parameters(self, ACTUATOR_PARAMETER_SPECS,
                                             ActuatorParameters().to_mapping(), self._on_actuator)
         self._preset: str = options['preset']
@@ -116,15 +111,8 @@ class DetectorNode(Node):
         self.add_on_set_parameters_callback(self._check_air_data)
 
         self._counters = Counters()
-        self._pending: dict[int, list[float | None]] = {}
-        self._order: list[int] = []        # heap of the pending stamps
-        self._latest = [-1] * len(INPUTS)  # newest stamp seen on each input
-        self._air: deque[tuple[int, float]] = deque()   # (stamp, q), stamps ascending
-        self._last_fed: int | None = None
-        # Samples dropped since the last fed one: the inputs that came for each (the
-        # latest pairing_queue of them; those before, the commands the Fault Model took).
-        self._dropped: dict[int, list[bool]] = {}
-        self._taken_before = 0
+        self._pairing = StampPairing(INPUTS, AIR_DATA, options['pairing_queue'],
+                                     self._params['use_dynamic_pressure'])
         self._output: DetectorOutput | None = None
         self._problem = ''
         self._problem_ns = 0
@@ -174,8 +162,7 @@ class DetectorNode(Node):
         return SetParametersResult(successful=True)
 
     def _on_detector(self, values: dict) -> None:
-        if values['use_dynamic_pressure'] != self._params['use_dynamic_pressure']:
-            self._air.clear()           # air data kept before a switch is not the latest
+        self._pairing.air_data = values['use_dynamic_pressure']
         self._params = values
         self._build()
 
@@ -197,36 +184,7 @@ class DetectorNode(Node):
                 ' stroke: INTERFACE.md gives positions in metres (millimetres?)'), now
             self.get_logger().warn(self._problem)
             self._status.changed()
-        if self._last_fed is not None and stamp <= self._last_fed:
-            if stamp < self._last_fed - RESTART_JUMP_NS:
-                self._restart(stamp, now)
-            else:
-                self._reject('duplicates' if stamp == self._last_fed else 'out_of_order',
-                             f'{INPUTS[index]}: stamp {stamp / NS_PER_S:.9f} s already passed',
-                             now)
-                return
-        came = self._dropped.get(stamp)
-        if came is not None:                    # a late partner of a dropped sample
-            if came[index]:
-                self._reject('duplicates', f'{INPUTS[index]}: stamp {stamp / NS_PER_S:.9f} s'
-                             ' twice', now)
-            came[index] = True
-            return
-        slot = self._pending.get(stamp)
-        if slot is None:
-            if stamp < self._latest[index]:
-                self._reject('out_of_order',
-                             f'{INPUTS[index]}: stamp {stamp / NS_PER_S:.9f} s out of order', now)
-                return
-            slot = self._pending[stamp] = [None] * len(INPUTS)
-            heapq.heappush(self._order, stamp)
-        elif slot[index] is not None:
-            self._reject('duplicates', f'{INPUTS[index]}: stamp {stamp / NS_PER_S:.9f} s twice',
-                         now)
-            return
-        slot[index] = value
-        self._latest[index] = max(self._latest[index], stamp)
-        self._flush(now)
+        self._apply(self._pairing.add(index, stamp, value), now)
 
     def _on_air(self, msg: FluidPressure) -> None:
         """Keep the air data (with ``use_dynamic_pressure``) for the samples it stamps."""
@@ -237,95 +195,37 @@ class DetectorNode(Node):
         if not (math.isfinite(q) and q >= 0.0):
             self._reject('bad', f'{AIR_DATA}: pressure is {q}', now)
             return
-        if self._air and stamp <= self._air[-1][0]:
-            if stamp >= self._air[-1][0] - RESTART_JUMP_NS:
-                self._reject('out_of_order', f'{AIR_DATA}: stamp {stamp / NS_PER_S:.9f} s'
-                             ' already passed', now)
-                return
-            self._air.clear()           # a new stream (a bag replayed again), as in _restart
-        self._air.append((stamp, q))
-        self._flush(now)
-
-    def _air_at(self, stamp: int) -> float | None:
-        """Return the latest dynamic pressure stamped at or before ``stamp`` (None: none came)."""
-        while len(self._air) > 1 and self._air[1][0] <= stamp:
-            self._air.popleft()
-        return self._air[0][1] if self._air and self._air[0][0] <= stamp else None
+        self._apply(self._pairing.add_air(stamp, q), now)
 
     def _reject(self, counter: str, why: str, now: int) -> None:
         setattr(self._counters, counter, getattr(self._counters, counter) + 1)
+        self._warn(why, now)
+
+    def _warn(self, why: str, now: int) -> None:
         self._problem, self._problem_ns = why, now
         self.get_logger().warn(why, throttle_duration_sec=1.0)
         self._status.changed()
 
-    def _restart(self, stamp: int, now: int) -> None:
-        """Start the detector afresh: the stamps went back (a bag replayed again)."""
-        self._counters.restarts += 1
-        self._problem = (f'stamps jumped back from {self._last_fed / NS_PER_S:.3f} s to'
-                         f' {stamp / NS_PER_S:.3f} s: detector reset')
-        self._problem_ns = now
-        self.get_logger().warn(self._problem)
-        self._detector.reset()
-        self._pending.clear()
-        self._order.clear()
-        self._latest = [-1] * len(INPUTS)
-        # Air data of the new stream may have come first (it is published first).
-        self._air = deque(a for a in self._air if a[0] < self._last_fed - RESTART_JUMP_NS)
-        self._last_fed = None
-        self._forget_dropped()
-        self._period_checked, self._untabulated = False, None
-        self._output = None
+    def _apply(self, step: Step, now: int) -> None:
+        """Act on what the pairing made of an input: restart, report, feed."""
+        if step.restart:
+            self._problem, self._problem_ns = step.restart, now
+            self.get_logger().warn(step.restart)
+            self._detector.reset()
+            self._period_checked, self._untabulated = False, None
+            self._output = None
+        for why in step.problems:       # counted by the pairing
+            self._warn(why, now)
+        for sample in step.samples:
+            self._feed(sample)
 
-    def _flush(self, now: int) -> None:
-        """Feed the complete samples in stamp order; drop those that cannot complete."""
-        air = self._params['use_dynamic_pressure']
-        while self._order:
-            stamp = self._order[0]
-            slot = self._pending[stamp]
-            # With air data, a sample waits for air data stamped at or after it.
-            waiting = air and not (self._air and self._air[-1][0] >= stamp)
-            q = self._air_at(stamp) if air and not waiting else None
-            if None in slot or waiting or (air and q is None):
-                missing = [INPUTS[i] for i, v in enumerate(slot) if v is None]
-                if (len(self._order) <= self._queue_limit
-                        and all(self._latest[INPUTS.index(m)] < stamp for m in missing)
-                        and (missing or waiting)):
-                    return
-                if not missing:                 # complete but for the air data
-                    missing.append(AIR_DATA + (' stamped at or after it (queue full)' if waiting
-                                               else ' stamped at or before it'))
-                self._counters.unpaired += 1
-                self._drop(stamp, [v is not None for v in slot])
-                self._problem = (f'sample {stamp / NS_PER_S:.9f} s dropped: no '
-                                 + ', '.join(missing))
-                self._problem_ns = now
-                self.get_logger().warn(self._problem, throttle_duration_sec=1.0)
-            else:
-                self._feed(stamp, *slot, q)
-            heapq.heappop(self._order)
-            del self._pending[stamp]
-
-    def _drop(self, stamp: int, came: list[bool]) -> None:
-        """Remember a dropped sample's inputs, for its late partners (pairing_queue at most)."""
-        self._dropped[stamp] = came
-        if len(self._dropped) > self._queue_limit:
-            oldest = next(iter(self._dropped))
-            self._taken_before += self._dropped.pop(oldest)[2]
-
-    def _forget_dropped(self) -> None:
-        self._dropped.clear()
-        self._taken_before = 0
-
-    def _feed(self, stamp: int, x: float, u: float, x_m: float, q: float | None) -> None:
+    def _feed(self, sample: PairedSample) -> None:
         was_fault = self._output is not None and self._output.fault
-        # A dropped sample whose x_M came: the Fault Model took its command, and is exact
-        # across the gap (none dropped: the per-sample path does no bookkeeping).
-        taken = 0
-        if self._dropped:
-            taken = self._taken_before + sum(came[2] for came in self._dropped.values())
-            self._forget_dropped()
+        stamp = sample.stamp
         try:
-            self._output = out = self._detector.update(stamp / NS_PER_S, x, u, x_m, q, taken)
+            self._output = out = self._detector.update(stamp / NS_PER_S, sample.x, sample.u,
+                                                       sample.x_m, sample.q,
+                                                       sample.commands_in_gap)
         except PeriodError as error:    # warming up on stamps that give no sample period
             self._reject('bad', f'sample {stamp / NS_PER_S:.9f} s: {error}',
                          self._steady.now().nanoseconds)
@@ -333,7 +233,6 @@ class DetectorNode(Node):
         if bool(out.fault) != was_fault:
             self.get_logger().info(f'fault flag {"up" if out.fault else "down"}'
                                    f' at {stamp / NS_PER_S:.3f} s')
-        self._last_fed = stamp
         self._counters.samples += 1
         if not self._period_checked and self._detector.sample_period is not None:
             self._period_checked = True
@@ -352,8 +251,8 @@ class DetectorNode(Node):
 
     def destroy_node(self) -> None:
         """Log what was done with the input, then destroy the node."""
-        log_at_exit(self, '; '.join(f'{k.replace("_", " ")} {v}'
-                                    for k, v in vars(self._counters).items()))
+        counts = vars(self._counters) | vars(self._pairing.counts)
+        log_at_exit(self, '; '.join(f'{k.replace("_", " ")} {v}' for k, v in counts.items()))
         super().destroy_node()
 
     # Diagnostics -------------------------------------------------------------
@@ -377,7 +276,7 @@ class DetectorNode(Node):
         return DiagnosticStatus.OK, 'monitoring'
 
     def _status_values(self) -> dict[str, str]:
-        out, c = self._output, self._counters
+        out, c, p = self._output, self._counters, self._pairing.counts
         return {
             'ΔE_S': f'{out.energy_difference:.6g}' if out else 'n/a',
             'r': f'{out.residual:.6g}' if out else 'n/a',
@@ -385,15 +284,16 @@ class DetectorNode(Node):
             'detector state': STATE_NAMES[int(out.state)] if out else 'waiting for input',
             'samples': str(c.samples),
             'bad messages': str(c.bad),
-            'duplicate stamps': str(c.duplicates),
-            'out-of-order stamps': str(c.out_of_order),
-            'unpaired samples dropped': str(c.unpaired),
+            'duplicate stamps': str(p.duplicates),
+            'out-of-order stamps': str(p.out_of_order),
+            'unpaired samples dropped': str(p.unpaired),
             # After a gap (docs/detector.md, settling after a gap).
             'samples settling after gaps': str(self._detector.settling_samples),
             'gaps not settled (lossy input)': str(self._detector.unsettled_gaps),
-            'restarts': str(c.restarts),
+            'restarts': str(p.restarts),
             'untabulated sample period': self._untabulated or 'no',
-            'dynamic pressure': (f'{self._air[-1][1]:.6g} Pa' if self._air else 'none yet')
+            'dynamic pressure': ('none yet' if self._pairing.latest_air is None
+                                 else f'{self._pairing.latest_air:.6g} Pa')
             if self._params['use_dynamic_pressure'] else 'not used',
             'last problem': self._problem or 'none',
         }

@@ -1,0 +1,231 @@
+"""
+Pairing of the detector's inputs by exact stamp, in stamp order (no ROS).
+
+Eq. 26 compares the energy intake of the actuator and of the Fault Model at one
+instant: it needs x, u and x_M of one sample. They come on three streams
+(``actuator/position``, ``actuator/command``, ``fault_model/position``), each
+in stamp order (a publisher sends in order, DDS keeps it) but interleaved as
+they arrive, and, with air data, the dynamic pressure at its own rate.
+:class:`StampPairing` turns that into the detector's input: each sample whose
+three inputs share one ``header.stamp``, once, in stamp order.
+
+- A sample waits for its partners until they cannot come any more (a later
+  stamp of the missing input came, or more than ``queue_limit`` samples wait);
+  then it is dropped and counted as unpaired, once: its partners coming later
+  are neither counted again nor fed (a repeat of one is a duplicate).
+- A dropped sample whose x_M came was integrated by the Fault Model from its
+  command: the next fed sample tells how many (``commands_in_gap``), so the
+  detector need not settle after that gap (docs/detector.md).
+- A stamp at or before the last fed one is a duplicate or out of order; one
+  more than :data:`~.measurement.RESTART_JUMP_NS` before it starts a new
+  stream (a bag replayed again): the pairing restarts there, and says so.
+- With air data, a sample waits until air data stamped at or after it came,
+  and is fed with the latest stamped at or before it (none: dropped, unpaired).
+
+The detector node validates each message's value and feeds what comes out
+here to :class:`~.detector.StreamingDetector`.
+"""
+from __future__ import annotations
+
+import heapq
+from collections import deque
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+from .measurement import NS_PER_S, RESTART_JUMP_NS
+
+#: Index of each input in a sample: x, u, x_M.
+POSITION, COMMAND, FAULT_MODEL = range(3)
+
+
+@dataclass(frozen=True)
+class PairedSample:
+    """One sample for the detector: stamp (ns), x, u, x_M (m), q (Pa, or None)."""
+
+    stamp: int
+    x: float
+    u: float
+    x_m: float
+    q: float | None
+    commands_in_gap: int
+    """Commands of the samples dropped since the last fed one that the Fault Model took."""
+
+
+@dataclass
+class PairingCounts:
+    """The input the pairing did not feed, by why."""
+
+    duplicates: int = 0
+    out_of_order: int = 0
+    unpaired: int = 0
+    restarts: int = 0
+
+
+@dataclass
+class Step:
+    """What one input brought: a restart first (if any), the samples now complete, problems."""
+
+    restart: str | None = None
+    samples: list[PairedSample] = field(default_factory=list)
+    problems: list[str] = field(default_factory=list)
+
+
+class StampPairing:
+    """Pairs x, u and x_M by exact stamp and hands them out in stamp order."""
+
+    def __init__(self, names: Sequence[str], air_name: str, queue_limit: int,
+                 air_data: bool = False) -> None:
+        """``names``: the three inputs' (x, u, x_M) and the air data's, for the problems."""
+        self._names = tuple(names)
+        self._air_name = air_name
+        self._queue_limit = queue_limit
+        self._air_data = air_data
+        self.counts = PairingCounts()
+        self._pending: dict[int, list[float | None]] = {}
+        self._order: list[int] = []                # heap of the pending stamps
+        self._latest = [-1] * len(self._names)     # newest stamp of each input
+        self._air: deque[tuple[int, float]] = deque()   # (stamp, q), stamps ascending
+        self._last_fed: int | None = None
+        # Samples dropped since the last fed one: the inputs that came for each (the
+        # latest queue_limit of them; of those before, the commands the Fault Model took).
+        self._dropped: dict[int, list[bool]] = {}
+        self._taken_before = 0
+
+    @property
+    def air_data(self) -> bool:
+        """Whether samples wait for air data; switching forgets the air data kept."""
+        return self._air_data
+
+    @air_data.setter
+    def air_data(self, enabled: bool) -> None:
+        if enabled != self._air_data:
+            self._air.clear()           # air data kept before a switch is not the latest
+        self._air_data = enabled
+
+    @property
+    def latest_air(self) -> float | None:
+        """Return the newest dynamic pressure kept (Pa), None if none."""
+        return self._air[-1][1] if self._air else None
+
+    @property
+    def held(self) -> int:
+        """Return the samples held: waiting, or remembered as dropped (2 queue_limit at most)."""
+        return len(self._pending) + len(self._dropped)
+
+    def add(self, index: int, stamp: int, value: float) -> Step:
+        """Take input ``index`` (0 x, 1 u, 2 x_M) of the sample stamped ``stamp`` (ns)."""
+        step = Step()
+        name = self._names[index]
+        if self._last_fed is not None and stamp <= self._last_fed:
+            if stamp < self._last_fed - RESTART_JUMP_NS:
+                step.restart = self._restart(stamp)
+            else:
+                self._reject(step, 'duplicates' if stamp == self._last_fed else 'out_of_order',
+                             f'{name}: stamp {stamp / NS_PER_S:.9f} s already passed')
+                return step
+        came = self._dropped.get(stamp)
+        if came is not None:                    # a late partner of a dropped sample
+            if came[index]:
+                self._reject(step, 'duplicates', f'{name}: stamp {stamp / NS_PER_S:.9f} s twice')
+            came[index] = True
+            return step
+        slot = self._pending.get(stamp)
+        if slot is None:
+            if stamp < self._latest[index]:
+                self._reject(step, 'out_of_order',
+                             f'{name}: stamp {stamp / NS_PER_S:.9f} s out of order')
+                return step
+            slot = self._pending[stamp] = [None] * len(self._names)
+            heapq.heappush(self._order, stamp)
+        elif slot[index] is not None:
+            self._reject(step, 'duplicates', f'{name}: stamp {stamp / NS_PER_S:.9f} s twice')
+            return step
+        slot[index] = value
+        self._latest[index] = max(self._latest[index], stamp)
+        self._flush(step)
+        return step
+
+    def add_air(self, stamp: int, q: float) -> Step:
+        """Take the dynamic pressure ``q`` (Pa) stamped ``stamp`` (ns); kept only with air data."""
+        step = Step()
+        if not self._air_data:
+            return step
+        if self._air and stamp <= self._air[-1][0]:
+            if stamp >= self._air[-1][0] - RESTART_JUMP_NS:
+                self._reject(step, 'out_of_order', f'{self._air_name}: stamp'
+                             f' {stamp / NS_PER_S:.9f} s already passed')
+                return step
+            self._air.clear()           # a new stream (a bag replayed again), as in _restart
+        self._air.append((stamp, q))
+        self._flush(step)
+        return step
+
+    def _reject(self, step: Step, counter: str, why: str) -> None:
+        setattr(self.counts, counter, getattr(self.counts, counter) + 1)
+        step.problems.append(why)
+
+    def _restart(self, stamp: int) -> str:
+        """Start afresh: the stamps went back (a bag replayed again)."""
+        self.counts.restarts += 1
+        why = (f'stamps jumped back from {self._last_fed / NS_PER_S:.3f} s to'
+               f' {stamp / NS_PER_S:.3f} s: detector reset')
+        self._pending.clear()
+        self._order.clear()
+        self._latest = [-1] * len(self._names)
+        # Air data of the new stream may have come first (it is published first).
+        self._air = deque(a for a in self._air if a[0] < self._last_fed - RESTART_JUMP_NS)
+        self._last_fed = None
+        self._forget_dropped()
+        return why
+
+    def _air_at(self, stamp: int) -> float | None:
+        """Return the latest dynamic pressure stamped at or before ``stamp`` (None: none came)."""
+        while len(self._air) > 1 and self._air[1][0] <= stamp:
+            self._air.popleft()
+        return self._air[0][1] if self._air and self._air[0][0] <= stamp else None
+
+    def _flush(self, step: Step) -> None:
+        """Hand out the complete samples in stamp order; drop those that cannot complete."""
+        air = self._air_data
+        while self._order:
+            stamp = self._order[0]
+            slot = self._pending[stamp]
+            # With air data, a sample waits for air data stamped at or after it.
+            waiting = air and not (self._air and self._air[-1][0] >= stamp)
+            q = self._air_at(stamp) if air and not waiting else None
+            if None in slot or waiting or (air and q is None):
+                missing = [self._names[i] for i, v in enumerate(slot) if v is None]
+                if (len(self._order) <= self._queue_limit
+                        and all(self._latest[self._names.index(m)] < stamp for m in missing)
+                        and (missing or waiting)):
+                    return
+                if not missing:                 # complete but for the air data
+                    missing.append(self._air_name + (' stamped at or after it (queue full)'
+                                                     if waiting else ' stamped at or before it'))
+                self._drop(stamp, [v is not None for v in slot])
+                self._reject(step, 'unpaired', f'sample {stamp / NS_PER_S:.9f} s dropped: no '
+                             + ', '.join(missing))
+            else:
+                step.samples.append(PairedSample(stamp, *slot, q, self._taken()))
+                self._last_fed = stamp
+            heapq.heappop(self._order)
+            del self._pending[stamp]
+
+    def _drop(self, stamp: int, came: list[bool]) -> None:
+        """Remember a dropped sample's inputs, for its late partners (queue_limit at most)."""
+        self._dropped[stamp] = came
+        if len(self._dropped) > self._queue_limit:
+            oldest = next(iter(self._dropped))
+            self._taken_before += self._dropped.pop(oldest)[FAULT_MODEL]
+
+    def _taken(self) -> int:
+        """Commands the Fault Model took since the last fed sample, forgotten once told."""
+        if not self._dropped:
+            return 0
+        taken = self._taken_before + sum(came[FAULT_MODEL] for came in self._dropped.values())
+        self._forget_dropped()
+        return taken
+
+    def _forget_dropped(self) -> None:
+        self._dropped.clear()
+        self._taken_before = 0
