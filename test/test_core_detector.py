@@ -108,6 +108,32 @@ def test_one_early_stamp_does_not_skew_the_sample_period():
     assert det.sample_period == pytest.approx(TS, abs=1e-9)
 
 
+def test_stamps_jittered_around_a_tabulated_period_give_that_period():
+    """
+    A 0.01 s clock stamped with 0.5 ms of jitter: the period is 0.01 s, untabulated never.
+
+    The spacings' median alone was over 1 % off in half of the starts. A period the
+    jitter cannot explain (0.0105 s with 0.05 ms), or stamps without jitter, keep theirs.
+    """
+    rng = np.random.default_rng(3)
+    n = PERIOD_SPACINGS + 1
+    periods, medians = [], []
+    for _ in range(200):
+        det = make_detector(A, 'tuned')
+        stamps = 5.0 + 0.01 * np.arange(n) + rng.normal(0, 5e-4, n)
+        run_detector(det, stamps, *np.zeros((3, n)))
+        periods.append(det.sample_period)
+        medians.append(np.median(np.diff(stamps)))
+    assert np.mean(np.abs(np.array(medians) / 0.01 - 1) > 0.01) > 0.3
+    assert np.mean(np.array(periods) == 0.01) >= 0.97
+    for period, jitter in ((0.0105, 5e-5), (0.0105, 0.0), (0.02, 0.0)):
+        det = make_detector(A, 'tuned')
+        stamps = 5.0 + period * np.arange(30) + rng.normal(0, jitter, 30)
+        run_detector(det, stamps, *np.zeros((3, 30)))
+        assert det.sample_period == pytest.approx(period, rel=0.01)
+        assert untabulated_period_warning(det.config, det.sample_period)
+
+
 @pytest.mark.parametrize('ts', [0.1, 0.01])
 @pytest.mark.parametrize('preset', PRESETS)
 def test_motion_gate_never_decides_at_rest(preset, ts):
