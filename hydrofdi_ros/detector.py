@@ -96,6 +96,10 @@ TABULATED_TOLERANCE = 0.01
 #: Decimals (of a second) of a period derived from stamps: absolute float stamps carry
 #: ~1e-7 s of rounding, which must not make the node's period differ from the offline one.
 PERIOD_DECIMALS = 6
+#: Stamp jitter, as a share of the sample period, beyond which the stamps are warned about
+#: (stamp_jitter_warning), and the spacings (no gap) it is measured over first.
+STAMP_JITTER = 0.05
+JITTER_SPACINGS = 100
 #: Standard errors of the spacings' median within which it is taken for the nearest
 #: tabulated sample period: the stamps' jitter explains the difference (derived_period).
 PERIOD_JITTER_Z = 3.0
@@ -264,6 +268,25 @@ def untabulated_period_warning(config: DetectorConfig, sample_period: float) -> 
             ' it (hydrofdi calibrate) and run with that file')
 
 
+def stamp_jitter_warning(detector: 'StreamingDetector') -> str | None:
+    """
+    Say so when the detector's stamps jitter by more than STAMP_JITTER of its period.
+
+    The Fault Model integrates from stamp to stamp as if they were the sampling
+    instants, so x_M errs by about the speed times a stamp's error: nominal flights
+    of the random set (seed 7) at 0.1 s, their stamps jittered by 15 % of the period,
+    false-alarmed in 2 of 432 runs (none at 10 %). None below it, or before it is known.
+    """
+    jitter, period = detector.stamp_jitter, detector.sample_period
+    if jitter is None or jitter <= STAMP_JITTER * period:
+        return None
+    return (f'the stamps jitter by {jitter * 1e3:.3g} ms rms, {jitter / period:.0%} of the'
+            f' {period:g} s sample period: if the samples are taken at regular instants, stamp'
+            ' them then (INTERFACE.md); the Fault Model takes the stamps for the sampling'
+            ' instants, and x_M errs by the speed times a stamp\'s error (nominal flights'
+            ' jittered by 15 % false-alarmed)')
+
+
 def derived_period(spacing: np.ndarray, tabulated: Iterable[float]) -> float:
     """
     Return the sample period of stamps ``spacing`` (s) apart.
@@ -355,10 +378,24 @@ class StreamingDetector:
         #: MAX_SETTLING_SHARE): for the node's diagnostics.
         self.settling_samples = 0
         self.unsettled_gaps = 0
+        # Sum of squares of the spacings' deviations from the period, and their count.
+        self._spread, self._spacings = 0.0, 0
 
     @property
     def sample_period(self) -> float | None:
         return self._period
+
+    @property
+    def stamp_jitter(self) -> float | None:
+        """
+        Return the stamps' jitter (s): the RMS of the spacings' deviation from the period, /√2.
+
+        Over the spacings that are no gap (independent jitter σ on each stamp spreads
+        the spacings by √2 σ); None before JITTER_SPACINGS of them.
+        """
+        if self._spacings < JITTER_SPACINGS:
+            return None
+        return math.sqrt(self._spread / (2 * self._spacings))
 
     def _start(self, x: np.ndarray) -> None:
         c, ts = self.config, self._period
@@ -478,6 +515,9 @@ class StreamingDetector:
         if self._t_prev is not None:
             spacing = t - self._t_prev
             gap = spacing > GAP_FACTOR * self._period
+            if not gap:
+                self._spread += (spacing - self._period) ** 2
+                self._spacings += 1
             self._gaps_in_row = self._gaps_in_row + 1 if gap else 0
             if gap and self._gaps_in_row <= MAX_GAPS_IN_ROW:
                 lost = round(spacing / self._period) - 1

@@ -33,7 +33,7 @@ from .bag_reader import DECISIONS, BagError, FlightRecord, read_flight
 from .bag_storage import MCAP
 from .calibration import Flight, calibrate_simulated, calibrate_threshold
 from .detector import (PERIOD_SPACINGS, PRESETS, PeriodError, run_detector,
-                       untabulated_period_warning)
+                       stamp_jitter_warning, untabulated_period_warning)
 from .evaluation import RunScore, first_alarm, summarise
 from .fault_model import FaultModel
 from .params_file import ToolParameters
@@ -127,6 +127,8 @@ class FlightRun:
     untabulated: str | None = None
     """The warning that the built-in threshold of another sample period is used, or None
     (:func:`.detector.untabulated_period_warning`)."""
+    jitter: str | None = None
+    """The warning that the stamps jitter, or None (:func:`.detector.stamp_jitter_warning`)."""
 
 
 def run_flight(flight: FlightRecord, params: ToolParameters,
@@ -157,7 +159,8 @@ def run_flight(flight: FlightRecord, params: ToolParameters,
     return FlightRun(x_m, outputs, getattr(detector, 'threshold', None),
                      getattr(detector, 'confirmation_time', None), period,
                      None if period is None else untabulated_period_warning(detector.config,
-                                                                            period))
+                                                                            period),
+                     stamp_jitter_warning(detector))
 
 
 @dataclass
@@ -253,10 +256,10 @@ class BagEvaluation:
 
 
 def _period_warnings(flight: FlightRecord, run: FlightRun, params: ToolParameters) -> list[str]:
-    """Warn of an untabulated period, and of stamps spaced other than the detector's period."""
+    """Warn of an untabulated period, of jittery stamps, and of stamps spaced otherwise."""
     if len(flight.t) < 2 or run.sample_period is None:
         return []
-    found = [f'{flight.name}: {run.untabulated}'] if run.untabulated else []
+    found = [f'{flight.name}: {w}' for w in (run.untabulated, run.jitter) if w]
     period, spacing = run.sample_period, np.diff(flight.t)
     stamps = float(np.median(spacing))
     if params.detector.get('sample_period'):          # 0: from the stamps

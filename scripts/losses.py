@@ -1,14 +1,18 @@
 """
-False alarms of nominal flights when samples are lost on the way to the monitor.
+False alarms of nominal flights when samples are lost or mis-stamped on the way to the monitor.
 
 The plant got every command; the monitor loses positions and commands together
-(the Fault Model holds the last command it had, as the node's does). Each
-flight of a random set's nominal twins runs alone, as the detector node and the
-offline tools run it (a batch settles as one, on its largest element: not the
-node's figure). Patterns: ``every2`` (every second sample lost), ``every3``
-(every third), ``randP`` (P % at random).
+(the Fault Model holds the last command it had, as the node's does), or gets
+them all with stamps off the regular sampling instants (the Fault Model takes
+the stamps for them, as the node's does). Each flight of a random set's nominal
+twins runs alone, as the detector node and the offline tools run it (a batch
+settles as one, on its largest element: not the node's figure), its sample
+period from the stamps. Patterns: ``every2`` (every second sample lost),
+``every3`` (every third), ``randP`` (P % at random), ``jitterP`` (each stamp off
+by a normal error of P % of the period rms, kept increasing).
 
     python scripts/losses.py --seed 7 every2 every3 rand30 rand10
+    python scripts/losses.py jitter10 jitter15 jitter20
 """
 from __future__ import annotations
 
@@ -27,17 +31,24 @@ from hydrofdi_ros.scenario import simulate_batch
 WARM_UP = 12
 
 
-def kept(pattern: str, n: int, rng: np.random.Generator) -> np.ndarray:
-    """Return which of ``n`` samples reach the monitor under ``pattern``."""
+def delivered(pattern: str, t: np.ndarray, rng: np.random.Generator
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """Return which samples of stamps ``t`` reach the monitor under ``pattern``, and stamps."""
+    n = len(t)
     k = np.arange(n)
+    stamps = t
     if pattern.startswith('every'):
         keep = k % int(pattern[5:]) != int(pattern[5:]) - 1
     elif pattern.startswith('rand'):
         keep = rng.random(n) >= int(pattern[4:]) / 100
+    elif pattern.startswith('jitter'):
+        keep = np.ones(n, bool)
+        stamps = t + rng.normal(0.0, int(pattern[6:]) / 100 * (t[1] - t[0]), n)
+        stamps = np.maximum.accumulate(stamps - k * 1e-6) + k * 1e-6    # 1 µs apart at least
     else:
-        raise SystemExit(f'losses: unknown pattern {pattern!r} (everyN or randP)')
+        raise SystemExit(f'losses: unknown pattern {pattern!r} (everyN, randP or jitterP)')
     keep[:WARM_UP] = True
-    return keep
+    return keep, stamps
 
 
 def main() -> None:
@@ -52,12 +63,11 @@ def main() -> None:
         flights = simulate_batch(batch, actuator)
         for pattern in args.patterns:
             start = time.time()
-            keep = kept(pattern, flights.t.shape[-1], np.random.default_rng(2))
-            t, u, x = flights.t[keep], flights.command[:, keep], flights.position[:, keep]
+            keep, stamps = delivered(pattern, flights.t, np.random.default_rng(2))
+            t, u, x = stamps[keep], flights.command[:, keep], flights.position[:, keep]
             x_m = simulate_fault_model(actuator, u, t)
             alarms = [nominal.index(s) for j, s in enumerate(batch) if run_detector(
-                make_detector(actuator, 'tuned', sample_period=period), t, x[j], u[j],
-                x_m[j])['fault'].any()]
+                make_detector(actuator, 'tuned'), t, x[j], u[j], x_m[j])['fault'].any()]
             print(f'{period:g} s, {pattern} ({1 - keep.mean():.0%} lost): {len(alarms)} false'
                   f' alarms of {len(batch)} nominal flights {alarms}'
                   f' ({time.time() - start:.0f} s)', flush=True)

@@ -16,7 +16,8 @@ from hydrofdi_ros.calibration import (REMARK2_MARGIN, TUNED_MARGIN, arl_floor,
 from hydrofdi_ros.detector import (FAULT, IDLE, MAX_SETTLING, MONITORING, PERIOD_SPACINGS,
                                    PRESETS, SETTLED_ERROR, STATISTICS, WARMING_UP,
                                    DetectorConfig, default_threshold, make_detector,
-                                   run_detector, untabulated_period_warning)
+                                   run_detector, stamp_jitter_warning,
+                                   untabulated_period_warning)
 from hydrofdi_ros.fault_model import simulate_fault_model
 from hydrofdi_ros.flight_conditions import paper_grid, random_scenarios
 from hydrofdi_ros.manoeuvres import command_profile
@@ -132,6 +133,24 @@ def test_stamps_jittered_around_a_tabulated_period_give_that_period():
         run_detector(det, stamps, *np.zeros((3, 30)))
         assert det.sample_period == pytest.approx(period, rel=0.01)
         assert untabulated_period_warning(det.config, det.sample_period)
+
+
+def test_the_stamps_jitter_is_measured_and_a_large_one_warned_about():
+    """0.8 ms rms at 0.01 s is measured as such and warned of; 0.2 ms and lost samples not."""
+    rng = np.random.default_rng(4)
+    n = 3000
+    regular = 5.0 + 0.01 * np.arange(n)
+    kept = np.sort(rng.choice(n, int(0.9 * n), replace=False))
+    measured = []
+    for stamps in (regular + rng.normal(0, 8e-4, n), regular + rng.normal(0, 2e-4, n),
+                   regular[kept]):
+        det = make_detector(A, 'tuned', sample_period=0.01)
+        run_detector(det, stamps, *np.zeros((3, len(stamps))))
+        measured.append((det.stamp_jitter, stamp_jitter_warning(det)))
+    (large, warning), (small, quiet), (lossy, none) = measured
+    assert large == pytest.approx(8e-4, rel=0.1) and small == pytest.approx(2e-4, rel=0.1)
+    assert warning.startswith(f'the stamps jitter by {large * 1e3:.3g} ms rms, 8% of the 0.01 s')
+    assert quiet is None and none is None and lossy < 1e-9
 
 
 @pytest.mark.parametrize('ts', [0.1, 0.01])

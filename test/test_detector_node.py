@@ -196,6 +196,23 @@ def test_a_period_without_a_built_in_threshold_is_reported(start_node, probe):
     assert detector.stop() == 0
 
 
+def test_jittery_stamps_are_reported(start_node, probe):
+    """A 0.01 s clock stamped with 1 ms of jitter: the period is 0.01 s, the jitter said."""
+    detector = start_node('detector')
+    feeder = Feeder(probe)
+    jitter = np.random.default_rng(6).normal(0, 1_000_000, 400).astype(np.int64)
+    stamps = np.maximum.accumulate(1_000_000_000 + 10_000_000 * np.arange(400) + jitter)
+    for stamp in np.unique(stamps).tolist():
+        for index in range(len(INPUTS)):
+            feeder.send(index, joint_state(stamp, ACTUATOR_ID, 0.0))
+    status = wait_status(probe, feeder, lambda s: 'jitter' in counters(s)['last problem'])
+    values = counters(status)
+    assert values['last problem'].startswith('the stamps jitter by '), values
+    assert 0.8 <= float(values['stamp jitter'].split(' ms')[0]) <= 1.2, values
+    assert values['untabulated sample period'] == 'no'
+    assert detector.stop() == 0
+
+
 def test_stamps_that_give_no_sample_period_are_bad_input(start_node, probe, nominal_flight):
     """Epoch stamps 1 ns apart (one float second): counted bad; later samples are fed."""
     detector = start_node('detector')

@@ -229,6 +229,23 @@ def test_a_period_without_a_built_in_threshold_is_warned_about(tmp_path: Path) -
     assert not any('built-in' in w for w in given), given
 
 
+def test_jittery_stamps_are_warned_about(tmp_path: Path) -> None:
+    """Samples of a 0.01 s flight stamped with 1 ms of jitter: evaluate says so, once."""
+    flight = simulate(Scenario(sample_period=0.01, duration=10.0), ACTUATOR)
+    jitter = np.random.default_rng(5).normal(0, 1e-3, len(flight.t))
+    stamps = START_NS + np.round((flight.t + jitter) * 1e9).astype(np.int64)
+    warned = {}
+    for name, stamped in (('regular', START_NS + np.round(flight.t * 1e9).astype(np.int64)),
+                          ('jittery', np.maximum.accumulate(stamps))):
+        bag = write_bag(tmp_path / name, BagSignals(stamped, flight.command, flight.position))
+        warned[name] = [w for w in evaluate_bag(bag, ToolParameters()).warnings
+                        if 'jitter' in w]
+    assert not warned['regular']
+    assert len(warned['jittery']) == 1, warned
+    measured = float(warned['jittery'][0].split('the stamps jitter by ')[1].split(' ms')[0])
+    assert 0.9 <= measured <= 1.1, measured
+
+
 def test_positions_that_are_not_readings_are_dropped_as_the_node_rejects_them(
         tmp_path: Path) -> None:
     """An inf, NaN or absurd position is dropped with a warning; the rest decides as without it."""

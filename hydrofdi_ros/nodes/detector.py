@@ -37,7 +37,9 @@ detector is told so (``commands_in_gap``: it need not settle after the gap).
 Stamps that jump back by more than a second (a bag restarted) reset the
 detector. A sample period without a built-in threshold (neither 0.1 nor 0.01
 s) and none set is logged once, reported as the last problem and kept on
-/diagnostics (:func:`~hydrofdi_ros.detector.untabulated_period_warning`).
+/diagnostics (:func:`~hydrofdi_ros.detector.untabulated_period_warning`); stamps
+that jitter by more than 5 % of the period, likewise, with the jitter under
+``stamp jitter`` (:func:`~hydrofdi_ros.detector.stamp_jitter_warning`).
 """
 from __future__ import annotations
 
@@ -54,8 +56,8 @@ from std_msgs.msg import Bool, Float64
 
 from ..bag_reader import AIR_DATA, DECISIONS
 from ..detector import (DETECTOR_PARAMETER_SPECS, PRESETS, STATE_NAMES, DetectorOutput,
-                        PeriodError, detector_defaults, make_detector,
-                        untabulated_period_warning)
+                        JITTER_SPACINGS, PeriodError, detector_defaults, make_detector,
+                        stamp_jitter_warning, untabulated_period_warning)
 from ..measurement import DEFAULT_ACTUATOR_ID, PLAUSIBLE_STROKE
 from ..pairing import PairedSample, StampPairing, Step
 from ..parameters import (ACTUATOR_PARAMETER_SPECS, ActuatorParameters, ParameterError,
@@ -148,7 +150,11 @@ class DetectorNode(Node):
     def _build(self) -> None:
         self._detector = make_detector(ActuatorParameters.from_mapping(self._actuator),
                                        preset=self._preset, **self._params)
-        self._period_checked, self._untabulated = False, None
+        self._forget_timing()
+
+    def _forget_timing(self) -> None:
+        """Forget what was said of the period and the jitter (a new detector, or stream)."""
+        self._period_checked, self._untabulated, self._jitter_said = False, None, False
 
     def _on_actuator(self, values: dict) -> None:
         self._actuator = values
@@ -179,11 +185,9 @@ class DetectorNode(Node):
             return
         if abs(value) > PLAUSIBLE_STROKE and not self._beyond_stroke:
             self._beyond_stroke = True          # said once: a unit error stays
-            self._problem, self._problem_ns = (
-                f'{INPUTS[index]} reaches {value:g} m, beyond a control-surface actuator\'s'
-                ' stroke: INTERFACE.md gives positions in metres (millimetres?)'), now
-            self.get_logger().warn(self._problem)
-            self._status.changed()
+            self._say(f'{INPUTS[index]} reaches {value:g} m, beyond a control-surface'
+                      ' actuator\'s stroke: INTERFACE.md gives positions in metres'
+                      ' (millimetres?)', now)
         self._apply(self._pairing.add(index, stamp, value), now)
 
     def _on_air(self, msg: FluidPressure) -> None:
@@ -206,13 +210,18 @@ class DetectorNode(Node):
         self.get_logger().warn(why, throttle_duration_sec=1.0)
         self._status.changed()
 
+    def _say(self, problem: str, now: int) -> None:
+        """Log a problem that is said once, and make it the last problem."""
+        self._problem, self._problem_ns = problem, now
+        self.get_logger().warn(problem)
+        self._status.changed()
+
     def _apply(self, step: Step, now: int) -> None:
         """Act on what the pairing made of an input: restart, report, feed."""
         if step.restart:
-            self._problem, self._problem_ns = step.restart, now
-            self.get_logger().warn(step.restart)
+            self._say(step.restart, now)
             self._detector.reset()
-            self._period_checked, self._untabulated = False, None
+            self._forget_timing()
             self._output = None
         for why in step.problems:       # counted by the pairing
             self._warn(why, now)
@@ -234,13 +243,7 @@ class DetectorNode(Node):
             self.get_logger().info(f'fault flag {"up" if out.fault else "down"}'
                                    f' at {stamp / NS_PER_S:.3f} s')
         self._counters.samples += 1
-        if not self._period_checked and self._detector.sample_period is not None:
-            self._period_checked = True
-            self._untabulated = untabulated_period_warning(self._detector.config,
-                                                           self._detector.sample_period)
-            if self._untabulated:
-                self._problem, self._problem_ns = self._untabulated, self._steady.now().nanoseconds
-                self.get_logger().warn(self._untabulated)
+        self._check_timing()
         # The decision first: it is what a monitor waits for; the state, then its record.
         decision = Bool(data=bool(out.fault))
         self._fault_pub.publish(decision)
@@ -248,6 +251,21 @@ class DetectorNode(Node):
         self._energy_pub.publish(Float64(data=float(out.energy_difference)))
         self._residual_pub.publish(Float64(data=float(out.residual)))
         self._status.changed()
+
+    def _check_timing(self) -> None:
+        """Say once that the period has no built-in threshold, and that the stamps jitter."""
+        detector = self._detector
+        if not self._period_checked and detector.sample_period is not None:
+            self._period_checked = True
+            self._untabulated = untabulated_period_warning(detector.config,
+                                                           detector.sample_period)
+            if self._untabulated:
+                self._say(self._untabulated, self._steady.now().nanoseconds)
+        if not self._jitter_said and self._counters.samples % JITTER_SPACINGS == 0:
+            jitter = stamp_jitter_warning(detector)
+            if jitter:
+                self._jitter_said = True
+                self._say(jitter, self._steady.now().nanoseconds)
 
     def destroy_node(self) -> None:
         """Log what was done with the input, then destroy the node."""
@@ -292,6 +310,8 @@ class DetectorNode(Node):
             'gaps not settled (lossy input)': str(self._detector.unsettled_gaps),
             'restarts': str(p.restarts),
             'untabulated sample period': self._untabulated or 'no',
+            'stamp jitter': ('n/a' if self._detector.stamp_jitter is None
+                             else f'{self._detector.stamp_jitter * 1e3:.3g} ms rms'),
             'dynamic pressure': ('none yet' if self._pairing.latest_air is None
                                  else f'{self._pairing.latest_air:.6g} Pa')
             if self._params['use_dynamic_pressure'] else 'not used',
