@@ -56,6 +56,9 @@ STAMP_OFFSET = 0.06
 #: delay over its standard error) below which it says nothing.
 STAMP_OFFSET_SPEED = 1e-3
 STAMP_OFFSET_Z = 10.0
+#: A stop of the paired samples longer than this (s) is warned about: a recorder paused, a
+#: link lost, or two recordings in one bag (files that do not overlap, _check_splits).
+LONG_GAP = 5.0
 
 Progress = Callable[[int, int], None]
 
@@ -261,6 +264,13 @@ def _period_warnings(flight: FlightRecord, run: FlightRun, params: ToolParameter
         return []
     found = [f'{flight.name}: {w}' for w in (run.untabulated, run.jitter) if w]
     period, spacing = run.sample_period, np.diff(flight.t)
+    stops = np.flatnonzero(spacing > LONG_GAP)
+    if stops.size:
+        k = int(stops[np.argmax(spacing[stops])])
+        found.append(f'{flight.name}: the paired samples stop for {spacing[k]:.6g} s after'
+                     f' {flight.t[k]:.1f} s ({stops.size} stop{"s" * (stops.size > 1)} over'
+                     f' {LONG_GAP:g} s): a recorder paused, a link lost, or two recordings in'
+                     ' one bag (evaluate them apart); the detector takes it for lost samples')
     stamps = float(np.median(spacing))
     if params.detector.get('sample_period'):          # 0: from the stamps
         if abs(period - stamps) > PERIOD_TOLERANCE * stamps:

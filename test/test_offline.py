@@ -294,9 +294,16 @@ def test_a_sample_period_that_changes_in_the_bag_is_warned_about(tmp_path: Path)
     steady = write_bag(tmp_path / 'steady', BagSignals(START_NS + np.concatenate(
         [stamps[:12], stamps[lossy]]), u[:292], u[:292]))
     assert not any('sample period' in w for w in evaluate_bag(steady, ToolParameters()).warnings)
+    assert not any('stop for' in w for w in found)
     given = evaluate_bag(bag, ToolParameters(detector={'sample_period': 0.1})).warnings
     assert any('the parameter file sets sample_period = 0.1 s but the stamps are 0.05 s apart'
                in w for w in given), given
+    # Two recordings an hour apart in one bag: said, with where.
+    later = np.concatenate([t[:100], 3600.0 + t[:100]])
+    two = write_bag(tmp_path / 'two', BagSignals(START_NS + np.round(later * 1e9).astype(
+        np.int64), u[:200], u[:200]))
+    assert any('the paired samples stop for 3590.1 s after 9.9 s (1 stop over 5 s)' in w
+               for w in evaluate_bag(two, ToolParameters()).warnings)
     from_stamps = evaluate_bag(bag, ToolParameters(detector={'sample_period': 0.0})).warnings
     assert any('sample period changes in the bag' in w for w in from_stamps), from_stamps
 
