@@ -132,6 +132,8 @@ class FlightRun:
     (:func:`.detector.untabulated_period_warning`)."""
     jitter: str | None = None
     """The warning that the stamps jitter, or None (:func:`.detector.stamp_jitter_warning`)."""
+    motion_threshold: float = 0.0
+    """The detector's ``motion_threshold`` (m/s): below it, no decision (Remark 1)."""
 
 
 def run_flight(flight: FlightRecord, params: ToolParameters,
@@ -163,7 +165,7 @@ def run_flight(flight: FlightRecord, params: ToolParameters,
                      getattr(detector, 'confirmation_time', None), period,
                      None if period is None else untabulated_period_warning(detector.config,
                                                                             period),
-                     stamp_jitter_warning(detector))
+                     stamp_jitter_warning(detector), detector.config.motion_threshold)
 
 
 @dataclass
@@ -293,7 +295,7 @@ def _period_warnings(flight: FlightRecord, run: FlightRun, params: ToolParameter
     return found
 
 
-def decidable(run: FlightRun, params: ToolParameters) -> str | None:
+def decidable(run: FlightRun) -> str | None:
     """
     Say why the detector could take no decision on a flight, or None if it could.
 
@@ -304,7 +306,7 @@ def decidable(run: FlightRun, params: ToolParameters) -> str | None:
     if run.sample_period is None:
         return (f'{len(run.x_m)} paired samples, too few for the detector to take its sample'
                 f' period from their stamps ({PERIOD_SPACINGS + 1} needed)')
-    threshold = params.make_detector().config.motion_threshold
+    threshold = run.motion_threshold
     if not np.any(np.abs(np.diff(run.x_m)) > threshold * run.sample_period):
         return (f'the Fault Model never moved faster than motion_threshold ({threshold:g} m/s):'
                 ' at rest the detector takes no decision (Remark 1)')
@@ -362,7 +364,7 @@ def evaluate_bag(path: Path | str, params: ToolParameters, namespace: str | None
     run = run_flight(flight, params, progress)
     fault = run.outputs['fault']
     online = online_agreement(flight, fault)
-    why = decidable(run, params)
+    why = decidable(run)
     undecided = [f'{flight.name}: the detector could take no decision: {why}; not scored'
                  ] if why else []
     return BagEvaluation(path=path, flight=flight, run=run, score=score_flight(flight, fault),
