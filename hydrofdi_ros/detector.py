@@ -55,7 +55,7 @@ import math
 import sys
 from collections import deque
 from dataclasses import asdict, dataclass, fields, replace
-from typing import Any, Callable, Iterable, Mapping, NamedTuple
+from typing import Any, Callable, Mapping, NamedTuple
 
 import numpy as np
 
@@ -101,8 +101,10 @@ PERIOD_DECIMALS = 6
 STAMP_JITTER = 0.05
 JITTER_SPACINGS = 100
 #: Standard errors of the spacings' median within which it is taken for the nearest
-#: tabulated sample period: the stamps' jitter explains the difference (derived_period).
+#: tabulated sample period: the stamps' jitter explains the difference (derived_period);
+#: never further than PERIOD_SNAP_LIMIT (relative) from it.
 PERIOD_JITTER_Z = 3.0
+PERIOD_SNAP_LIMIT = 0.05
 WARMING_UP, IDLE, MONITORING, FAULT = range(4)
 
 
@@ -275,7 +277,8 @@ def stamp_jitter_warning(detector: 'StreamingDetector') -> str | None:
     The Fault Model integrates from stamp to stamp as if they were the sampling
     instants, so x_M errs by about the speed times a stamp's error: nominal flights
     of the random set (seed 7) at 0.1 s, their stamps jittered by 15 % of the period,
-    false-alarmed in 2 of 432 runs (none at 10 %). None below it, or before it is known.
+    false-alarmed in 1 of 144 (none at 5, 10 and 20 %; ``scripts/losses.py jitterP``).
+    None below it, or before it is known.
     """
     jitter, period = detector.stamp_jitter, detector.sample_period
     if jitter is None or jitter <= STAMP_JITTER * period:
@@ -287,23 +290,27 @@ def stamp_jitter_warning(detector: 'StreamingDetector') -> str | None:
             ' jittered by 15 % false-alarmed)')
 
 
-def derived_period(spacing: np.ndarray, tabulated: Iterable[float]) -> float:
+def derived_period(spacing: np.ndarray, preset: str = 'tuned') -> float:
     """
     Return the sample period of stamps ``spacing`` (s) apart.
 
     Their median, which a lost sample or an early stamp leaves alone; but the
-    nearest ``tabulated`` period when the median is within PERIOD_JITTER_Z of
-    its standard errors of it: a stamp jitter moves the median of n spacings
-    by about 1.2533 s/√n (s their spread, 1.4826 times their median absolute
-    deviation), which is no other period. Stamps of a 0.01 s clock jittered by
-    0.5 ms (a driver stamping on receipt) gave a median more than 1 % off, so
-    the untabulated warning, in 52 % of starts, 75 % at 1 ms; 0.5 % at either
-    so. Stamps without jitter give their median, whatever it is.
+    nearest period ``preset`` has built-in settings for when the median is
+    within PERIOD_JITTER_Z of its standard errors of it, and PERIOD_SNAP_LIMIT:
+    a stamp jitter moves the median of n spacings by about 1.2533 s/√n (s their
+    spread, 1.4826 times their median absolute deviation). Stamps of a 0.01 s
+    clock jittered by 0.5 ms (a driver stamping on receipt) gave a median more
+    than 1 % off, so the untabulated warning, in 52 % of starts, 75 % at 1 ms;
+    now 0.9 % and 11 %. Stamps without jitter give their median, whatever it is.
     """
     median = float(np.median(spacing))
+    if not median > 0.0:
+        return round(median, PERIOD_DECIMALS)       # no period (the caller says so)
     spread = 1.4826 * float(np.median(np.abs(spacing - median)))
-    nearest = min(tabulated, key=lambda p: abs(p - median))
-    if abs(median - nearest) <= PERIOD_JITTER_Z * 1.2533 * spread / math.sqrt(len(spacing)):
+    nearest = _nearest_key(DEFAULT_THRESHOLDS[preset], median)
+    off = abs(median - nearest)
+    if (off <= PERIOD_JITTER_Z * 1.2533 * spread / math.sqrt(len(spacing))
+            and off <= PERIOD_SNAP_LIMIT * nearest):
         return nearest
     return round(median, PERIOD_DECIMALS)
 
@@ -378,8 +385,8 @@ class StreamingDetector:
         #: MAX_SETTLING_SHARE): for the node's diagnostics.
         self.settling_samples = 0
         self.unsettled_gaps = 0
-        # Sum of squares of the spacings' deviations from the period, and their count.
-        self._spread, self._spacings = 0.0, 0
+        # The spacings (no gap) less the period: their sum, sum of squares and count.
+        self._offsets, self._squares, self._spacings = 0.0, 0.0, 0
 
     @property
     def sample_period(self) -> float | None:
@@ -388,14 +395,16 @@ class StreamingDetector:
     @property
     def stamp_jitter(self) -> float | None:
         """
-        Return the stamps' jitter (s): the RMS of the spacings' deviation from the period, /√2.
+        Return the stamps' jitter (s): the standard deviation of the spacings, /√2.
 
         Over the spacings that are no gap (independent jitter σ on each stamp spreads
-        the spacings by √2 σ); None before JITTER_SPACINGS of them.
+        the spacings by √2 σ; a period other than the detector's is no jitter); None
+        before JITTER_SPACINGS of them.
         """
-        if self._spacings < JITTER_SPACINGS:
+        n = self._spacings
+        if n < JITTER_SPACINGS:
             return None
-        return math.sqrt(self._spread / (2 * self._spacings))
+        return math.sqrt(max(self._squares / n - (self._offsets / n) ** 2, 0.0) / 2)
 
     def _start(self, x: np.ndarray) -> None:
         c, ts = self.config, self._period
@@ -462,7 +471,7 @@ class StreamingDetector:
             if len(self._first) <= PERIOD_SPACINGS:
                 return self._idle_output(x)
             spacing = np.diff([sample[0] for sample in self._first])
-            period = derived_period(spacing, DEFAULT_THRESHOLDS[self.config.preset])
+            period = derived_period(spacing, self.config.preset)
             if not (np.all(spacing > 0.0) and period > 0.0):
                 self._first = []        # warm up again from the next sample
                 raise PeriodError('stamps must increase, at least 1 µs apart in the median, to'
@@ -516,7 +525,9 @@ class StreamingDetector:
             spacing = t - self._t_prev
             gap = spacing > GAP_FACTOR * self._period
             if not gap:
-                self._spread += (spacing - self._period) ** 2
+                offset = spacing - self._period
+                self._offsets += offset
+                self._squares += offset * offset
                 self._spacings += 1
             self._gaps_in_row = self._gaps_in_row + 1 if gap else 0
             if gap and self._gaps_in_row <= MAX_GAPS_IN_ROW:

@@ -32,7 +32,7 @@ import numpy as np
 from .bag_reader import DECISIONS, BagError, FlightRecord, read_flight
 from .bag_storage import MCAP
 from .calibration import Flight, calibrate_simulated, calibrate_threshold
-from .detector import (PERIOD_SPACINGS, PRESETS, PeriodError, run_detector,
+from .detector import (PERIOD_SPACINGS, PRESETS, PeriodError, derived_period, run_detector,
                        stamp_jitter_warning, untabulated_period_warning)
 from .evaluation import RunScore, first_alarm, summarise
 from .fault_model import FaultModel
@@ -127,13 +127,13 @@ class FlightRun:
     threshold: float | None
     confirmation_time: float | None
     sample_period: float | None
+    motion_threshold: float
+    """The detector's ``motion_threshold`` (m/s): below it, no decision (Remark 1)."""
     untabulated: str | None = None
     """The warning that the built-in threshold of another sample period is used, or None
     (:func:`.detector.untabulated_period_warning`)."""
     jitter: str | None = None
     """The warning that the stamps jitter, or None (:func:`.detector.stamp_jitter_warning`)."""
-    motion_threshold: float = 0.0
-    """The detector's ``motion_threshold`` (m/s): below it, no decision (Remark 1)."""
 
 
 def run_flight(flight: FlightRecord, params: ToolParameters,
@@ -163,9 +163,10 @@ def run_flight(flight: FlightRecord, params: ToolParameters,
     period = detector.sample_period
     return FlightRun(x_m, outputs, getattr(detector, 'threshold', None),
                      getattr(detector, 'confirmation_time', None), period,
+                     detector.config.motion_threshold,
                      None if period is None else untabulated_period_warning(detector.config,
                                                                             period),
-                     stamp_jitter_warning(detector), detector.config.motion_threshold)
+                     stamp_jitter_warning(detector))
 
 
 @dataclass
@@ -390,10 +391,11 @@ def summary(evaluations: Sequence[BagEvaluation], failed: int = 0) -> dict[str, 
 
 
 def sample_period_of(flight: FlightRecord) -> float:
-    """Return the median stamp spacing, to the nanosecond."""
-    if len(flight.t) < 2:
-        raise BagError(f'{flight.name}: fewer than two paired samples')
-    return round(float(np.median(np.diff(flight.t))), 9)
+    """Return the sample period the detector takes from the flight's first stamps."""
+    if len(flight.t) < PERIOD_SPACINGS + 1:
+        raise BagError(f'{flight.name}: {len(flight.t)} paired samples, too few to take the'
+                       f' sample period from their stamps ({PERIOD_SPACINGS + 1} needed)')
+    return derived_period(np.diff(flight.t[:PERIOD_SPACINGS + 1]))
 
 
 def nominal_flight(path: Path | str, params: ToolParameters,

@@ -16,9 +16,10 @@ three inputs share one ``header.stamp``, once, in stamp order.
 - A dropped sample whose x_M came was integrated by the Fault Model from its
   command: the next fed sample tells how many (``commands_in_gap``), so the
   detector need not settle after that gap (docs/detector.md).
-- A stamp at or before the last fed one is a duplicate or out of order; one
-  more than :data:`~.measurement.RESTART_JUMP_NS` before it starts a new
-  stream (a bag replayed again): the pairing restarts there, and says so.
+- A stamp at or before the last one handed out (whatever the detector then
+  made of it) is a duplicate or out of order; one more than
+  :data:`~.measurement.RESTART_JUMP_NS` before it starts a new stream (a bag
+  replayed again): the pairing restarts there, and says so.
 - With air data, a sample waits until air data stamped at or after it came,
   and is fed with the latest stamped at or before it (none: dropped, unpaired).
 

@@ -87,27 +87,35 @@ def test_a_late_partner_of_a_dropped_sample_is_taken_not_counted_again():
             order += [(0, k), (1, k), (2, k)]
     pair = pairing()
     detector = make_detector(actuator)
+    fed = 0
     for index, k in order:
         for s in pair.add(index, int(stamp[k]), float(inputs[index][k])).samples:
             detector.update(s.stamp / 1e9, s.x, s.u, s.x_m, s.q, s.commands_in_gap)
+            fed += 1
     assert pair.counts.unpaired == 1 and pair.counts.duplicates == 1, pair.counts
+    assert fed == len(stamp) - 1
     assert detector.settling_samples == 0
 
 
-def test_a_silent_input_holds_no_more_than_the_queue():
-    """Without x_M, x and u drop sample after sample: a queue's worth is remembered."""
-    pair = pairing(queue_limit=1000)
-    for stamp in stamps(3000).tolist():
-        assert not pair.add(0, stamp, 0.0).samples
-        pair.add(1, stamp, 0.0)
-        assert pair.held <= 2000
-    assert pair.counts.unpaired == 2000
-    # x_M comes again: the next sample tells of the commands the Fault Model took, of
-    # those remembered and of those forgotten.
-    stamp = START_NS + PERIOD_NS * 3000
+@pytest.mark.parametrize('silent', [1, 2])
+def test_a_silent_input_holds_no_more_than_the_queue(silent):
+    """
+    Without u (or x_M), samples drop one after the other: a queue's worth is remembered.
+
+    When the input comes again, the next sample tells how many commands the Fault Model
+    took meanwhile: the x_M of the dropped samples, those remembered and those forgotten.
+    """
+    pair = pairing(queue_limit=10)
+    for stamp in stamps(300).tolist():
+        for index in {0, 1, 2} - {silent}:
+            assert not pair.add(index, stamp, 0.0).samples
+        assert pair.held <= 20
+    assert pair.counts.unpaired == 300 - 10
+    stamp = START_NS + PERIOD_NS * 300
     for index in range(3):
         step = pair.add(index, stamp, 0.0)
-    assert [s.commands_in_gap for s in step.samples] == [0]
+    assert pair.counts.unpaired == 300
+    assert [s.commands_in_gap for s in step.samples] == [300 if silent == 1 else 0]
 
 
 def test_repeats_and_stamps_out_of_order_are_counted_not_fed():

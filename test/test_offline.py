@@ -21,7 +21,7 @@ from hydrofdi_ros.fault_model import simulate_fault_model
 from hydrofdi_ros.flight_conditions import random_scenarios
 from hydrofdi_ros.bag_reader import BagError, read_flight
 from hydrofdi_ros.offline import (calibrate_bags, commands_in_gaps, evaluate_bag,
-                                  fault_model_positions, run_flight)
+                                  fault_model_positions, run_flight, sample_period_of)
 from hydrofdi_ros.parameters import ActuatorParameters, ParameterError
 from hydrofdi_ros.params_file import ToolParameters, load_tool_parameters
 from hydrofdi_ros.plant import PlantParameters
@@ -240,6 +240,8 @@ def test_jittery_stamps_are_warned_about(tmp_path: Path) -> None:
         bag = write_bag(tmp_path / name, BagSignals(stamped, flight.command, flight.position))
         warned[name] = [w for w in evaluate_bag(bag, ToolParameters()).warnings
                         if 'jitter' in w]
+        # Calibration takes the detector's period: bags jittered alike agree on it.
+        assert sample_period_of(read_flight(bag)) == 0.01
     assert not warned['regular']
     assert len(warned['jittery']) == 1, warned
     measured = float(warned['jittery'][0].split('the stamps jitter by ')[1].split(' ms')[0])

@@ -56,8 +56,8 @@ from std_msgs.msg import Bool, Float64
 
 from ..bag_reader import AIR_DATA, DECISIONS
 from ..detector import (DETECTOR_PARAMETER_SPECS, PRESETS, STATE_NAMES, DetectorOutput,
-                        JITTER_SPACINGS, PeriodError, detector_defaults, make_detector,
-                        stamp_jitter_warning, untabulated_period_warning)
+                        PeriodError, detector_defaults, make_detector, stamp_jitter_warning,
+                        untabulated_period_warning)
 from ..measurement import DEFAULT_ACTUATOR_ID, PLAUSIBLE_STROKE
 from ..pairing import PairedSample, StampPairing, Step
 from ..parameters import (ACTUATOR_PARAMETER_SPECS, ActuatorParameters, ParameterError,
@@ -204,11 +204,12 @@ class DetectorNode(Node):
     def _reject(self, counter: str, why: str, now: int) -> None:
         setattr(self._counters, counter, getattr(self._counters, counter) + 1)
         self._warn(why, now)
+        self._status.changed()
 
     def _warn(self, why: str, now: int) -> None:
+        """Make ``why`` the last problem and log it (at most once a second)."""
         self._problem, self._problem_ns = why, now
         self.get_logger().warn(why, throttle_duration_sec=1.0)
-        self._status.changed()
 
     def _say(self, problem: str, now: int) -> None:
         """Log a problem that is said once, and make it the last problem."""
@@ -225,6 +226,9 @@ class DetectorNode(Node):
             self._output = None
         for why in step.problems:       # counted by the pairing
             self._warn(why, now)
+        if step.problems:
+            # Once for them all: an input may drop hundreds (a silent one come back).
+            self._status.changed()
         for sample in step.samples:
             self._feed(sample)
 
@@ -261,7 +265,7 @@ class DetectorNode(Node):
                                                            detector.sample_period)
             if self._untabulated:
                 self._say(self._untabulated, self._steady.now().nanoseconds)
-        if not self._jitter_said and self._counters.samples % JITTER_SPACINGS == 0:
+        if not self._jitter_said:
             jitter = stamp_jitter_warning(detector)
             if jitter:
                 self._jitter_said = True
