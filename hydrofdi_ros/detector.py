@@ -276,9 +276,9 @@ def stamp_jitter_warning(detector: 'StreamingDetector') -> str | None:
 
     The Fault Model integrates from stamp to stamp as if they were the sampling
     instants, so x_M errs by about the speed times a stamp's error: nominal flights
-    of the random set (seed 7) at 0.1 s, their stamps jittered by 15 % of the period,
-    false-alarmed in 1 of 144 (none at 5, 10 and 20 %; ``scripts/losses.py jitterP``).
-    None below it, or before it is known.
+    of the random set (seed 7) at 0.1 s, their stamps jittered by 15-20 % of the
+    period, false-alarmed in 1 of 144 (none at 5 and 10 %; ``scripts/losses.py
+    jitterP``, docs/results.md). None below it, or before it is known.
     """
     jitter, period = detector.stamp_jitter, detector.sample_period
     if jitter is None or jitter <= STAMP_JITTER * period:
@@ -287,7 +287,7 @@ def stamp_jitter_warning(detector: 'StreamingDetector') -> str | None:
             f' {period:g} s sample period: if the samples are taken at regular instants, stamp'
             ' them then (INTERFACE.md); the Fault Model takes the stamps for the sampling'
             ' instants, and x_M errs by the speed times a stamp\'s error (nominal flights'
-            ' jittered by 15 % false-alarmed)')
+            ' jittered by 15-20 % false-alarmed)')
 
 
 def derived_period(spacing: np.ndarray, preset: str = 'tuned') -> float:
