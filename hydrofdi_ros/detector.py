@@ -96,6 +96,11 @@ TABULATED_TOLERANCE = 0.01
 #: Decimals (of a second) of a period derived from stamps: absolute float stamps carry
 #: ~1e-7 s of rounding, which must not make the node's period differ from the offline one.
 PERIOD_DECIMALS = 6
+#: Stamp spacings per window whose median is checked against the detector's period, and the
+#: relative difference that is a sample period changing (period_change_warning): a stamp's
+#: jitter and a lost sample leave the medians alone.
+PERIOD_WINDOW = 50
+PERIOD_CHANGE = 0.1
 #: Stamp jitter, as a share of the sample period, beyond which the stamps are warned about
 #: (stamp_jitter_warning), and the spacings (no gap) it is measured over first.
 STAMP_JITTER = 0.05
@@ -290,6 +295,18 @@ def stamp_jitter_warning(detector: 'StreamingDetector') -> str | None:
             ' jittered by 15-20 % false-alarmed)')
 
 
+def period_change_warning(detector: 'StreamingDetector') -> str | None:
+    """Say so when the stamps' spacing moved off the detector's period (a new period)."""
+    if detector.period_change is None:
+        return None
+    start, spacing = detector.period_change
+    source = 'set' if detector.config.sample_period else 'taken from the first stamps'
+    return (f'the detector runs at a sample period of {detector.sample_period:g} s ({source}),'
+            f' but the stamps are {spacing:g} s apart from about {start:.1f} s: the sample'
+            ' period changes, and the detector and its level hold for one (split the bag,'
+            ' or restart the detector)')
+
+
 def derived_period(spacing: np.ndarray, preset: str = 'tuned') -> float:
     """
     Return the sample period of stamps ``spacing`` (s) apart.
@@ -387,6 +404,12 @@ class StreamingDetector:
         self.unsettled_gaps = 0
         # The spacings (no gap) less the period: their sum, sum of squares and count.
         self._offsets, self._squares, self._spacings = 0.0, 0.0, 0
+        # The spacings of the window being filled, and the stamp it starts at.
+        self._window: list[float] = []
+        self._window_start = 0.0
+        #: (stamp it starts at, s; its median spacing, s) of the first window of
+        #: PERIOD_WINDOW spacings off the period by more than PERIOD_CHANGE, or None.
+        self.period_change: tuple[float, float] | None = None
 
     @property
     def sample_period(self) -> float | None:
@@ -516,6 +539,13 @@ class StreamingDetector:
         return min(saturated / a.saturation_speed + math.log(error / SETTLED_ERROR) / slowest,
                    MAX_SETTLING)
 
+    def _check_window(self) -> None:
+        """Note the first window of spacings whose median is off the period (a new period)."""
+        median = float(np.median(self._window))
+        if abs(median / self._period - 1.0) > PERIOD_CHANGE:
+            self.period_change = (self._window_start, median)
+        self._window = []
+
     def _step(self, t: float, x: np.ndarray, u: np.ndarray, x_m: np.ndarray,
               q: np.ndarray | None, commands_in_gap: int) -> DetectorOutput:
         # A missing sample (a dropout, a rejected message, a lost command): the statistic is
@@ -529,6 +559,12 @@ class StreamingDetector:
                 self._offsets += offset
                 self._squares += offset * offset
                 self._spacings += 1
+            if self.period_change is None:
+                if not self._window:
+                    self._window_start = self._t_prev
+                self._window.append(spacing)
+                if len(self._window) == PERIOD_WINDOW:
+                    self._check_window()
             self._gaps_in_row = self._gaps_in_row + 1 if gap else 0
             if gap and self._gaps_in_row <= MAX_GAPS_IN_ROW:
                 lost = round(spacing / self._period) - 1

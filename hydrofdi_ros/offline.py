@@ -32,8 +32,9 @@ import numpy as np
 from .bag_reader import DECISIONS, BagError, FlightRecord, read_flight
 from .bag_storage import MCAP
 from .calibration import Flight, calibrate_simulated, calibrate_threshold
-from .detector import (PERIOD_SPACINGS, PRESETS, PeriodError, derived_period, run_detector,
-                       stamp_jitter_warning, untabulated_period_warning)
+from .detector import (PERIOD_SPACINGS, PRESETS, PeriodError, derived_period,
+                       period_change_warning, run_detector, stamp_jitter_warning,
+                       untabulated_period_warning)
 from .evaluation import RunScore, first_alarm, summarise
 from .fault_model import FaultModel
 from .params_file import ToolParameters
@@ -43,10 +44,6 @@ from .plant import PlantParameters
 CHUNK = 20_000
 #: Relative difference of the file's sample period from the stamps' that is warned about.
 PERIOD_TOLERANCE = 0.01
-#: Samples per window whose median stamp spacing is checked against the detector's period, and
-#: the relative difference that is a sample period changing in the bag.
-PERIOD_WINDOW = 50
-PERIOD_CHANGE = 0.1
 #: x and x_M further apart in time than this (s), fitted over the flight's motion, are warned
 #: about: commands stamped apart from the positions they drove. Nominal flights of seeds 7 and
 #: 11 on our plant and P10-P12 fit at most 23 ms (the loop's lag and the load's signature); a
@@ -134,6 +131,9 @@ class FlightRun:
     (:func:`.detector.untabulated_period_warning`)."""
     jitter: str | None = None
     """The warning that the stamps jitter, or None (:func:`.detector.stamp_jitter_warning`)."""
+    period_change: str | None = None
+    """The warning that the sample period changes, or None
+    (:func:`.detector.period_change_warning`)."""
 
 
 def run_flight(flight: FlightRecord, params: ToolParameters,
@@ -166,7 +166,7 @@ def run_flight(flight: FlightRecord, params: ToolParameters,
                      detector.config.motion_threshold,
                      None if period is None else untabulated_period_warning(detector.config,
                                                                             period),
-                     stamp_jitter_warning(detector))
+                     stamp_jitter_warning(detector), period_change_warning(detector))
 
 
 @dataclass
@@ -275,24 +275,11 @@ def _period_warnings(flight: FlightRecord, run: FlightRun, params: ToolParameter
                      f' {LONG_GAP:g} s): a recorder paused, a link lost, or two recordings in'
                      ' one bag (evaluate them apart); the detector takes it for lost samples')
     stamps = float(np.median(spacing))
-    if params.detector.get('sample_period'):          # 0: from the stamps
-        if abs(period - stamps) > PERIOD_TOLERANCE * stamps:
-            found.append(f'{flight.name}: the parameter file sets sample_period = {period:g} s'
-                         f' but the stamps are {stamps:g} s apart')
-        return found
-    # The period the detector took from the first stamps, against the median spacing of each
-    # window of PERIOD_WINDOW: a stamp's jitter and a lost sample leave the medians alone,
-    # a sample period that changes in the bag moves them.
-    windows = len(spacing) // PERIOD_WINDOW
-    medians = np.median(spacing[:windows * PERIOD_WINDOW].reshape(windows, PERIOD_WINDOW),
-                        axis=1)
-    off = np.flatnonzero(np.abs(medians / period - 1.0) > PERIOD_CHANGE)
-    if off.size:
-        found.append(f'{flight.name}: the detector took a sample period of {period:g} s from'
-                     f' the first stamps, but the stamps are {medians[off[0]]:g} s apart from'
-                     f' about {flight.t[off[0] * PERIOD_WINDOW]:.1f} s: the sample period'
-                     ' changes in the bag, and the detector and its level hold for one (split'
-                     ' the bag)')
+    if params.detector.get('sample_period') and abs(period - stamps) > PERIOD_TOLERANCE * stamps:
+        found.append(f'{flight.name}: the parameter file sets sample_period = {period:g} s'
+                     f' but the stamps are {stamps:g} s apart')
+    elif run.period_change:                             # the detector's own check
+        found.append(f'{flight.name}: {run.period_change}')
     return found
 
 

@@ -286,8 +286,8 @@ def test_a_sample_period_that_changes_in_the_bag_is_warned_about(tmp_path: Path)
     bag = write_bag(tmp_path / 'changes', BagSignals(START_NS + np.round(t * 1e9).astype(
         np.int64), u, u))
     found = evaluate_bag(bag, ToolParameters()).warnings
-    assert any('took a sample period of 0.1 s from the first stamps, but the stamps are 0.05 s'
-               ' apart from about 10.1 s: the sample period changes in the bag' in w
+    assert any('runs at a sample period of 0.1 s (taken from the first stamps), but the stamps'
+               ' are 0.05 s apart from about 10.1 s: the sample period changes' in w
                for w in found), found
     # Jitter (0.3 ms at 0.1 s) and lost samples (3 %) are no change of period.
     rng = np.random.default_rng(3)
@@ -307,7 +307,11 @@ def test_a_sample_period_that_changes_in_the_bag_is_warned_about(tmp_path: Path)
     assert any('the paired samples stop for 3590.1 s after 9.9 s (1 stop over 5 s)' in w
                for w in evaluate_bag(two, ToolParameters()).warnings)
     from_stamps = evaluate_bag(bag, ToolParameters(detector={'sample_period': 0.0})).warnings
-    assert any('sample period changes in the bag' in w for w in from_stamps), from_stamps
+    assert any('sample period changes' in w for w in from_stamps), from_stamps
+    # A period set right, and the bag changes it: the detector says so too.
+    first = evaluate_bag(bag, ToolParameters(detector={'sample_period': 0.05})).warnings
+    assert any('runs at a sample period of 0.05 s (set), but the stamps are 0.1 s apart from'
+               ' about 0.0 s' in w for w in first), first
 
 
 def test_commands_that_are_not_readings_are_dropped_and_stamps_without_a_period_refused(

@@ -39,7 +39,8 @@ detector. A sample period without a built-in threshold (neither 0.1 nor 0.01
 s) and none set is logged once, reported as the last problem and kept on
 /diagnostics (:func:`~hydrofdi_ros.detector.untabulated_period_warning`); stamps
 that jitter by more than 5 % of the period, likewise, with the jitter under
-``stamp jitter`` (:func:`~hydrofdi_ros.detector.stamp_jitter_warning`).
+``stamp jitter`` (:func:`~hydrofdi_ros.detector.stamp_jitter_warning`), and
+a sample period that changes (:func:`~hydrofdi_ros.detector.period_change_warning`).
 """
 from __future__ import annotations
 
@@ -56,8 +57,8 @@ from std_msgs.msg import Bool, Float64
 
 from ..bag_reader import AIR_DATA, DECISIONS
 from ..detector import (DETECTOR_PARAMETER_SPECS, PRESETS, STATE_NAMES, DetectorOutput,
-                        PeriodError, detector_defaults, make_detector, stamp_jitter_warning,
-                        untabulated_period_warning)
+                        PeriodError, detector_defaults, make_detector, period_change_warning,
+                        stamp_jitter_warning, untabulated_period_warning)
 from ..measurement import DEFAULT_ACTUATOR_ID, PLAUSIBLE_STROKE
 from ..pairing import PairedSample, StampPairing, Step
 from ..parameters import (ACTUATOR_PARAMETER_SPECS, ActuatorParameters, ParameterError,
@@ -154,7 +155,8 @@ class DetectorNode(Node):
 
     def _forget_timing(self) -> None:
         """Forget what was said of the period and the jitter (a new detector, or stream)."""
-        self._period_checked, self._untabulated, self._jitter_said = False, None, False
+        self._period_checked, self._untabulated = False, None
+        self._said: set[str] = set()    # the timing warnings said (once each)
 
     def _on_actuator(self, values: dict) -> None:
         self._actuator = values
@@ -257,7 +259,7 @@ class DetectorNode(Node):
         self._status.changed()
 
     def _check_timing(self) -> None:
-        """Say once that the period has no built-in threshold, and that the stamps jitter."""
+        """Say once that the period has no built-in threshold, that stamps jitter, or change."""
         detector = self._detector
         if not self._period_checked and detector.sample_period is not None:
             self._period_checked = True
@@ -265,11 +267,10 @@ class DetectorNode(Node):
                                                            detector.sample_period)
             if self._untabulated:
                 self._say(self._untabulated, self._steady.now().nanoseconds)
-        if not self._jitter_said:
-            jitter = stamp_jitter_warning(detector)
-            if jitter:
-                self._jitter_said = True
-                self._say(jitter, self._steady.now().nanoseconds)
+        for kind, warning in (('jitter', stamp_jitter_warning), ('change', period_change_warning)):
+            if kind not in self._said and (text := warning(detector)):
+                self._said.add(kind)
+                self._say(text, self._steady.now().nanoseconds)
 
     def destroy_node(self) -> None:
         """Log what was done with the input, then destroy the node."""
