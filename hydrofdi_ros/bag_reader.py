@@ -247,17 +247,17 @@ def _events(bag: RawBag, name: str, topic: RawTopic) -> tuple[np.ndarray, np.nda
 
 
 def _refuse_restarts(bag: RawBag, name: str, stamps: np.ndarray, log: np.ndarray,
-                     partners: np.ndarray) -> None:
+                     arrival: np.ndarray, partners: np.ndarray) -> None:
     """
     Refuse a bag whose paired samples' stamps jump back more than RESTART_JUMP_NS.
 
-    In arrival order, against the latest paired stamp before (the detector node's
-    last fed sample, where it restarts): a rig's clock reset or a bag replayed again,
-    or else the recorder's clock stepped back. Either way two runs of stamps that one
-    evaluation cannot place, so a BagError. ``partners`` are the other topic's stamps
+    In ``arrival`` order (:func:`_arrival_order`), against the latest paired stamp
+    before (the detector node's last fed sample, where it restarts): a rig's clock
+    reset or a bag replayed again, or else the recorder's clock stepped back. Either
+    way two runs of stamps that one evaluation cannot place, so a BagError.
+    ``partners`` are the other topic's stamps
     (a stray sample without one is no restart).
     """
-    arrival = _arrival_order(stamps, log)
     paired = np.isin(stamps[arrival], partners)
     stamps, log = stamps[arrival][paired], log[arrival][paired]
     latest = np.maximum.accumulate(stamps)
@@ -420,11 +420,12 @@ def read_flight(bag_path: Path | str, namespace: str | None = None,
                                         joint)
     shift = _clock_shift(bag, names[POSITION], pos_stamps, pos_log, warnings)
     cmd_stamps, cmd, cmd_log = _samples(bag, names[COMMAND], topics[COMMAND], warnings, joint)
-    _refuse_restarts(bag, names[POSITION], pos_stamps, pos_log, cmd_stamps)
-    _refuse_restarts(bag, names[COMMAND], cmd_stamps, cmd_log, pos_stamps)
+    arrival = _arrival_order(cmd_stamps, cmd_log)
+    _refuse_restarts(bag, names[POSITION], pos_stamps, pos_log,
+                     _arrival_order(pos_stamps, pos_log), cmd_stamps)
+    _refuse_restarts(bag, names[COMMAND], cmd_stamps, cmd_log, arrival, pos_stamps)
     # The commands the Fault Model node integrates: in arrival order, each one stamped after
     # every one before it (it skips a duplicate or an out-of-order stamp).
-    arrival = _arrival_order(cmd_stamps, cmd_log)
     cmd_stamps, cmd = cmd_stamps[arrival], cmd[arrival]
     every = np.flatnonzero(_later_than_all_before(cmd_stamps))
     every_stamp = cmd_stamps[every]

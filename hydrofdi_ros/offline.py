@@ -283,6 +283,11 @@ def _period_warnings(flight: FlightRecord, run: FlightRun, params: ToolParameter
     return found
 
 
+def _too_few_for_a_period(samples: int) -> str:
+    return (f'{samples} paired samples, too few for the detector to take its sample period'
+            f' from their stamps ({PERIOD_SPACINGS + 1} needed)')
+
+
 def decidable(run: FlightRun) -> str | None:
     """
     Say why the detector could take no decision on a flight, or None if it could.
@@ -292,8 +297,7 @@ def decidable(run: FlightRun) -> str | None:
     statistic is ready (the paper's prefilter) could be decided: a miss is a miss.
     """
     if run.sample_period is None:
-        return (f'{len(run.x_m)} paired samples, too few for the detector to take its sample'
-                f' period from their stamps ({PERIOD_SPACINGS + 1} needed)')
+        return _too_few_for_a_period(len(run.x_m))
     threshold = run.motion_threshold
     if not np.any(np.abs(np.diff(run.x_m)) > threshold * run.sample_period):
         return (f'the Fault Model never moved faster than motion_threshold ({threshold:g} m/s):'
@@ -380,8 +384,7 @@ def summary(evaluations: Sequence[BagEvaluation], failed: int = 0) -> dict[str, 
 def sample_period_of(flight: FlightRecord) -> float:
     """Return the sample period the detector takes from the flight's first stamps."""
     if len(flight.t) < PERIOD_SPACINGS + 1:
-        raise BagError(f'{flight.name}: {len(flight.t)} paired samples, too few to take the'
-                       f' sample period from their stamps ({PERIOD_SPACINGS + 1} needed)')
+        raise BagError(f'{flight.name}: {_too_few_for_a_period(len(flight.t))}')
     return derived_period(np.diff(flight.t[:PERIOD_SPACINGS + 1]))
 
 
