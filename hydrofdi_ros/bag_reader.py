@@ -3,7 +3,8 @@ One monitored actuator's flight, read from a rosbag2/MCAP bag (no ROS needed).
 
 :func:`read_flight` finds the INTERFACE.md topics by their relative names under
 the bag's namespace, pairs position and command samples by their exact
-``header.stamp``, and returns a :class:`FlightRecord` of numpy arrays. Times
+``header.stamp`` as the detector node pairs them (:mod:`.pairing`, fed the
+messages in arrival order), and returns a :class:`FlightRecord` of numpy arrays. Times
 are seconds on the bag clock from the bag's first log time. The online
 detector's decisions come from ``detector/decisions`` (this project's
 extension of INTERFACE.md v1: one message per fed sample, none dropped) when
@@ -18,7 +19,7 @@ and reported in ``FlightRecord.warnings``.
 """
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -27,8 +28,8 @@ import numpy as np
 from .bag_storage import BagError, RawBag, RawTopic, open_bag
 from .cdr import (BOOL, FLUID_PRESSURE, JOINT_STATE, TYPESTORE, decode_bools,
                   decode_fluid_pressures, decode_joint_states)
-from .measurement import (DEFAULT_ACTUATOR_ID, MAX_READING, PLAUSIBLE_STROKE,
-                          RESTART_JUMP_NS, is_reading)
+from .measurement import DEFAULT_ACTUATOR_ID, MAX_READING, PLAUSIBLE_STROKE, is_reading
+from .pairing import PAIRING_QUEUE, PairedSample, StampPairing
 
 __all__ = ['BagError', 'FlightRecord', 'read_flight', 'bag_namespaces', 'split_topic',
            'normalise_namespace', 'CONTRACT_TOPICS', 'DECISIONS']
@@ -78,10 +79,14 @@ class FlightRecord:
     in arrival order, each after all before it (so ascending)."""
     commands: np.ndarray
     """The command at each of ``commands_t``."""
+    commands_in_gap: np.ndarray
+    """Per paired sample, the commands the Fault Model took for the samples dropped since the
+    one before (:attr:`~.pairing.PairedSample.commands_in_gap`)."""
     unpaired: dict[str, int] = field(default_factory=dict)
-    """Samples of each JointState topic whose stamp has no partner (commands skipped for
-    their stamp, as the Fault Model node skips them, and positions and x_M repeating a
-    stamp, the first taken, are warned about, not counted)."""
+    """Samples of each JointState topic that were not fed: positions and commands the pairing
+    took but dropped, x_M of no fed sample's stamp (commands skipped for their stamp, as the
+    Fault Model node skips them, positions repeating a stamp or stamped before one fed, and
+    x_M repeating a stamp are warned about, not counted)."""
     warnings: list[str] = field(default_factory=list)
     online_topic: str | None = None
     """Relative name of the topic ``online_fault`` was read from (``detector/decisions``
@@ -246,38 +251,17 @@ def _events(bag: RawBag, name: str, topic: RawTopic) -> tuple[np.ndarray, np.nda
                        ' Bool') from None
 
 
-def _refuse_restarts(bag: RawBag, name: str, stamps: np.ndarray, log: np.ndarray,
-                     arrival: np.ndarray, partners: np.ndarray) -> None:
-    """
-    Refuse a bag whose paired samples' stamps jump back more than RESTART_JUMP_NS.
-
-    In ``arrival`` order (:func:`_arrival_order`), against the latest paired stamp
-    before (the detector node's last fed sample, where it restarts): a rig's clock
-    reset or a bag replayed again, or else the recorder's clock stepped back. Either
-    way two runs of stamps that one evaluation cannot place, so a BagError.
-    ``partners`` are the other topic's stamps
-    (a stray sample without one is no restart).
-    """
-    paired = np.isin(stamps[arrival], partners)
-    stamps, log = stamps[arrival][paired], log[arrival][paired]
-    latest = np.maximum.accumulate(stamps)
-    back = np.flatnonzero(stamps[1:] < latest[:-1] - RESTART_JUMP_NS)
-    if back.size:
-        k = int(back[0]) + 1
-        raise BagError(f'{bag.path}: the {name} stamps jump back'
-                       f' {(latest[k - 1] - stamps[k]) / 1e9:.6g} s at the sample logged'
-                       f' {(log[k] - log[0]) / 1e9:.6g} s into the bag, against its log times'
-                       ' (the rig\'s clock reset, a bag replayed again, or the recorder\'s'
-                       ' clock stepped back); the detector node restarts there: split the bag')
-
-
 def _repeats(bag: RawBag, name: str, stamps: np.ndarray, warnings: list[str]) -> int:
     """Count the samples that repeat the stamp of one before them (warned: the first is taken)."""
     repeated = len(stamps) - len(np.unique(stamps))
     if repeated:
-        warnings.append(f'{bag.path}: {repeated} {name} samples repeat the stamp of one before'
-                        ' them (a message recorded twice?); the first is taken')
+        warnings.append(_repeat_warning(bag, name, repeated))
     return repeated
+
+
+def _repeat_warning(bag: RawBag, name: str, repeated: int) -> str:
+    return (f'{bag.path}: {repeated} {name} samples repeat the stamp of one before them'
+            ' (a message recorded twice?); the first is taken')
 
 
 def _match(stamps: np.ndarray, other: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, int]:
@@ -320,35 +304,91 @@ def _later_than_all_before(stamps: np.ndarray) -> np.ndarray:
     return later
 
 
-def _air_data(bag: RawBag, name: str, topic: RawTopic, stamps: np.ndarray,
-              warnings: list[str]) -> tuple[np.ndarray, np.ndarray]:
+def _air_samples(bag: RawBag, name: str, topic: RawTopic,
+                 warnings: list[str]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """
-    Return, per stamp, the latest dynamic pressure stamped at or before it, and whether any came.
+    Return (stamps ns, dynamic pressures Pa, log times ns) of the air data.
 
-    "Any" means any stamped at or after it: the detector node feeds a sample only then. As
-    there, in arrival order, a pressure that is not finite and non-negative, or one stamped no
-    later than one before it, is left out.
+    A pressure that is not finite and non-negative is left out, as the node rejects it.
     """
     try:
         q_stamps, q = decode_fluid_pressures(topic.data)
     except Exception as exc:  # noqa: BLE001  (rosbags raises many kinds on bad CDR)
         raise BagError(f'{bag.path}: topic {name} holds a message that is not a valid'
                        f' FluidPressure ({type(exc).__name__})') from None
-    arrival = _arrival_order(q_stamps, topic.log_ns)
-    q_stamps, q = q_stamps[arrival], q[arrival]
     valid = np.isfinite(q) & (q >= 0.0)
     if not valid.all():
         warnings.append(f'{bag.path}: {int((~valid).sum())} {name} messages without a finite,'
                         ' non-negative pressure (left out)')
-    q_stamps, q = q_stamps[valid], q[valid]
-    later = _later_than_all_before(q_stamps)
-    if not later.all():
-        warnings.append(f'{bag.path}: {int((~later).sum())} {name} messages stamped no later'
-                        ' than one before them (left out)')
-    q_stamps, q = q_stamps[later], q[later]
-    at = np.searchsorted(q_stamps, stamps, side='right') - 1
-    held = np.where(at >= 0, q[np.maximum(at, 0)] if len(q) else np.nan, np.nan)
-    return held, stamps <= (q_stamps[-1] if len(q_stamps) else np.iinfo(np.int64).min)
+    return q_stamps[valid], q[valid], topic.log_ns[valid]
+
+
+#: What is fed to the pairing, and the order of a tie (one log time and one stamp).
+_X, _U, _XM, _AIR = range(4)
+_Signal = tuple[np.ndarray, np.ndarray, np.ndarray]
+"""(stamps ns, values, log times ns) of one input."""
+
+
+@dataclass
+class _Paired:
+    """The samples the detector node feeds, paired from a bag's messages, and what was not."""
+
+    stamps: np.ndarray
+    position: np.ndarray
+    command: np.ndarray
+    dynamic_pressure: np.ndarray | None
+    commands_in_gap: np.ndarray
+    rejected: np.ndarray
+    """Per input (x, u, x_M, air data): duplicate or out-of-order stamps, left out."""
+    duplicates: np.ndarray
+    """Per input: of those, stamps equal to one before."""
+    no_air_data: tuple[int, int]
+    """Samples complete but for the air data: dropped in the bag, and waiting at its end."""
+
+
+def _pair(bag: RawBag, names: dict[str, str], signals: Sequence[_Signal | None],
+          queue_limit: int) -> _Paired:
+    """
+    Pair the messages as the detector node pairs them (:class:`~.pairing.StampPairing`).
+
+    ``signals``: x, u, x_M and the air data (None: not used). They are fed in arrival
+    order across the topics: by log time, then stamp, then in that order. A stamp jump
+    back, where the node restarts, is a BagError (two runs of stamps one evaluation
+    cannot place: a rig's clock reset, a bag replayed again, or the recorder's clock
+    stepped back).
+    """
+    parts = [(k, s) for k, s in enumerate(signals) if s is not None]
+    kinds = np.concatenate([np.full(len(s[0]), k) for k, s in parts])
+    stamps, values, logs = (np.concatenate([s[i] for _, s in parts]) for i in range(3))
+    order = np.lexsort((kinds, stamps, logs))
+    air = signals[_AIR] is not None
+    pairing = StampPairing([names[POSITION], names[COMMAND], names[FAULT_MODEL]],
+                           names.get(AIR_DATA, AIR_DATA), queue_limit, air)
+    counts = pairing.counts
+    fed: list[PairedSample] = []
+    rejected, duplicates = np.zeros(4, int), np.zeros(4, int)
+    for kind, stamp, value, log in zip(kinds[order].tolist(), stamps[order].tolist(),
+                                       values[order].tolist(), logs[order].tolist()):
+        before = counts.duplicates, counts.out_of_order
+        step = pairing.add_air(stamp, value) if kind == _AIR else pairing.add(kind, stamp, value)
+        if step.problems:
+            duplicates[kind] += counts.duplicates - before[0]
+            rejected[kind] += counts.duplicates + counts.out_of_order - sum(before)
+        if step.restart is not None:
+            raise BagError(f'{bag.path}: the {names[(POSITION, COMMAND, FAULT_MODEL)[kind]]}'
+                           f' stamps jump back {(fed[-1].stamp - stamp) / 1e9:.6g} s at the'
+                           f' sample logged {(log - bag.start_ns) / 1e9:.6g} s into the bag,'
+                           ' against its log times (the rig\'s clock reset, a bag replayed'
+                           ' again, or the recorder\'s clock stepped back); the detector node'
+                           ' restarts there: split the bag')
+        fed.extend(step.samples)
+    dropped = counts.no_air_data
+    fed.extend(pairing.finish().samples)
+    stamp, x, u, _, q, gap = list(zip(*fed)) or [()] * len(PairedSample._fields)
+    return _Paired(np.array(stamp, dtype=np.int64), np.array(x, dtype=float),
+                   np.array(u, dtype=float), np.array(q, dtype=float) if air else None,
+                   np.array(gap, dtype=int), rejected, duplicates,
+                   (dropped, counts.no_air_data - dropped))
 
 
 def _has_messages(raw: dict[str, RawTopic], name: str) -> bool:
@@ -378,7 +418,8 @@ def _ground_truth_topic(bag: RawBag, raw: dict[str, RawTopic], ns: str, notes: l
 
 
 def read_flight(bag_path: Path | str, namespace: str | None = None,
-                air_data: bool = False, joint: str = DEFAULT_ACTUATOR_ID) -> FlightRecord:
+                air_data: bool = False, joint: str = DEFAULT_ACTUATOR_ID,
+                queue_limit: int = PAIRING_QUEUE) -> FlightRecord:
     """
     Read the flight of the actuator in ``namespace`` (or the bag's only one).
 
@@ -393,6 +434,11 @@ def read_flight(bag_path: Path | str, namespace: str | None = None,
     those with no air data stamped at or before them, or none at or after them.
     Without it the air data is not read. The ground truth may be at the root too, for
     the bag's only actuator (:func:`_ground_truth_topic`).
+
+    The samples are those the detector node feeds: the bag's messages go, in arrival
+    order, through its pairing (:class:`~.pairing.StampPairing`, ``queue_limit`` its
+    ``pairing_queue``), with x_M standing in at each command the Fault Model node
+    integrates (:func:`_pair`).
     """
     with open_bag(bag_path) as bag:
         ns = _choose_namespace(bag, namespace)
@@ -420,26 +466,36 @@ def read_flight(bag_path: Path | str, namespace: str | None = None,
                                         joint)
     shift = _clock_shift(bag, names[POSITION], pos_stamps, pos_log, warnings)
     cmd_stamps, cmd, cmd_log = _samples(bag, names[COMMAND], topics[COMMAND], warnings, joint)
-    arrival = _arrival_order(cmd_stamps, cmd_log)
-    _refuse_restarts(bag, names[POSITION], pos_stamps, pos_log,
-                     _arrival_order(pos_stamps, pos_log), cmd_stamps)
-    _refuse_restarts(bag, names[COMMAND], cmd_stamps, cmd_log, arrival, pos_stamps)
     # The commands the Fault Model node integrates: in arrival order, each one stamped after
     # every one before it (it skips a duplicate or an out-of-order stamp).
-    cmd_stamps, cmd = cmd_stamps[arrival], cmd[arrival]
+    arrival = _arrival_order(cmd_stamps, cmd_log)
+    cmd_stamps, cmd, cmd_log = cmd_stamps[arrival], cmd[arrival], cmd_log[arrival]
     every = np.flatnonzero(_later_than_all_before(cmd_stamps))
     every_stamp = cmd_stamps[every]
     if len(every) < len(cmd_stamps):
         warnings.append(f'{bag.path}: {len(cmd_stamps) - len(every)} {names[COMMAND]} messages'
                         ' stamped no later than one before them (skipped, as the Fault Model'
                         ' node skips them)')
-    # Common stamps, ascending, with the index of the first sample of each in both topics.
-    stamps, ip, ic = np.intersect1d(pos_stamps, every_stamp, return_indices=True)
-    ic = every[ic]
-    # A position of a stamp seen before is a duplicate (the first is taken), not unpaired.
-    repeated = _repeats(bag, names[POSITION], pos_stamps, warnings)
-    unpaired = {POSITION: len(pos_stamps) - repeated - len(stamps),
-                COMMAND: len(every) - len(stamps)}
+    # x_M stands in at each command it answers, logged with it (offline, the Fault Model
+    # runs again on those commands: offline.fault_model_positions).
+    air = _air_samples(bag, names[AIR_DATA], topics[AIR_DATA], warnings) if air_data else None
+    paired = _pair(bag, names, [(pos_stamps, pos, pos_log), (cmd_stamps, cmd, cmd_log),
+                                (every_stamp, np.zeros(len(every)), cmd_log[every]), air],
+                   queue_limit)
+    stamps = paired.stamps
+    if paired.duplicates[_X]:
+        warnings.append(_repeat_warning(bag, names[POSITION], int(paired.duplicates[_X])))
+    if late := int(paired.rejected[_X] - paired.duplicates[_X]):
+        warnings.append(f'{bag.path}: {late} {names[POSITION]} samples stamped before one'
+                        ' fed before them (out of order; left out, as the detector node'
+                        ' leaves them out)')
+    if paired.rejected[_AIR]:
+        warnings.append(f'{bag.path}: {int(paired.rejected[_AIR])} {names[AIR_DATA]} messages'
+                        ' stamped no later than one before them (left out)')
+    no_air = sum(paired.no_air_data)
+    unpaired = {rel: n - int(paired.rejected[kind]) - len(stamps) - no_air
+                for rel, kind, n in ((POSITION, _X, len(pos_stamps)),
+                                     (COMMAND, _U, len(cmd_stamps)))}
     model = None
     if topics[FAULT_MODEL] is not None:
         model_stamps, model_values, _ = _samples(
@@ -449,29 +505,26 @@ def read_flight(bag_path: Path | str, namespace: str | None = None,
         if np.isnan(model).any():
             warnings.append(f'{bag.path}: {int(np.isnan(model).sum())} paired samples have no'
                             f' {names[FAULT_MODEL]} sample (NaN there)')
-    # How far the unpaired positions' stamps are from the commands' (near: jitter, a clock).
-    lone = np.setdiff1d(pos_stamps, stamps)
+    # How far the stamps of the positions without a command are from the commands' (near:
+    # jitter, a clock); the other unpaired ones had one, in the wrong order for the node.
+    lone = np.setdiff1d(pos_stamps, every_stamp)
     near = (f' (the nearest {names[COMMAND]} stamps are a median'
             f' {_nearest_offset(lone, every_stamp) / 1e9:+.6g} s off theirs; INTERFACE.md pairs'
             ' x and u by equal stamps)' if len(lone) and len(every_stamp) else '')
+    if (late := unpaired[POSITION] - len(lone)) > 0:
+        near += (f' ({late} of them have a command of their stamp, but one of the two came'
+                 ' out of order or too late: the detector node drops such a sample too)')
     if not len(stamps):
-        raise BagError(f'{bag.path}: no {names[POSITION]} sample has the stamp of a'
-                       f' {names[COMMAND]} sample' + near)
-    q = None
-    if air_data:
-        q, answered = _air_data(bag, names[AIR_DATA], topics[AIR_DATA], stamps, warnings)
-        before = np.isnan(q)
-        keep = ~before & answered
-        if not keep.any():
+        if no_air:
             raise BagError(f'{bag.path}: no paired sample has valid {names[AIR_DATA]} data'
                            ' stamped at or before it')
-        if not keep.all():
-            warnings.append(f'{bag.path}: paired samples dropped, as the detector node drops'
-                            f' them: {int(before.sum())} before the first valid'
-                            f' {names[AIR_DATA]} message, {int((~answered).sum())} after'
-                            ' the last')
-            stamps, ip, ic, q = stamps[keep], ip[keep], ic[keep], q[keep]
-            model = None if model is None else model[keep]
+        raise BagError(f'{bag.path}: no {names[POSITION]} sample has the stamp of a'
+                       f' {names[COMMAND]} sample' + near)
+    if no_air:
+        warnings.append(f'{bag.path}: paired samples dropped, as the detector node drops them:'
+                        f' {paired.no_air_data[0]} with no valid {names[AIR_DATA]} message'
+                        f' stamped at or before them, {paired.no_air_data[1]} waiting at the'
+                        ' bag\'s end for one stamped at or after them')
     for rel, count in unpaired.items():
         if count:
             warnings.append(f'{bag.path}: {count} {names[rel]} samples unpaired'
@@ -502,9 +555,10 @@ def read_flight(bag_path: Path | str, namespace: str | None = None,
         fault_t = (log - start) / 1e9
     return FlightRecord(
         name=bag.path.name, namespace=ns, start_ns=start,
-        t=(stamps + shift - start) / 1e9, position=pos[ip], command=cmd[ic],
+        t=(stamps + shift - start) / 1e9, position=paired.position, command=paired.command,
         commands_t=(every_stamp + shift - start) / 1e9, commands=cmd[every],
+        commands_in_gap=paired.commands_in_gap,
         fault_model_position=model, ground_truth_time=truth_time,
         has_ground_truth=topics[DISCONNECTED] is not None,
         online_fault_t=fault_t, online_fault=fault, unpaired=unpaired, warnings=warnings,
-        online_topic=online, dynamic_pressure=q)
+        online_topic=online, dynamic_pressure=paired.dynamic_pressure)

@@ -104,17 +104,6 @@ def fault_model_positions(flight: FlightRecord, params: ToolParameters) -> np.nd
     return every[np.searchsorted(flight.commands_t, flight.t)]
 
 
-def commands_in_gaps(flight: FlightRecord) -> np.ndarray:
-    """
-    Return, for each paired sample, the commands stamped after the one before it.
-
-    The Fault Model took them (:func:`fault_model_positions`) while their samples were
-    lost: across such a gap x_M is exact and the detector need not settle.
-    """
-    index = np.searchsorted(flight.commands_t, flight.t)
-    return np.diff(index, prepend=index[:1] - 1) - 1
-
-
 @dataclass
 class FlightRun:
     """The Fault Model and detector outputs of one flight, and the detector's settings."""
@@ -140,7 +129,7 @@ def run_flight(flight: FlightRecord, params: ToolParameters,
                progress: Progress | None = None) -> FlightRun:
     """Run the Fault Model and the streaming detector over ``flight``, sample by sample."""
     x_m = fault_model_positions(flight, params)
-    taken = commands_in_gaps(flight)
+    taken = flight.commands_in_gap
     detector = params.make_detector()
     air = detector.config.use_dynamic_pressure
     if air and flight.dynamic_pressure is None:
@@ -352,7 +341,8 @@ def evaluate_bag(path: Path | str, params: ToolParameters, namespace: str | None
                  progress: Progress | None = None) -> BagEvaluation:
     """Read, replay and score one bag."""
     path = Path(path)
-    flight = read_flight(path, namespace, params.air_data, params.actuator_id)
+    flight = read_flight(path, namespace, params.air_data, params.actuator_id,
+                         params.pairing_queue)
     run = run_flight(flight, params, progress)
     fault = run.outputs['fault']
     online = online_agreement(flight, fault)
@@ -391,13 +381,14 @@ def sample_period_of(flight: FlightRecord) -> float:
 def nominal_flight(path: Path | str, params: ToolParameters,
                    namespace: str | None = None) -> tuple[FlightRecord, Flight]:
     """Read a nominal bag as a calibration flight (t, x, u, x_M); refuse a faulty one."""
-    flight = read_flight(path, namespace, params.air_data, params.actuator_id)
+    flight = read_flight(path, namespace, params.air_data, params.actuator_id,
+                         params.pairing_queue)
     if flight.ground_truth_time is not None:
         raise BagError(f'{path}: the ground truth says the surface disconnects at'
                        f' {flight.ground_truth_time:.3f} s; calibrate takes nominal flights only')
     return flight, (flight.t, flight.position, flight.command,
                     fault_model_positions(flight, params), flight.dynamic_pressure,
-                    commands_in_gaps(flight))
+                    flight.commands_in_gap)
 
 
 def calibrate_bags(paths: Sequence[Path | str], params: ToolParameters,

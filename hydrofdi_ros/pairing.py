@@ -22,9 +22,12 @@ three inputs share one ``header.stamp``, once, in stamp order.
   replayed again): the pairing restarts there, and says so.
 - With air data, a sample waits until air data stamped at or after it came,
   and is fed with the latest stamped at or before it (none: dropped, unpaired).
+- When the streams end (a bag's end), :meth:`StampPairing.finish` drops what
+  still waits.
 
 The detector node validates each message's value and feeds what comes out
-here to :class:`~.detector.StreamingDetector`.
+here to :class:`~.detector.StreamingDetector`; the offline reader
+(:func:`~.bag_reader.read_flight`) feeds a bag's messages in their arrival order.
 """
 from __future__ import annotations
 
@@ -32,15 +35,19 @@ import heapq
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 from .measurement import NS_PER_S, RESTART_JUMP_NS
+from .parameters import ParameterSpec
 
 #: Index of each input in a sample: x, u, x_M.
 POSITION, COMMAND, FAULT_MODEL = range(3)
+#: The detector node's ``pairing_queue`` (and the offline reader's): its default and range.
+PAIRING_QUEUE = 1000
+PAIRING_QUEUE_SPEC = ParameterSpec(1, 100000, 'samples waiting for their partners, at most')
 
 
-@dataclass(frozen=True)
-class PairedSample:
+class PairedSample(NamedTuple):
     """One sample for the detector: stamp (ns), x, u, x_M (m), q (Pa, or None)."""
 
     stamp: int
@@ -59,6 +66,8 @@ class PairingCounts:
     duplicates: int = 0
     out_of_order: int = 0
     unpaired: int = 0
+    no_air_data: int = 0
+    """Of the unpaired, the samples complete but for the air data."""
     restarts: int = 0
 
 
@@ -161,6 +170,12 @@ class StampPairing:
         self._flush(step)
         return step
 
+    def finish(self) -> Step:
+        """Drop the samples still waiting, as unpaired: the streams ended (a bag's end)."""
+        step = Step()
+        self._flush(step, ended=True)
+        return step
+
     def _reject(self, step: Step, counter: str, why: str) -> None:
         setattr(self.counts, counter, getattr(self.counts, counter) + 1)
         step.problems.append(why)
@@ -185,7 +200,7 @@ class StampPairing:
             self._air.popleft()
         return self._air[0][1] if self._air and self._air[0][0] <= stamp else None
 
-    def _flush(self, step: Step) -> None:
+    def _flush(self, step: Step, ended: bool = False) -> None:
         """Hand out the complete samples in stamp order; drop those that cannot complete."""
         air = self._air_data
         while self._order:
@@ -195,13 +210,16 @@ class StampPairing:
             waiting = air and not (self._air and self._air[-1][0] >= stamp)
             q = self._air_at(stamp) if air and not waiting else None
             if None in slot or waiting or (air and q is None):
-                missing = [self._names[i] for i, v in enumerate(slot) if v is None]
-                if (len(self._order) <= self._queue_limit
-                        and all(self._latest[self._names.index(m)] < stamp for m in missing)
-                        and (missing or waiting)):
+                absent = [i for i, v in enumerate(slot) if v is None]
+                if (not ended and len(self._order) <= self._queue_limit
+                        and all(self._latest[i] < stamp for i in absent)
+                        and (absent or waiting)):
                     return
+                missing = [self._names[i] for i in absent]
                 if not missing:                 # complete but for the air data
-                    missing.append(self._air_name + (' stamped at or after it (queue full)'
+                    self.counts.no_air_data += 1
+                    why = ' (the streams ended)' if ended else ' (queue full)'
+                    missing.append(self._air_name + (' stamped at or after it' + why
                                                      if waiting else ' stamped at or before it'))
                 self._drop(stamp, [v is not None for v in slot])
                 self._reject(step, 'unpaired', f'sample {stamp / NS_PER_S:.9f} s dropped: no '

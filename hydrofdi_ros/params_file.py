@@ -10,8 +10,9 @@ parameter namespaces and flatten to dotted names, as ROS does.
 
 Of the flat parameters only the INTERFACE.md actuator parameters
 (:data:`ACTUATOR_PARAMETER_SPECS`), the detector parameters
-(:data:`DETECTOR_PARAMETER_SPECS`), ``preset`` and ``actuator_id`` (the joint
-in messages of several joints) are used; any other key is
+(:data:`DETECTOR_PARAMETER_SPECS`), ``preset``, ``actuator_id`` (the joint
+in messages of several joints) and ``pairing_queue`` (the detector node's, for
+pairing the bag's samples as it does) are used; any other key is
 ignored, as a node ignores parameters it does not declare. A bad value raises
 :class:`ParameterError` naming the file and the key.
 """
@@ -27,7 +28,9 @@ from .detector import (DETECTOR_BOOLEANS, DETECTOR_PARAMETER_SPECS, PRESETS, Det
                        StreamingDetector)
 from .detector import make_detector
 from .measurement import DEFAULT_ACTUATOR_ID
-from .parameters import ACTUATOR_PARAMETER_SPECS, ActuatorParameters, ParameterError
+from .pairing import PAIRING_QUEUE, PAIRING_QUEUE_SPEC
+from .parameters import (ACTUATOR_PARAMETER_SPECS, ActuatorParameters, ParameterError,
+                         check_range)
 
 ROS_PARAMETERS = 'ros__parameters'
 WILDCARD = '/**'
@@ -43,6 +46,8 @@ class ToolParameters:
     """The detector parameters the file sets (DETECTOR_PARAMETER_SPECS names), checked."""
     actuator_id: str = DEFAULT_ACTUATOR_ID
     """The actuator's joint name, as the nodes' ``actuator_id`` (see ``read_flight``)."""
+    pairing_queue: int = PAIRING_QUEUE
+    """Samples waiting for their partners, at most, as the detector node's (``read_flight``)."""
 
     def make_detector(self, sample_period: float | None = None) -> StreamingDetector:
         """
@@ -67,7 +72,7 @@ class ToolParameters:
     def to_flat(self) -> dict[str, Any]:
         """Flat ``{name: value}`` of everything set (actuator parameters in full)."""
         return {**self.actuator.to_mapping(), 'preset': self.preset, **self.detector,
-                'actuator_id': self.actuator_id}
+                'actuator_id': self.actuator_id, 'pairing_queue': self.pairing_queue}
 
     @classmethod
     def from_flat(cls, values: Mapping[str, Any], source: str = 'parameters') -> 'ToolParameters':
@@ -82,10 +87,15 @@ class ToolParameters:
             actuator_id = values.get('actuator_id', DEFAULT_ACTUATOR_ID)
             if not isinstance(actuator_id, str) or not actuator_id:
                 raise ParameterError(f'actuator_id must be a joint name, got {actuator_id!r}')
+            queue = values.get('pairing_queue', PAIRING_QUEUE)
+            if isinstance(queue, bool) or not isinstance(queue, int):
+                raise ParameterError(f'pairing_queue must be an integer, got {queue!r}')
+            check_range('pairing_queue', queue, PAIRING_QUEUE_SPEC)
             detector = {k: v for k, v in values.items() if k in DETECTOR_PARAMETER_SPECS}
             checked = DetectorConfig.from_mapping({**detector, 'preset': preset}).to_mapping()
             return cls(actuator=ActuatorParameters.from_mapping(values), preset=preset,
-                       detector={k: checked[k] for k in detector}, actuator_id=actuator_id)
+                       detector={k: checked[k] for k in detector}, actuator_id=actuator_id,
+                       pairing_queue=queue)
         except ParameterError as error:
             raise ParameterError(f'{source}: {error}') from None
 

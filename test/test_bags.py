@@ -336,15 +336,39 @@ def test_stamps_that_jump_back_against_the_log_times_are_refused(tmp_path: Path)
                 writer.write(pos, log, joint_state(stamp + (j - k) * ts, 'a', u[j]))
         return bag
 
-    # Out of order by a sample: paired by stamp, as before.
+    # Out of order by a sample: the position stamped 100 came after 101's, which dropped
+    # sample 100 (no position) in the detector node; offline too.
     flight = read_flight(write(tmp_path / 'late', swap=(100, 101)))
-    assert len(flight.t) == n and not flight.warnings, flight.warnings
-    np.testing.assert_array_equal(flight.position, u)
+    assert len(flight.t) == n - 1 and flight.commands_in_gap[100] == 1
+    np.testing.assert_array_equal(flight.position, np.delete(u, 100))
+    assert any('1 /actuator/position samples unpaired (1 of them have a command of their stamp,'
+               ' but one of the two came out of order or too late' in w
+               for w in flight.warnings), flight.warnings
     for name, back in (('rig', {'stamp_back': 150}), ('recorder', {'log_back': 150})):
         with pytest.raises(BagError, match=r'/actuator/position stamps jump back 1.49 s at the'
                                            r' sample logged .* into the bag, against its log'
                                            r' times \(the rig.s clock reset'):
             read_flight(write(tmp_path / name, **back))
+
+
+def test_commands_that_lag_beyond_the_pairing_queue_are_dropped_as_the_node_drops_them(
+        tmp_path: Path) -> None:
+    """Commands logged 10 samples after their positions: a queue of 5 cannot wait for them."""
+    n, ts = 100, 10**7
+    bag = tmp_path / 'lag'
+    with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        pos, cmd = (writer.add_connection(f'/actuator/{t}', JOINT_STATE, typestore=TYPESTORE)
+                    for t in ('position', 'command'))
+        for k in range(n + 10):
+            stamp = 10**18 + ts * k
+            if k < n:
+                writer.write(pos, stamp, joint_state(stamp, 'a', 0.0))
+            if k >= 10:
+                writer.write(cmd, stamp + 1, joint_state(stamp - 10 * ts, 'a', 0.0))
+    assert len(read_flight(bag).t) == n
+    short = evaluate_bag(bag, ToolParameters.from_flat({'pairing_queue': 5}))
+    assert 0 < len(short.flight.t) < n
+    assert any('/actuator/position samples unpaired' in w for w in short.warnings)
 
 
 def test_a_ground_truth_that_turns_false_again_is_warned_about(tmp_path: Path) -> None:
@@ -835,7 +859,8 @@ def test_air_data_pairs_as_the_detector_node_does(tmp_path: Path) -> None:
     text = ' '.join(flight.warnings)
     assert '1 /air_data/dynamic_pressure messages without a finite, non-negative' in text
     assert '2 /air_data/dynamic_pressure messages stamped no later than one before' in text
-    assert '2 before the first valid /air_data/dynamic_pressure message, 2 after the last' in text
+    assert ('2 with no valid /air_data/dynamic_pressure message stamped at or before them, 2'
+            " waiting at the bag's end for one stamped at or after them") in text
     # The second library reads the topic with its type.
     with open(next(bag.glob('*.mcap')), 'rb') as f:
         summary = make_reader(f).get_summary()

@@ -7,7 +7,7 @@ import pytest
 from hydrofdi_ros.detector import make_detector
 from hydrofdi_ros.fault_model import simulate_fault_model
 from hydrofdi_ros.measurement import RESTART_JUMP_NS
-from hydrofdi_ros.pairing import PairedSample, StampPairing
+from hydrofdi_ros.pairing import COMMAND, PairedSample, StampPairing
 from hydrofdi_ros.parameters import ActuatorParameters
 from hydrofdi_ros.scenario import Scenario, simulate
 
@@ -131,7 +131,7 @@ def test_repeats_and_stamps_out_of_order_are_counted_not_fed():
     pair.add(1, t[3], 0.0)
     assert pair.add(1, t[3], 0.0).problems[0].endswith('twice')
     assert vars(pair.counts) == {'duplicates': 2, 'out_of_order': 2, 'unpaired': 0,
-                                 'restarts': 0}
+                                 'no_air_data': 0, 'restarts': 0}
     assert [s.stamp for s in pair.add(2, t[3], 0.0).samples] == [t[3]]
 
 
@@ -170,3 +170,16 @@ def test_with_air_data_a_sample_waits_for_it_and_takes_the_latest_before():
         step = pair.add(index, t[4], 0.0)
     assert step.problems == [f'sample 1.040000000 s dropped: no {AIR} stamped at or before it']
     assert pair.counts.unpaired == 1
+    assert pair.counts.no_air_data == 1
+    # At the streams' end a sample waiting for air data stamped at or after it, and one
+    # waiting for its position, are dropped; nothing is fed.
+    for index in range(3):
+        pair.add(index, t[6], 0.0)
+    pair.add(COMMAND, t[7], 0.0)
+    step = pair.finish()
+    assert not step.samples and not pair.finish().problems
+    assert step.problems == [f'sample 1.060000000 s dropped: no {AIR} stamped at or after it'
+                             ' (the streams ended)',
+                             'sample 1.070000000 s dropped: no actuator/position,'
+                             ' fault_model/position']
+    assert pair.counts.unpaired == 3 and pair.counts.no_air_data == 2

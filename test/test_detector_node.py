@@ -1,18 +1,26 @@
 """The detector node alone, fed by this test over DDS."""
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rosbags.rosbag2 import StoragePlugin, Writer
 from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Bool, Float64
 
+from hydrofdi_ros import synthetic_bag
+from hydrofdi_ros.bag_reader import read_flight
+from hydrofdi_ros.cdr import JOINT_STATE, TYPESTORE
 from hydrofdi_ros.detector import PERIOD_SPACINGS, make_detector, run_detector
 from hydrofdi_ros.fault_model import simulate_fault_model
 from hydrofdi_ros.nodes.common import (LATCHED_QOS, SIGNAL_QOS, joint_state, ns_to_stamp,
                                        sec_to_ns)
+from hydrofdi_ros.offline import run_flight
 from hydrofdi_ros.parameters import ActuatorParameters
+from hydrofdi_ros.params_file import ToolParameters
 from hydrofdi_ros.scenario import Scenario, simulate
 
 from conftest import spin_until
@@ -178,6 +186,90 @@ def test_a_lost_position_settles_nothing_and_a_lost_command_does(start_node, pro
     status = wait_status(probe, feeder, lambda s: counters(s)['samples'] == str(n - 2))
     assert counters(status)['samples settling after gaps'] == str(settled)
     assert counters(status)['unpaired samples dropped'] == '2', counters(status)
+    assert detector.stop() == 0
+
+
+def test_a_rig_out_of_order_gets_the_same_decisions_offline(start_node, probe, flight,
+                                                            tmp_path: Path):
+    """
+    Messages swapped, repeated, lost and late, to the node and into a bag in that order.
+
+    The bag, read and run offline, gives the node's outputs sample for sample: the
+    reader pairs as the node does (its StampPairing, fed in arrival order). The node
+    takes each odd group in the order sent: the test waits for it before and between.
+    """
+    x_, u_, xm_ = range(3)
+    n = len(flight['t'])
+    sent = np.ones(n, bool)
+    sent[160] = False                              # a command lost: the x_M that follow
+    x_m = np.full(n, np.nan)                        # are the Fault Model's without it
+    x_m[sent] = simulate_fault_model(ActuatorParameters(), flight['u'][sent],
+                                     flight['t'][sent])
+    values = (flight['x'], flight['u'], x_m)
+
+    def sample(k: int) -> list[tuple[int, int]]:
+        return [(x_, k), (u_, k), (xm_, k)]
+
+    odd = {40: [(u_, 40), (xm_, 40), (x_, 41), (x_, 40), (u_, 41), (xm_, 41)],
+           80: [*sample(80), (x_, 80)],                  # a position twice
+           120: [(u_, 120), (xm_, 120)],                 # a position lost
+           160: [(x_, 160)],                              # its command lost
+           200: [*sample(200), (x_, 190)],               # a position from before
+           240: [(x_, 240), (x_, 241), (u_, 240), (xm_, 240), (u_, 241), (xm_, 241)]}
+    groups, k = [], 0
+    while k < n:
+        if k in odd:
+            groups.append((True, odd[k]))
+            k += 1 + max(j for _, j in odd[k]) - k
+        else:
+            end = min([j for j in odd if j > k] + [n])
+            groups.append((False, [m for j in range(k, end) for m in sample(j)]))
+            k = end
+    detector = start_node('detector')
+    feeder = Feeder(probe)
+
+    def settle() -> None:               # until no decision came for 0.3 s
+        while True:
+            count = len(feeder.decisions)
+            spin_until(probe, lambda: False, 0.3)
+            if len(feeder.decisions) == count:
+                return
+
+    bag = tmp_path / 'rig'
+    with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        topics = [writer.add_connection('/' + t, JOINT_STATE, typestore=TYPESTORE)
+                  for t in INPUTS]
+        latest = count = 0
+        for slow, messages in groups:
+            if slow:
+                settle()
+            for index, j in messages:
+                stamp = int(flight['stamp'][j])
+                feeder.send(index, joint_state(stamp, ACTUATOR_ID, values[index][j]))
+                latest, count = max(latest, stamp), count + 1
+                # Logged as sent: the bag's arrival order is the node's.
+                writer.write(topics[index], latest + count - 1,
+                             synthetic_bag.joint_state(stamp, ACTUATOR_ID, values[index][j]))
+                if slow:
+                    spin_until(probe, lambda: False, 0.05)
+                elif count % 60 == 0:
+                    rclpy.spin_once(probe, timeout_sec=0.0)
+    settle()
+    record = read_flight(bag)
+    run = run_flight(record, ToolParameters())
+    assert len(record.t) == n - 3 == len(feeder.decisions)      # 40, 120 and 160 dropped
+    np.testing.assert_array_equal(feeder.decisions, run.outputs['fault'])
+    np.testing.assert_array_equal(feeder.energy, run.outputs['energy_difference'])
+    np.testing.assert_array_equal(feeder.residual, run.outputs['residual'])
+    assert run.outputs['fault'].any()
+    status = wait_status(probe, feeder, lambda s: counters(s)['samples'] == str(n - 3))
+    assert [counters(status)[key] for key in ('duplicate stamps', 'out-of-order stamps',
+                                              'unpaired samples dropped')] == ['1', '1', '3']
+    text = ' '.join(record.warnings)
+    assert '1 /actuator/position samples repeat the stamp' in text
+    assert '1 /actuator/position samples stamped before one fed before them' in text
+    assert record.unpaired == {'actuator/position': 2, 'actuator/command': 2,
+                               'fault_model/position': 2}, record.unpaired
     assert detector.stop() == 0
 
 

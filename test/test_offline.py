@@ -20,7 +20,7 @@ from hydrofdi_ros.detector import (PERIOD_SPACINGS, PRESETS, WARMING_UP, default
 from hydrofdi_ros.fault_model import simulate_fault_model
 from hydrofdi_ros.flight_conditions import random_scenarios
 from hydrofdi_ros.bag_reader import BagError, read_flight
-from hydrofdi_ros.offline import (calibrate_bags, commands_in_gaps, evaluate_bag,
+from hydrofdi_ros.offline import (calibrate_bags, evaluate_bag,
                                   fault_model_positions, run_flight, sample_period_of)
 from hydrofdi_ros.parameters import ActuatorParameters, ParameterError
 from hydrofdi_ros.params_file import ToolParameters, load_tool_parameters
@@ -270,7 +270,7 @@ def test_positions_that_are_not_readings_are_dropped_as_the_node_rejects_them(
     # Their commands drove the Fault Model: x_M is exact across the gaps, nothing settles
     # (the detector not told of them would settle after 5.0-5.1 s and 12.0 s, in motion).
     flight = read_flight(tmp_path / 'dirty')
-    taken = commands_in_gaps(flight)
+    taken = flight.commands_in_gap
     assert taken.sum() == 4 and taken.max() == 2
     states = run_flight(flight, ToolParameters()).outputs['state'][PERIOD_SPACINGS + 1:]
     assert not np.any(states == WARMING_UP)
@@ -451,6 +451,8 @@ def test_params_file(tmp_path: Path) -> None:
     ('/**:\n  ros__parameters:\n    motion_hold: true\n', 'motion_hold'),
     ('/**:\n  ros__parameters:\n    preset: best\n', 'preset'),
     ('/**:\n  ros__parameters:\n    use_dynamic_pressure: 1\n', 'use_dynamic_pressure'),
+    ('/**:\n  ros__parameters:\n    pairing_queue: 0\n', 'pairing_queue'),
+    ('/**:\n  ros__parameters:\n    pairing_queue: 2.5\n', 'pairing_queue'),
     ('piston_area: 0.003\n', 'ros__parameters'),
 ])
 def test_params_file_bad_value_named(tmp_path: Path, text: str, named: str) -> None:

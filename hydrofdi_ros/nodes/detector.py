@@ -60,7 +60,7 @@ from ..detector import (DETECTOR_PARAMETER_SPECS, PRESETS, STATE_NAMES, Detector
                         PeriodError, detector_defaults, make_detector, period_change_warning,
                         stamp_jitter_warning, untabulated_period_warning)
 from ..measurement import DEFAULT_ACTUATOR_ID, PLAUSIBLE_STROKE
-from ..pairing import PairedSample, StampPairing, Step
+from ..pairing import PAIRING_QUEUE, PAIRING_QUEUE_SPEC, PairedSample, StampPairing, Step
 from ..parameters import (ACTUATOR_PARAMETER_SPECS, ActuatorParameters, ParameterError,
                           ParameterSpec)
 from .common import (ACTUATOR_ID_SPEC, LATCHED_QOS, NS_PER_S, SIGNAL_QOS, ChoiceSpec,
@@ -74,10 +74,10 @@ NODE_PARAMETER_SPECS = {
     'actuator_id': ACTUATOR_ID_SPEC,
     'staleness_timeout': ParameterSpec(0.01, 3600.0, 'an input silent this long (s, wall'
                                        ' clock) is stale'),
-    'pairing_queue': ParameterSpec(1, 100000, 'samples waiting for their partners, at most'),
+    'pairing_queue': PAIRING_QUEUE_SPEC,
 }
 NODE_DEFAULTS = {'preset': 'tuned', 'actuator_id': DEFAULT_ACTUATOR_ID,
-                 'staleness_timeout': 2.0, 'pairing_queue': 1000}
+                 'staleness_timeout': 2.0, 'pairing_queue': PAIRING_QUEUE}
 
 
 def _no_air_data(preset: str) -> str:
