@@ -431,14 +431,17 @@ def read_flight(bag_path: Path | str, namespace: str | None = None,
     ``air_data`` (the detector's ``use_dynamic_pressure``): the bag must hold the
     dynamic pressure, under the namespace or else at the root (one source for the
     aircraft), and the paired samples the detector node would not feed are dropped:
-    those with no air data stamped at or before them, or none at or after them.
+    those with no air data stamped at or before them, and those still waiting at the
+    bag's end (or when the pairing queue fills) for air data stamped at or after them.
     Without it the air data is not read. The ground truth may be at the root too, for
     the bag's only actuator (:func:`_ground_truth_topic`).
 
     The samples are those the detector node feeds: the bag's messages go, in arrival
     order, through its pairing (:class:`~.pairing.StampPairing`, ``queue_limit`` its
-    ``pairing_queue``), with x_M standing in at each command the Fault Model node
-    integrates (:func:`_pair`).
+    ``pairing_queue``, :func:`_pair`): x, u and the bag's x_M, or, when the bag has none
+    or its stamps are not the commands' (unset, another clock), x_M standing in at each
+    command the Fault Model node integrates, as if it answered at once. A jump back of
+    more than a second of any input's stamp, where the node restarts, is a BagError.
     """
     with open_bag(bag_path) as bag:
         ns = _choose_namespace(bag, namespace)
@@ -476,19 +479,35 @@ def read_flight(bag_path: Path | str, namespace: str | None = None,
         warnings.append(f'{bag.path}: {len(cmd_stamps) - len(every)} {names[COMMAND]} messages'
                         ' stamped no later than one before them (skipped, as the Fault Model'
                         ' node skips them)')
-    # x_M stands in at each command it answers, logged with it (offline, the Fault Model
-    # runs again on those commands: offline.fault_model_positions).
+    # x_M: the bag's, when its stamps are the commands' (the node feeds a sample once its x_M
+    # came, whenever that is); else a stand-in at each command the Fault Model node
+    # integrates, logged with it. Offline, the Fault Model runs again on those commands
+    # (offline.fault_model_positions): the bag's x_M only paces the pairing.
+    model_signal = recorded = None
+    if topics[FAULT_MODEL] is not None:
+        model_signal = _samples(bag, names[FAULT_MODEL], topics[FAULT_MODEL], warnings, joint,
+                                needed=False)
+        # Mostly distinct stamps (not unset), mostly the commands' (not another clock).
+        distinct = np.unique(model_signal[0])
+        answers = int(np.isin(distinct, every_stamp).sum())
+        recorded = 0 < len(model_signal[0]) <= 2 * len(distinct) <= 4 * answers
+        if not recorded:
+            warnings.append(f'{bag.path}: {answers} distinct stamps of the'
+                            f' {len(model_signal[0])} {names[FAULT_MODEL]} samples are a'
+                            ' command\'s (INTERFACE.md copies the command\'s): the samples are'
+                            ' paired as if x_M answered each command at once')
+    stand_in = (every_stamp, np.zeros(len(every)), cmd_log[every])
     air = _air_samples(bag, names[AIR_DATA], topics[AIR_DATA], warnings) if air_data else None
     paired = _pair(bag, names, [(pos_stamps, pos, pos_log), (cmd_stamps, cmd, cmd_log),
-                                (every_stamp, np.zeros(len(every)), cmd_log[every]), air],
-                   queue_limit)
+                                model_signal if recorded else stand_in, air], queue_limit)
     stamps = paired.stamps
     if paired.duplicates[_X]:
         warnings.append(_repeat_warning(bag, names[POSITION], int(paired.duplicates[_X])))
-    if late := int(paired.rejected[_X] - paired.duplicates[_X]):
-        warnings.append(f'{bag.path}: {late} {names[POSITION]} samples stamped before one'
-                        ' fed before them (out of order; left out, as the detector node'
-                        ' leaves them out)')
+    for kind, rel in ((_X, POSITION), (_XM, FAULT_MODEL)):
+        if late := int(paired.rejected[kind] - paired.duplicates[kind]):
+            warnings.append(f'{bag.path}: {late} {names[rel]} samples stamped before one fed'
+                            ' before them (out of order; left out, as the detector node leaves'
+                            ' them out)')
     if paired.rejected[_AIR]:
         warnings.append(f'{bag.path}: {int(paired.rejected[_AIR])} {names[AIR_DATA]} messages'
                         ' stamped no later than one before them (left out)')
@@ -497,11 +516,9 @@ def read_flight(bag_path: Path | str, namespace: str | None = None,
                 for rel, kind, n in ((POSITION, _X, len(pos_stamps)),
                                      (COMMAND, _U, len(cmd_stamps)))}
     model = None
-    if topics[FAULT_MODEL] is not None:
-        model_stamps, model_values, _ = _samples(
-            bag, names[FAULT_MODEL], topics[FAULT_MODEL], warnings, joint, needed=False)
-        model, unpaired[FAULT_MODEL] = _match(stamps, model_stamps, model_values)
-        _repeats(bag, names[FAULT_MODEL], model_stamps, warnings)
+    if model_signal is not None:
+        model, unpaired[FAULT_MODEL] = _match(stamps, model_signal[0], model_signal[1])
+        _repeats(bag, names[FAULT_MODEL], model_signal[0], warnings)
         if np.isnan(model).any():
             warnings.append(f'{bag.path}: {int(np.isnan(model).sum())} paired samples have no'
                             f' {names[FAULT_MODEL]} sample (NaN there)')
@@ -512,8 +529,8 @@ def read_flight(bag_path: Path | str, namespace: str | None = None,
             f' {_nearest_offset(lone, every_stamp) / 1e9:+.6g} s off theirs; INTERFACE.md pairs'
             ' x and u by equal stamps)' if len(lone) and len(every_stamp) else '')
     if (late := unpaired[POSITION] - len(lone)) > 0:
-        near += (f' ({late} of them have a command of their stamp, but one of the two came'
-                 ' out of order or too late: the detector node drops such a sample too)')
+        near += (f' ({late} of them have a command of their stamp, but were dropped as the'
+                 ' detector node drops them: an input out of order, too late, or missing x_M)')
     if not len(stamps):
         if no_air:
             raise BagError(f'{bag.path}: no paired sample has valid {names[AIR_DATA]} data'
@@ -522,9 +539,10 @@ def read_flight(bag_path: Path | str, namespace: str | None = None,
                        f' {names[COMMAND]} sample' + near)
     if no_air:
         warnings.append(f'{bag.path}: paired samples dropped, as the detector node drops them:'
-                        f' {paired.no_air_data[0]} with no valid {names[AIR_DATA]} message'
-                        f' stamped at or before them, {paired.no_air_data[1]} waiting at the'
-                        ' bag\'s end for one stamped at or after them')
+                        f' {paired.no_air_data[0]} for want of valid {names[AIR_DATA]} data'
+                        ' (none stamped at or before them, or the pairing queue full before'
+                        f' one stamped at or after them came), {paired.no_air_data[1]} waiting'
+                        ' at the bag\'s end for one stamped at or after them')
     for rel, count in unpaired.items():
         if count:
             warnings.append(f'{bag.path}: {count} {names[rel]} samples unpaired'

@@ -342,7 +342,7 @@ def test_stamps_that_jump_back_against_the_log_times_are_refused(tmp_path: Path)
     assert len(flight.t) == n - 1 and flight.commands_in_gap[100] == 1
     np.testing.assert_array_equal(flight.position, np.delete(u, 100))
     assert any('1 /actuator/position samples unpaired (1 of them have a command of their stamp,'
-               ' but one of the two came out of order or too late' in w
+               ' but were dropped as the detector node drops them' in w
                for w in flight.warnings), flight.warnings
     for name, back in (('rig', {'stamp_back': 150}), ('recorder', {'log_back': 150})):
         with pytest.raises(BagError, match=r'/actuator/position stamps jump back 1.49 s at the'
@@ -369,6 +369,26 @@ def test_commands_that_lag_beyond_the_pairing_queue_are_dropped_as_the_node_drop
     short = evaluate_bag(bag, ToolParameters.from_flat({'pairing_queue': 5}))
     assert 0 < len(short.flight.t) < n
     assert any('/actuator/position samples unpaired' in w for w in short.warnings)
+
+
+def test_an_x_m_stamped_apart_from_the_commands_does_not_pace_the_pairing(
+        tmp_path: Path) -> None:
+    """Another tool's Fault Model stamping x_M with its own clock: paired on the commands."""
+    n, ts = 50, 10**7
+    bag = tmp_path / 'own_clock'
+    with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        pos, cmd, model = (writer.add_connection(f'/{t}', JOINT_STATE, typestore=TYPESTORE)
+                           for t in ('actuator/position', 'actuator/command',
+                                     'fault_model/position'))
+        for k in range(n):
+            stamp = 10**18 + ts * k
+            writer.write(pos, stamp, joint_state(stamp, 'a', 0.0))
+            writer.write(cmd, stamp, joint_state(stamp, 'a', 0.0))
+            writer.write(model, stamp + 1, joint_state(stamp + 1000, 'a', 0.0))
+    record = read_flight(bag)
+    assert len(record.t) == n and np.isnan(record.fault_model_position).all()
+    assert any('0 distinct stamps of the 50 /fault_model/position samples are a command\'s' in w
+               for w in record.warnings), record.warnings
 
 
 def test_a_ground_truth_that_turns_false_again_is_warned_about(tmp_path: Path) -> None:
@@ -859,8 +879,9 @@ def test_air_data_pairs_as_the_detector_node_does(tmp_path: Path) -> None:
     text = ' '.join(flight.warnings)
     assert '1 /air_data/dynamic_pressure messages without a finite, non-negative' in text
     assert '2 /air_data/dynamic_pressure messages stamped no later than one before' in text
-    assert ('2 with no valid /air_data/dynamic_pressure message stamped at or before them, 2'
-            " waiting at the bag's end for one stamped at or after them") in text
+    assert ('2 for want of valid /air_data/dynamic_pressure data (none stamped at or before'
+            ' them, or the pairing queue full') in text
+    assert "2 waiting at the bag's end for one stamped at or after them" in text
     # The second library reads the topic with its type.
     with open(next(bag.glob('*.mcap')), 'rb') as f:
         summary = make_reader(f).get_summary()
