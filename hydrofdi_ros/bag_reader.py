@@ -28,7 +28,9 @@ import numpy as np
 from .bag_storage import BagError, RawBag, RawTopic, open_bag
 from .cdr import (BOOL, FLUID_PRESSURE, JOINT_STATE, TYPESTORE, decode_bools,
                   decode_fluid_pressures, decode_joint_states)
-from .measurement import DEFAULT_ACTUATOR_ID, MAX_READING, PLAUSIBLE_STROKE, is_reading
+from .command_stamps import RESTART, CommandStamps
+from .measurement import (DEFAULT_ACTUATOR_ID, MAX_READING, PLAUSIBLE_STROKE,
+                          RESTART_JUMP_NS, is_reading)
 from .pairing import PAIRING_QUEUE, PairedSample, StampPairing
 
 __all__ = ['BagError', 'FlightRecord', 'read_flight', 'bag_namespaces', 'split_topic',
@@ -251,6 +253,31 @@ def _events(bag: RawBag, name: str, topic: RawTopic) -> tuple[np.ndarray, np.nda
                        ' Bool') from None
 
 
+def _refuse_restarts(bag: RawBag, name: str, stamps: np.ndarray, log: np.ndarray,
+                     arrival: np.ndarray, partners: np.ndarray) -> None:
+    """
+    Refuse a bag whose paired samples' stamps jump back more than RESTART_JUMP_NS.
+
+    In ``arrival`` order (:func:`_arrival_order`), against the latest paired stamp
+    before (the detector node's last fed sample, where it restarts): a rig's clock
+    reset or a bag replayed again, or else the recorder's clock stepped back. Either
+    way two runs of stamps that one evaluation cannot place, so a BagError.
+    ``partners`` are the other topic's stamps
+    (a stray sample without one is no restart).
+    """
+    paired = np.isin(stamps[arrival], partners)
+    stamps, log = stamps[arrival][paired], log[arrival][paired]
+    latest = np.maximum.accumulate(stamps)
+    back = np.flatnonzero(stamps[1:] < latest[:-1] - RESTART_JUMP_NS)
+    if back.size:
+        k = int(back[0]) + 1
+        raise BagError(f'{bag.path}: the {name} stamps jump back'
+                       f' {(latest[k - 1] - stamps[k]) / 1e9:.6g} s at the sample logged'
+                       f' {(log[k] - log[0]) / 1e9:.6g} s into the bag, against its log times'
+                       ' (the rig\'s clock reset, a bag replayed again, or the recorder\'s'
+                       ' clock stepped back); the detector node restarts there: split the bag')
+
+
 def _repeats(bag: RawBag, name: str, stamps: np.ndarray, warnings: list[str]) -> int:
     """Count the samples that repeat the stamp of one before them (warned: the first is taken)."""
     repeated = len(stamps) - len(np.unique(stamps))
@@ -297,11 +324,27 @@ def _arrival_order(stamps: np.ndarray, log: np.ndarray) -> np.ndarray:
     return np.lexsort((stamps, log))
 
 
-def _later_than_all_before(stamps: np.ndarray) -> np.ndarray:
-    """Whether each stamp (in arrival order) is later than every one before it."""
-    later = np.ones(len(stamps), bool)
-    later[1:] = stamps[1:] > np.maximum.accumulate(stamps)[:-1]
-    return later
+def _integrated(bag: RawBag, name: str, stamps: np.ndarray, log: np.ndarray) -> np.ndarray:
+    """
+    Return the indices of the commands (in arrival order) the Fault Model node integrates.
+
+    Its rule, :class:`~.command_stamps.CommandStamps`: a command stamped at or before
+    the previous one is skipped. Where the node would restart the model (a new stream
+    of stamps), a BagError: one evaluation cannot place two runs of stamps.
+    """
+    rule: CommandStamps[int] = CommandStamps()
+    taken: list[int] = []
+    for k, stamp in enumerate(stamps.tolist()):
+        last = rule.last
+        verdict, indices = rule.take(stamp, k)
+        if verdict == RESTART:
+            raise BagError(f'{bag.path}: the {name} stamps jump back'
+                           f' {(last - stamps[indices[0]]) / 1e9:.6g} s at the message logged'
+                           f' {(log[indices[0]] - bag.start_ns) / 1e9:.6g} s into the bag, where'
+                           ' the Fault Model node restarts (the rig\'s clock reset, or a bag'
+                           ' replayed again): split the bag')
+        taken += indices
+    return np.array(taken, dtype=int)
 
 
 def _air_samples(bag: RawBag, name: str, topic: RawTopic,
@@ -440,8 +483,10 @@ def read_flight(bag_path: Path | str, namespace: str | None = None,
     order, through its pairing (:class:`~.pairing.StampPairing`, ``queue_limit`` its
     ``pairing_queue``, :func:`_pair`): x, u and the bag's x_M, or, when the bag has none
     or its stamps are not the commands' (unset, another clock), x_M standing in at each
-    command the Fault Model node integrates, as if it answered at once. A jump back of
-    more than a second of any input's stamp, where the node restarts, is a BagError.
+    command the Fault Model node integrates, as if it answered at once. Paired stamps
+    that jump back more than a second, where the nodes restart (two runs of stamps),
+    are a BagError; a stray message stamped that far back is left out, as the nodes
+    leave it out.
     """
     with open_bag(bag_path) as bag:
         ns = _choose_namespace(bag, namespace)
@@ -472,8 +517,11 @@ def read_flight(bag_path: Path | str, namespace: str | None = None,
     # The commands the Fault Model node integrates: in arrival order, each one stamped after
     # every one before it (it skips a duplicate or an out-of-order stamp).
     arrival = _arrival_order(cmd_stamps, cmd_log)
+    _refuse_restarts(bag, names[POSITION], pos_stamps, pos_log,
+                     _arrival_order(pos_stamps, pos_log), cmd_stamps)
+    _refuse_restarts(bag, names[COMMAND], cmd_stamps, cmd_log, arrival, pos_stamps)
     cmd_stamps, cmd, cmd_log = cmd_stamps[arrival], cmd[arrival], cmd_log[arrival]
-    every = np.flatnonzero(_later_than_all_before(cmd_stamps))
+    every = _integrated(bag, names[COMMAND], cmd_stamps, cmd_log)
     every_stamp = cmd_stamps[every]
     if len(every) < len(cmd_stamps):
         warnings.append(f'{bag.path}: {len(cmd_stamps) - len(every)} {names[COMMAND]} messages'

@@ -17,9 +17,13 @@ three inputs share one ``header.stamp``, once, in stamp order.
   command: the next fed sample tells how many (``commands_in_gap``), so the
   detector need not settle after that gap (docs/detector.md).
 - A stamp at or before the last one handed out (whatever the detector then
-  made of it) is a duplicate or out of order; one more than
-  :data:`~.measurement.RESTART_JUMP_NS` before it starts a new stream (a bag
-  replayed again): the pairing restarts there, and says so.
+  made of it) is a duplicate or out of order. One more than
+  :data:`~.measurement.RESTART_JUMP_NS` before it may start a new stream (a
+  bag replayed again): it is held, and once a sample of such stamps is
+  complete the pairing restarts there, and says so. Until then it counts as
+  out of order, and the next sample handed out forgets it: one stray message
+  (a stamp left at 0, an old message sent again) does not reset the
+  detector.
 - With air data, a sample waits until air data stamped at or after it came,
   and is fed with the latest stamped at or before it (none: dropped, unpaired).
 - When the streams end (a bag's end), :meth:`StampPairing.finish` drops what
@@ -100,6 +104,9 @@ class StampPairing:
         # latest queue_limit of them; of those before, the commands the Fault Model took).
         self._dropped: dict[int, list[bool]] = {}
         self._taken_before = 0
+        # Inputs stamped over RESTART_JUMP_NS before the last fed sample: a new stream once
+        # one of their samples is complete (queue_limit samples at most).
+        self._back: dict[int, list[float | None]] = {}
 
     @property
     def air_data(self) -> bool:
@@ -119,8 +126,8 @@ class StampPairing:
 
     @property
     def held(self) -> int:
-        """Return the samples held: waiting, or remembered as dropped (2 queue_limit at most)."""
-        return len(self._pending) + len(self._dropped)
+        """Return the samples held: waiting, dropped or held back (3 queue_limit at most)."""
+        return len(self._pending) + len(self._dropped) + len(self._back)
 
     def add(self, index: int, stamp: int, value: float) -> Step:
         """Take input ``index`` (0 x, 1 u, 2 x_M) of the sample stamped ``stamp`` (ns)."""
@@ -128,11 +135,10 @@ class StampPairing:
         name = self._names[index]
         if self._last_fed is not None and stamp <= self._last_fed:
             if stamp < self._last_fed - RESTART_JUMP_NS:
-                step.restart = self._restart(stamp)
-            else:
-                self._reject(step, 'duplicates' if stamp == self._last_fed else 'out_of_order',
-                             f'{name}: stamp {stamp / NS_PER_S:.9f} s already passed')
-                return step
+                return self._hold_back(index, stamp, value, step)
+            self._reject(step, 'duplicates' if stamp == self._last_fed else 'out_of_order',
+                         f'{name}: stamp {stamp / NS_PER_S:.9f} s already passed')
+            return step
         came = self._dropped.get(stamp)
         if came is not None:                    # a late partner of a dropped sample
             if came[index]:
@@ -152,6 +158,35 @@ class StampPairing:
             return step
         slot[index] = value
         self._latest[index] = max(self._latest[index], stamp)
+        self._flush(step)
+        return step
+
+    def _hold_back(self, index: int, stamp: int, value: float, step: Step) -> Step:
+        """Hold an input stamped long before the last fed sample; restart once one is complete."""
+        name = self._names[index]
+        slot = self._back.setdefault(stamp, [None] * len(self._names))
+        if slot[index] is not None:
+            self._reject(step, 'duplicates', f'{name}: stamp {stamp / NS_PER_S:.9f} s twice')
+            return step
+        slot[index] = value
+        if None in slot:
+            self._reject(step, 'out_of_order', f'{name}: stamp {stamp / NS_PER_S:.9f} s is'
+                         f' {(self._last_fed - stamp) / NS_PER_S:.3f} s before the last fed'
+                         ' sample: held (a new stream if a sample completes there)')
+            if len(self._back) > self._queue_limit:
+                del self._back[next(iter(self._back))]
+            return step
+        back = self._back
+        # The held inputs were the new stream's: not out of order after all.
+        self.counts.out_of_order -= sum(v is not None for held in back.values()
+                                        for v in held) - 1
+        step.restart = self._restart(stamp)
+        for early in sorted(back):
+            self._pending[early] = back[early]
+            heapq.heappush(self._order, early)
+            for i, v in enumerate(back[early]):
+                if v is not None:
+                    self._latest[i] = max(self._latest[i], early)
         self._flush(step)
         return step
 
@@ -191,6 +226,7 @@ class StampPairing:
         # Air data of the new stream may have come first (it is published first).
         self._air = deque(a for a in self._air if a[0] < self._last_fed - RESTART_JUMP_NS)
         self._last_fed = None
+        self._back = {}
         self._forget_dropped()
         return why
 
@@ -227,6 +263,8 @@ class StampPairing:
             else:
                 step.samples.append(PairedSample(stamp, *slot, q, self._taken()))
                 self._last_fed = stamp
+                if self._back:          # the stream goes on: what was held back was stray
+                    self._back.clear()
             heapq.heappop(self._order)
             del self._pending[stamp]
 

@@ -18,6 +18,7 @@ import pytest
 
 from hydrofdi_ros.aero_load import STIFFNESS_PER_DYNAMIC_PRESSURE as K_PER_Q
 from hydrofdi_ros.aero_load import AeroLoad
+from hydrofdi_ros.command_stamps import HOLD, RESTART, SKIP, TAKE, CommandStamps
 from hydrofdi_ros.fault_model import FaultModel, simulate_fault_model, step_error
 from hydrofdi_ros.manoeuvres import command_profile
 from hydrofdi_ros.parameters import ActuatorParameters
@@ -270,6 +271,22 @@ def test_exact_step_is_accurate_where_k_dt_is_1p5():
     err_euler = np.max(np.abs(euler - ref), axis=1)
     assert np.all(err < 5e-6), err
     assert np.all(err_euler > 0.5e-3) and np.all(err_euler > 100 * err), (err, err_euler)
+
+
+def test_a_stray_command_stamp_is_held_and_two_in_a_row_restart_the_model():
+    """The Fault Model's stamp rule: skip, hold a jump back, restart on a second one."""
+    rule = CommandStamps()
+    second = 1_000_000_000
+    verdicts = [rule.take(stamp, stamp) for stamp in (
+        0, 10 * second, 10 * second, 19 * second // 2,  # on, a repeat, back within 1 s
+        0,                                           # a stray from long before: held
+        11 * second,                                 # the stream goes on: the stray forgotten
+        5 * second, 5 * second,                      # held, the same stamp again: held again
+        6 * second)]                                 # follows it: a new stream
+    assert verdicts == [(TAKE, [0]), (TAKE, [10 * second]), (SKIP, []), (SKIP, []),
+                        (HOLD, []), (TAKE, [11 * second]), (HOLD, []), (HOLD, []),
+                        (RESTART, [5 * second, 6 * second])]
+    assert rule.last == 6 * second
 
 
 def test_streaming_fault_model_equals_batch_sample_for_sample():

@@ -141,13 +141,42 @@ def test_stamps_jumping_back_over_a_second_start_a_new_stream():
     for stamp in t:
         for index in range(3):
             pair.add(index, stamp, 0.0)
-    back = t[-1] - RESTART_JUMP_NS - PERIOD_NS
+    back = t[-1] - RESTART_JUMP_NS - 2 * PERIOD_NS
+    # Held until a sample of the new stream is complete, then a restart with it.
     step = pair.add(0, back, 1.0)
-    assert step.restart == 'stamps jumped back from 3.990 s to 2.980 s: detector reset'
-    assert not step.problems and not step.samples
-    pair.add(1, back, 2.0)
-    assert pair.add(2, back, 3.0).samples == [PairedSample(back, 1.0, 2.0, 3.0, None, 0)]
-    assert pair.counts.restarts == 1
+    assert step.restart is None and not step.samples
+    assert step.problems == ['actuator/position: stamp 2.970000000 s is 1.020 s before the'
+                             ' last fed sample: held (a new stream if a sample completes there)']
+    assert pair.add(1, back, 2.0).restart is None
+    pair.add(0, back + PERIOD_NS, 4.0)
+    step = pair.add(2, back, 3.0)
+    assert step.restart == 'stamps jumped back from 3.990 s to 2.970 s: detector reset'
+    assert step.samples == [PairedSample(back, 1.0, 2.0, 3.0, None, 0)]
+    assert not step.problems
+    pair.add(1, back + PERIOD_NS, 5.0)
+    assert pair.add(2, back + PERIOD_NS, 6.0).samples == [
+        PairedSample(back + PERIOD_NS, 4.0, 5.0, 6.0, None, 0)]
+    assert vars(pair.counts) == {'duplicates': 0, 'out_of_order': 0, 'unpaired': 0,
+                                 'no_air_data': 0, 'restarts': 1}
+
+
+def test_one_stray_stamp_from_long_before_is_out_of_order_not_a_restart():
+    """A stamp left at 0, or an old message again, on each input: the stream goes on."""
+    pair = pairing()
+    t = stamps(300).tolist()
+    # A stamp left unset, old messages again: none completes a sample.
+    strays = {0: [0, t[10]], 1: [t[20], t[30]], 2: [t[40], t[50]]}
+    fed = []
+    for k, stamp in enumerate(t):
+        for index in range(3):
+            for stray in strays[index] if k == 200 else []:
+                step = pair.add(index, stray, 9.0)
+                assert step.restart is None and not step.samples
+            fed += pair.add(index, stamp, float(k)).samples
+    assert [s.stamp for s in fed] == t and all(s.x == k for k, s in enumerate(fed))
+    assert vars(pair.counts) == {'duplicates': 0, 'out_of_order': 6, 'unpaired': 0,
+                                 'no_air_data': 0, 'restarts': 0}
+    assert pair.held == 0
 
 
 def test_with_air_data_a_sample_waits_for_it_and_takes_the_latest_before():

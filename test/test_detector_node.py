@@ -393,6 +393,14 @@ def test_bad_input_is_counted_reported_and_harmless(start_node, probe, nominal_f
     feeder.send_samples(flight, range(42, 50))
     feeder.send_samples(flight, range(50, 60), named=False)
 
+    # A position, a command and an x_M each from long before (a stamp left at 0, old
+    # messages again): out of order, no restart; the samples go on.
+    for index, k in enumerate((0, 5, 8)):
+        feeder.send(index, joint_state(flight['stamp'][k], ACTUATOR_ID, 0.0))
+    feeder.send_samples(flight, range(60, 62))
+    status = wait_status(probe, feeder, lambda s: counters(s)['out-of-order stamps'] == '4')
+    assert counters(status)['restarts'] == '0' and counters(status)['samples'] == '60'
+
     # The clock jumps back (a bag restarted): the detector restarts.
     feeder.send_samples(flight, range(0, 30))
     status = wait_status(probe, feeder, lambda s: counters(s)['restarts'] == '1')

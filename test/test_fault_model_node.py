@@ -40,7 +40,7 @@ def test_fault_model_node_reports_its_links_and_counts_bad_commands(start_node, 
     assert status.hardware_id == ACTUATOR_ID
 
     # Good commands: x_M of the core's streaming Fault Model, one per command.
-    u = 2e-3 * np.sin(np.arange(60) * 0.1)
+    u = 2e-3 * np.sin(np.arange(250) * 0.1)
     for k in range(30):
         commands.publish(joint_state(k * PERIOD_NS, ACTUATOR_ID, u[k]))
     assert spin_until(probe, lambda: len(x_m) == 30, 20), len(x_m)
@@ -68,6 +68,25 @@ def test_fault_model_node_reports_its_links_and_counts_bad_commands(start_node, 
     status = latest(lambda s: counters(s)['commands'] == '60' and s.level == DiagnosticStatus.OK,
                     15)
     assert status.message == 'modelling'
+
+    # One command from more than a second before (a stamp left at 0): skipped and held, the
+    # model goes on (reset, it would integrate from 0 s and leave x_M off after it).
+    for k in range(60, 250):
+        commands.publish(joint_state(k * PERIOD_NS, ACTUATOR_ID, u[k]))
+        if k == 200:
+            commands.publish(joint_state(0, ACTUATOR_ID, 9e-3))
+    assert spin_until(probe, lambda: len(x_m) == 250, 20), len(x_m)
+    np.testing.assert_array_equal(x_m[60:], [model.update(u[k], k * PERIOD_NS / 1e9)
+                                             for k in range(60, 250)])
+    # Two in a row (a bag replayed again): the model restarts with both.
+    for k in range(2):
+        commands.publish(joint_state(k * PERIOD_NS, ACTUATOR_ID, u[k]))
+    assert spin_until(probe, lambda: len(x_m) == 252, 20), len(x_m)
+    fresh = FaultModel(ActuatorParameters())
+    assert x_m[250:] == [fresh.update(u[k], k * PERIOD_NS / 1e9) for k in range(2)]
+    status = latest(lambda s: counters(s)['restarts'] == '1')
+    assert counters(status)['stamps not after the previous'] == '2'
     assert node.proc.poll() is None
     assert node.stop() == 0
-    assert 'commands 60; bad messages 7' in node.output()
+    assert ('commands 252; bad messages 7; stamps not after the previous 2; restarts 1'
+            in node.output()), node.output()

@@ -35,10 +35,11 @@ partners arriving later are not counted again; a repeat of one is a
 duplicate); when its x_M came, the Fault Model took its command, and the
 detector is told so (``commands_in_gap``: it need not settle after the gap).
 Stamps that jump back by more than a second (a bag restarted) reset the
-detector. A sample period without a built-in threshold (neither 0.1 nor 0.01
-s) and none set is logged once, reported as the last problem and kept on
-/diagnostics (:func:`~hydrofdi_ros.detector.untabulated_period_warning`); stamps
-that jitter by more than 5 % of the period, likewise, with the jitter under
+detector once a sample of them is complete; one stray message does not. A
+sample period without a built-in threshold (neither 0.1 nor 0.01 s) and none
+set is logged once, reported as the last problem and kept on /diagnostics
+(:func:`~hydrofdi_ros.detector.untabulated_period_warning`); stamps that
+jitter by more than 5 % of the period, likewise, with the jitter under
 ``stamp jitter`` (:func:`~hydrofdi_ros.detector.stamp_jitter_warning`), and
 a sample period that changes (:func:`~hydrofdi_ros.detector.period_change_warning`).
 """

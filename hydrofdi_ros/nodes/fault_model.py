@@ -6,8 +6,9 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
+from ..command_stamps import HOLD, RESTART, SKIP, CommandStamps
 from ..fault_model import FaultModel
-from ..measurement import DEFAULT_ACTUATOR_ID, RESTART_JUMP_NS
+from ..measurement import DEFAULT_ACTUATOR_ID
 from ..parameters import ACTUATOR_PARAMETER_SPECS, ActuatorParameters
 from .common import (ACTUATOR_ID_SPEC, NS_PER_S, SIGNAL_QOS, declare_parameters, joint_state,
                      joint_value, log_at_exit, run_node, stamp_to_ns)
@@ -23,8 +24,9 @@ class FaultModelNode(Node):
 
     Commands that are not valid contract samples, or whose stamp is not after
     the previous one, are skipped (with a throttled warning) and counted on
-    ``/diagnostics``; a stamp that jumps backwards by more than a second (a bag
-    restarted) restarts the model.
+    ``/diagnostics``; two commands in a row stamped more than a second before
+    the previous one (a bag restarted) restart the model, one alone does not
+    (:mod:`hydrofdi_ros.command_stamps`).
     """
 
     node_name = 'fault_model'
@@ -58,7 +60,7 @@ class FaultModelNode(Node):
     def _configure(self, actuator: dict) -> None:
         """(Re)build the model from the actuator parameters; the state restarts."""
         self._model = FaultModel(ActuatorParameters.from_mapping(actuator))
-        self._last_ns: int | None = None
+        self._stamps: CommandStamps[tuple[int, float]] = CommandStamps()
 
     def _level(self) -> Level:
         """Level and message of the status now."""
@@ -80,20 +82,29 @@ class FaultModelNode(Node):
         except ValueError as error:
             self._skip('bad messages', f'command skipped: {error}')
             return
-        if self._last_ns is not None and stamp_ns <= self._last_ns:
-            if stamp_ns > self._last_ns - RESTART_JUMP_NS:
-                self._skip('stamps not after the previous',
-                           'command skipped: stamp not after the previous one')
-                return
+        last = self._stamps.last
+        verdict, taken = self._stamps.take(stamp_ns, (stamp_ns, u))
+        if verdict == SKIP:
+            self._skip('stamps not after the previous',
+                       'command skipped: stamp not after the previous one')
+            return
+        if verdict == HOLD:
+            self._skip('stamps not after the previous',
+                       f'command skipped: stamp {(last - stamp_ns) / NS_PER_S:.3f} s before the'
+                       ' previous one (held: the model restarts if the next command follows'
+                       ' it)')
+            return
+        if verdict == RESTART:
+            self._counters['stamps not after the previous'] -= 1    # the held one is taken
             self._counters['restarts'] += 1
             self._problem = 'command stamps jumped backwards: model restarted'
             self._problem_ns = self._steady.now().nanoseconds
             self.get_logger().warn(self._problem)
             self._model.reset()
-        self._last_ns = stamp_ns
-        x_m = self._model.update(u, stamp_ns / 1e9)
-        self._pub.publish(joint_state(stamp_ns, self._actuator_id, x_m))
-        self._counters['commands'] += 1
+        for stamp, command in taken:
+            x_m = self._model.update(command, stamp / 1e9)
+            self._pub.publish(joint_state(stamp, self._actuator_id, x_m))
+            self._counters['commands'] += 1
         self._status.changed()
 
     def destroy_node(self) -> None:
