@@ -28,7 +28,7 @@ import numpy as np
 from .bag_storage import BagError, RawBag, RawTopic, open_bag
 from .cdr import (BOOL, FLUID_PRESSURE, JOINT_STATE, TYPESTORE, decode_bools,
                   decode_fluid_pressures, decode_joint_states)
-from .command_stamps import RESTART, CommandStamps
+from .command_stamps import RESTART, RESUME, CommandStamps
 from .measurement import (DEFAULT_ACTUATOR_ID, MAX_READING, PLAUSIBLE_STROKE,
                           RESTART_JUMP_NS, is_reading)
 from .pairing import PAIRING_QUEUE, PairedSample, StampPairing
@@ -253,29 +253,42 @@ def _events(bag: RawBag, name: str, topic: RawTopic) -> tuple[np.ndarray, np.nda
                        ' Bool') from None
 
 
-def _refuse_restarts(bag: RawBag, name: str, stamps: np.ndarray, log: np.ndarray,
-                     arrival: np.ndarray, partners: np.ndarray) -> None:
+def _jumps_back(stamps: np.ndarray, arrival: np.ndarray,
+                partners: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """
-    Refuse a bag whose paired samples' stamps jump back more than RESTART_JUMP_NS.
+    (arrival indices, stamps, latest stamps before) of the paired samples that jump back.
 
-    In ``arrival`` order (:func:`_arrival_order`), against the latest paired stamp
-    before (the detector node's last fed sample, where it restarts): a rig's clock
-    reset or a bag replayed again, or else the recorder's clock stepped back. Either
-    way two runs of stamps that one evaluation cannot place, so a BagError.
-    ``partners`` are the other topic's stamps
-    (a stray sample without one is no restart).
+    In ``arrival`` order, a sample whose stamp is one of ``partners`` and more than
+    RESTART_JUMP_NS before the latest such stamp before it.
     """
-    paired = np.isin(stamps[arrival], partners)
-    stamps, log = stamps[arrival][paired], log[arrival][paired]
-    latest = np.maximum.accumulate(stamps)
-    back = np.flatnonzero(stamps[1:] < latest[:-1] - RESTART_JUMP_NS)
-    if back.size:
-        k = int(back[0]) + 1
+    at = arrival[np.isin(stamps[arrival], partners)]
+    latest = np.maximum.accumulate(stamps[at])
+    back = np.flatnonzero(stamps[at][1:] < latest[:-1] - RESTART_JUMP_NS) + 1
+    return at[back], stamps[at][back], latest[back - 1]
+
+
+def _refuse_restarts(bag: RawBag, name: str, pos: tuple[np.ndarray, np.ndarray, np.ndarray],
+                     cmd: tuple[np.ndarray, np.ndarray]) -> None:
+    """
+    Refuse a bag whose samples' stamps jump back more than RESTART_JUMP_NS on both topics.
+
+    ``pos``: the positions' (stamps, log times, arrival order); ``cmd``: the commands'
+    (stamps, arrival order). A stamp that jumps back, against the latest paired one
+    before it (in arrival order), on the positions and the commands alike: a rig's clock
+    reset, a bag replayed again, or else the recorder's clock stepped back. Either way two
+    runs of stamps that one evaluation cannot place, so a BagError. One topic's strays (an
+    old message sent again, a stamp left at 0) are no restart, in the nodes either.
+    """
+    at, back, latest = _jumps_back(pos[0], pos[2], cmd[0])
+    both = np.flatnonzero(np.isin(back, _jumps_back(cmd[0], cmd[1], pos[0])[1]))
+    if both.size:
+        k = int(both[0])
         raise BagError(f'{bag.path}: the {name} stamps jump back'
-                       f' {(latest[k - 1] - stamps[k]) / 1e9:.6g} s at the sample logged'
-                       f' {(log[k] - log[0]) / 1e9:.6g} s into the bag, against its log times'
-                       ' (the rig\'s clock reset, a bag replayed again, or the recorder\'s'
-                       ' clock stepped back); the detector node restarts there: split the bag')
+                       f' {(latest[k] - back[k]) / 1e9:.6g} s at the sample logged'
+                       f' {(pos[1][at[k]] - bag.start_ns) / 1e9:.6g} s into the bag, against'
+                       ' its log times (the rig\'s clock reset, a bag replayed again, or the'
+                       ' recorder\'s clock stepped back), and the commands\' with them: two'
+                       ' runs of stamps one evaluation cannot place: split the bag')
 
 
 def _repeats(bag: RawBag, name: str, stamps: np.ndarray, warnings: list[str]) -> int:
@@ -329,21 +342,31 @@ def _integrated(bag: RawBag, name: str, stamps: np.ndarray, log: np.ndarray) -> 
     Return the indices of the commands (in arrival order) the Fault Model node integrates.
 
     Its rule, :class:`~.command_stamps.CommandStamps`: a command stamped at or before
-    the previous one is skipped. Where the node would restart the model (a new stream
-    of stamps), a BagError: one evaluation cannot place two runs of stamps.
+    the previous one is skipped, strays from long before too. Where the node restarts
+    the model for good (a new stream of stamps), a BagError: one evaluation cannot
+    place two runs of stamps.
     """
     rule: CommandStamps[int] = CommandStamps()
     taken: list[int] = []
+    restart: tuple[int, int] | None = None     # (index, the stamp it jumped back from)
     for k, stamp in enumerate(stamps.tolist()):
         last = rule.last
         verdict, indices = rule.take(stamp, k)
-        if verdict == RESTART:
-            raise BagError(f'{bag.path}: the {name} stamps jump back'
-                           f' {(last - stamps[indices[0]]) / 1e9:.6g} s at the message logged'
-                           f' {(log[indices[0]] - bag.start_ns) / 1e9:.6g} s into the bag, where'
-                           ' the Fault Model node restarts (the rig\'s clock reset, or a bag'
-                           ' replayed again): split the bag')
-        taken += indices
+        if verdict == RESTART and restart is None:
+            restart = indices[0], last
+        elif verdict == RESUME:
+            restart = None                     # strays: the old stream goes on
+        if restart is None:
+            taken += indices
+        elif not rule.restart_pending:
+            break
+    if restart is not None:
+        k, last = restart
+        raise BagError(f'{bag.path}: the {name} stamps jump back'
+                       f' {(last - stamps[k]) / 1e9:.6g} s at the message logged'
+                       f' {(log[k] - bag.start_ns) / 1e9:.6g} s into the bag, where the Fault'
+                       ' Model node restarts (the rig\'s clock reset, or a bag replayed'
+                       ' again): split the bag')
     return np.array(taken, dtype=int)
 
 
@@ -483,10 +506,11 @@ def read_flight(bag_path: Path | str, namespace: str | None = None,
     order, through its pairing (:class:`~.pairing.StampPairing`, ``queue_limit`` its
     ``pairing_queue``, :func:`_pair`): x, u and the bag's x_M, or, when the bag has none
     or its stamps are not the commands' (unset, another clock), x_M standing in at each
-    command the Fault Model node integrates, as if it answered at once. Paired stamps
-    that jump back more than a second, where the nodes restart (two runs of stamps),
-    are a BagError; a stray message stamped that far back is left out, as the nodes
-    leave it out.
+    command the Fault Model node integrates, as if it answered at once. Stamps that
+    jump back more than a second on the positions and the commands alike (two runs of
+    stamps), and commands where the Fault Model node restarts for good, are a BagError;
+    strays stamped that far back (old messages sent again) are left out, as the nodes
+    leave them out.
     """
     with open_bag(bag_path) as bag:
         ns = _choose_namespace(bag, namespace)
@@ -517,9 +541,9 @@ def read_flight(bag_path: Path | str, namespace: str | None = None,
     # The commands the Fault Model node integrates: in arrival order, each one stamped after
     # every one before it (it skips a duplicate or an out-of-order stamp).
     arrival = _arrival_order(cmd_stamps, cmd_log)
-    _refuse_restarts(bag, names[POSITION], pos_stamps, pos_log,
-                     _arrival_order(pos_stamps, pos_log), cmd_stamps)
-    _refuse_restarts(bag, names[COMMAND], cmd_stamps, cmd_log, arrival, pos_stamps)
+    _refuse_restarts(bag, names[POSITION],
+                     (pos_stamps, pos_log, _arrival_order(pos_stamps, pos_log)),
+                     (cmd_stamps, arrival))
     cmd_stamps, cmd, cmd_log = cmd_stamps[arrival], cmd[arrival], cmd_log[arrival]
     every = _integrated(bag, names[COMMAND], cmd_stamps, cmd_log)
     every_stamp = cmd_stamps[every]

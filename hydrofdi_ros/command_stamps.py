@@ -4,13 +4,21 @@ Which commands the Fault Model integrates, by their stamps (no ROS).
 The Fault Model (eq. 18) integrates each command from its stamp to the next;
 a command stamped at or before the previous one cannot be integrated and is
 skipped. A jump back of more than :data:`~.measurement.RESTART_JUMP_NS` may
-be a new stream (a bag replayed again, a rig's clock reset), or one stray
-message (a stamp left at 0, an old message sent again): the command is held,
-and the model restarts only when the next command follows it (stamped after
-it, still that far before the previous one). A stray does not reset the
-model, which would then integrate from its stamp and leave x_M off for the
-samples after it. The Fault Model node applies this rule as commands arrive;
-the offline reader applies it to a bag's commands in their arrival order.
+be a new stream (a bag replayed again, a rig's clock reset) or stray
+messages (a stamp left at 0, old messages sent again):
+
+- one such command is held; the model restarts only when the next command
+  follows it (stamped after it), with both;
+- the restart stays undone-able: a later command stamped after the old
+  stream's last one, more than RESTART_JUMP_NS after the new stream's (the
+  old stream goes on), resumes the old stream, as if the others never came;
+  the new stream confirms the restart by passing the old stream's last stamp.
+
+Strays do not reset the model, which would then integrate from their stamps
+and leave x_M off for the samples after them, while the detector, which
+restarts only on a complete sample of such stamps (:mod:`.pairing`), went
+on: a false fault flag. The Fault Model node applies the rule as commands
+arrive; the offline reader applies it to a bag's commands in arrival order.
 """
 from __future__ import annotations
 
@@ -21,8 +29,9 @@ from .measurement import RESTART_JUMP_NS
 T = TypeVar('T')
 
 #: Verdicts on a command: integrate it; skip it (stamped at or before the previous one,
-#: within RESTART_JUMP_NS); hold it (stamped further back); restart with the held one and it.
-TAKE, SKIP, HOLD, RESTART = 'take', 'skip', 'hold', 'restart'
+#: within RESTART_JUMP_NS); hold it (stamped further back); restart with the held one and
+#: it; resume the stream from before the restart (the caller restores its model) with it.
+TAKE, SKIP, HOLD, RESTART, RESUME = 'take', 'skip', 'hold', 'restart', 'resume'
 
 
 class CommandStamps(Generic[T]):
@@ -31,21 +40,35 @@ class CommandStamps(Generic[T]):
     def __init__(self) -> None:
         self._last: int | None = None
         self._held: tuple[int, T] | None = None
+        self._before: int | None = None       # the old stream's last stamp, while undone-able
 
     @property
     def last(self) -> int | None:
         """Return the stamp (ns) of the last command taken, None before the first."""
         return self._last
 
+    @property
+    def restart_pending(self) -> bool:
+        """Tell whether the last restart may still be undone (the caller keeps the old model)."""
+        return self._before is not None
+
     def take(self, stamp: int, payload: T) -> tuple[str, list[T]]:
         """Return the verdict on the command stamped ``stamp`` (ns), and what to integrate."""
+        before = self._before
         if self._last is None or stamp > self._last:
+            if before is not None and stamp > before:
+                self._before = None
+                if stamp > self._last + RESTART_JUMP_NS:        # the old stream goes on
+                    self._last, self._held = stamp, None
+                    return RESUME, [payload]
             self._last, self._held = stamp, None
             return TAKE, [payload]
         if stamp > self._last - RESTART_JUMP_NS:
             return SKIP, []
         held = self._held
         if held is not None and held[0] < stamp:
+            if before is None:
+                self._before = self._last
             self._last, self._held = stamp, None
             return RESTART, [held[1], payload]
         self._held = (stamp, payload)

@@ -21,7 +21,8 @@ three inputs share one ``header.stamp``, once, in stamp order.
   :data:`~.measurement.RESTART_JUMP_NS` before it may start a new stream (a
   bag replayed again): it is held, and once a sample of such stamps is
   complete the pairing restarts there, and says so. Until then it counts as
-  out of order, and the next sample handed out forgets it: one stray message
+  out of order (no longer once the restart takes it), and the next sample
+  handed out forgets it: one stray message
   (a stamp left at 0, an old message sent again) does not reset the
   detector.
 - With air data, a sample waits until air data stamped at or after it came,
@@ -176,15 +177,16 @@ class StampPairing:
             if len(self._back) > self._queue_limit:
                 del self._back[next(iter(self._back))]
             return step
-        back = self._back
-        # The held inputs were the new stream's: not out of order after all.
-        self.counts.out_of_order -= sum(v is not None for held in back.values()
+        # The held inputs near it were the new stream's: not out of order after all (those
+        # further off stay counted, and are forgotten).
+        near = {s: held for s, held in self._back.items() if abs(s - stamp) <= RESTART_JUMP_NS}
+        self.counts.out_of_order -= sum(v is not None for held in near.values()
                                         for v in held) - 1
         step.restart = self._restart(stamp)
-        for early in sorted(back):
-            self._pending[early] = back[early]
+        for early in sorted(near):
+            self._pending[early] = near[early]
             heapq.heappush(self._order, early)
-            for i, v in enumerate(back[early]):
+            for i, v in enumerate(near[early]):
                 if v is not None:
                     self._latest[i] = max(self._latest[i], early)
         self._flush(step)

@@ -351,6 +351,32 @@ def test_stamps_that_jump_back_against_the_log_times_are_refused(tmp_path: Path)
             read_flight(write(tmp_path / name, **back))
 
 
+def test_old_messages_sent_again_are_left_out_as_the_nodes_leave_them_out(
+        tmp_path: Path) -> None:
+    """An old position, and two old commands in a row, from 1.9 s before: no restart."""
+    n, ts = 300, 10**7
+    u = 1e-3 * np.sin(np.arange(n) * 0.05)
+    bag = tmp_path / 'strays'
+    with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        pos, cmd = (writer.add_connection(f'/actuator/{t}', JOINT_STATE, typestore=TYPESTORE)
+                    for t in ('position', 'command'))
+        for k in range(n):
+            stamp = 10**18 + ts * k
+            writer.write(cmd, stamp, joint_state(stamp, 'a', u[k]))
+            writer.write(pos, stamp, joint_state(stamp, 'a', u[k]))
+            if k in (200, 250):
+                for j in ((10,) if k == 200 else (60, 61)):
+                    old = 10**18 + ts * j
+                    writer.write(pos if k == 200 else cmd, stamp + 1, joint_state(old, 'a', 9e-3))
+    flight = read_flight(bag)
+    np.testing.assert_array_equal(flight.position, u)
+    np.testing.assert_array_equal(flight.commands, u)
+    assert any('1 /actuator/position samples stamped before one fed before them' in w
+               for w in flight.warnings), flight.warnings
+    assert any('2 /actuator/command messages stamped no later than one before them' in w
+               for w in flight.warnings), flight.warnings
+
+
 def test_commands_that_lag_beyond_the_pairing_queue_are_dropped_as_the_node_drops_them(
         tmp_path: Path) -> None:
     """Commands logged 10 samples after their positions: a queue of 5 cannot wait for them."""

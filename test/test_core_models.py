@@ -18,7 +18,7 @@ import pytest
 
 from hydrofdi_ros.aero_load import STIFFNESS_PER_DYNAMIC_PRESSURE as K_PER_Q
 from hydrofdi_ros.aero_load import AeroLoad
-from hydrofdi_ros.command_stamps import HOLD, RESTART, SKIP, TAKE, CommandStamps
+from hydrofdi_ros.command_stamps import HOLD, RESTART, RESUME, SKIP, TAKE, CommandStamps
 from hydrofdi_ros.fault_model import FaultModel, simulate_fault_model, step_error
 from hydrofdi_ros.manoeuvres import command_profile
 from hydrofdi_ros.parameters import ActuatorParameters
@@ -274,7 +274,7 @@ def test_exact_step_is_accurate_where_k_dt_is_1p5():
 
 
 def test_a_stray_command_stamp_is_held_and_two_in_a_row_restart_the_model():
-    """The Fault Model's stamp rule: skip, hold a jump back, restart on a second one."""
+    """The Fault Model's stamp rule: skip, hold a jump back, restart on a second, undo."""
     rule = CommandStamps()
     second = 1_000_000_000
     verdicts = [rule.take(stamp, stamp) for stamp in (
@@ -282,11 +282,19 @@ def test_a_stray_command_stamp_is_held_and_two_in_a_row_restart_the_model():
         0,                                           # a stray from long before: held
         11 * second,                                 # the stream goes on: the stray forgotten
         5 * second, 5 * second,                      # held, the same stamp again: held again
-        6 * second)]                                 # follows it: a new stream
+        6 * second, 7 * second)]                     # follows it: a new stream, maybe
     assert verdicts == [(TAKE, [0]), (TAKE, [10 * second]), (SKIP, []), (SKIP, []),
                         (HOLD, []), (TAKE, [11 * second]), (HOLD, []), (HOLD, []),
-                        (RESTART, [5 * second, 6 * second])]
-    assert rule.last == 6 * second
+                        (RESTART, [5 * second, 6 * second]), (TAKE, [7 * second])]
+    assert rule.restart_pending
+    # The old stream goes on (old messages sent again, twice): the restart is undone.
+    assert rule.take(12 * second, 'a') == (RESUME, ['a']) and not rule.restart_pending
+    # A bag replayed again: restarted, confirmed once it passes the old stream's end.
+    assert [rule.take(k * second, k)[0] for k in range(13)] == [
+        HOLD, RESTART, *[TAKE] * 11]
+    assert rule.restart_pending
+    assert rule.take(12 * second + 1, 'b') == (TAKE, ['b']) and not rule.restart_pending
+    assert rule.last == 12 * second + 1
 
 
 def test_streaming_fault_model_equals_batch_sample_for_sample():

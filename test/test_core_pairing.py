@@ -142,6 +142,7 @@ def test_stamps_jumping_back_over_a_second_start_a_new_stream():
         for index in range(3):
             pair.add(index, stamp, 0.0)
     back = t[-1] - RESTART_JUMP_NS - 2 * PERIOD_NS
+    pair.add(0, t[0], 9.0)          # a stray held too, far from the new stream: not taken
     # Held until a sample of the new stream is complete, then a restart with it.
     step = pair.add(0, back, 1.0)
     assert step.restart is None and not step.samples
@@ -156,8 +157,9 @@ def test_stamps_jumping_back_over_a_second_start_a_new_stream():
     pair.add(1, back + PERIOD_NS, 5.0)
     assert pair.add(2, back + PERIOD_NS, 6.0).samples == [
         PairedSample(back + PERIOD_NS, 4.0, 5.0, 6.0, None, 0)]
-    assert vars(pair.counts) == {'duplicates': 0, 'out_of_order': 0, 'unpaired': 0,
+    assert vars(pair.counts) == {'duplicates': 0, 'out_of_order': 1, 'unpaired': 0,
                                  'no_air_data': 0, 'restarts': 1}
+    assert pair.held == 0
 
 
 def test_one_stray_stamp_from_long_before_is_out_of_order_not_a_restart():

@@ -40,7 +40,7 @@ def test_fault_model_node_reports_its_links_and_counts_bad_commands(start_node, 
     assert status.hardware_id == ACTUATOR_ID
 
     # Good commands: x_M of the core's streaming Fault Model, one per command.
-    u = 2e-3 * np.sin(np.arange(250) * 0.1)
+    u = 2e-3 * np.sin(np.arange(260) * 0.1)
     for k in range(30):
         commands.publish(joint_state(k * PERIOD_NS, ACTUATOR_ID, u[k]))
     assert spin_until(probe, lambda: len(x_m) == 30, 20), len(x_m)
@@ -78,7 +78,7 @@ def test_fault_model_node_reports_its_links_and_counts_bad_commands(start_node, 
     assert spin_until(probe, lambda: len(x_m) == 250, 20), len(x_m)
     np.testing.assert_array_equal(x_m[60:], [model.update(u[k], k * PERIOD_NS / 1e9)
                                              for k in range(60, 250)])
-    # Two in a row (a bag replayed again): the model restarts with both.
+    # Two in a row (a bag replayed again, or two old messages): the model restarts with both,
     for k in range(2):
         commands.publish(joint_state(k * PERIOD_NS, ACTUATOR_ID, u[k]))
     assert spin_until(probe, lambda: len(x_m) == 252, 20), len(x_m)
@@ -86,7 +86,15 @@ def test_fault_model_node_reports_its_links_and_counts_bad_commands(start_node, 
     assert x_m[250:] == [fresh.update(u[k], k * PERIOD_NS / 1e9) for k in range(2)]
     status = latest(lambda s: counters(s)['restarts'] == '1')
     assert counters(status)['stamps not after the previous'] == '2'
+    # and the old stream going on undoes it: x_M as if the two never came (the detector,
+    # which did not restart, gets the x_M it expects).
+    for k in range(250, 260):
+        commands.publish(joint_state(k * PERIOD_NS, ACTUATOR_ID, u[k]))
+    assert spin_until(probe, lambda: len(x_m) == 262, 20), len(x_m)
+    np.testing.assert_array_equal(x_m[252:], [model.update(u[k], k * PERIOD_NS / 1e9)
+                                              for k in range(250, 260)])
+    latest(lambda s: counters(s)['restarts undone'] == '1')
     assert node.proc.poll() is None
     assert node.stop() == 0
-    assert ('commands 252; bad messages 7; stamps not after the previous 2; restarts 1'
-            in node.output()), node.output()
+    assert ('commands 262; bad messages 7; stamps not after the previous 2; restarts 1;'
+            ' restarts undone 1' in node.output()), node.output()

@@ -1,12 +1,14 @@
 """Fault Model node: x_M (eq. 18) for each command sample, with the command's stamp."""
 from __future__ import annotations
 
+import copy
+
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from ..command_stamps import HOLD, RESTART, SKIP, CommandStamps
+from ..command_stamps import HOLD, RESTART, RESUME, SKIP, CommandStamps
 from ..fault_model import FaultModel
 from ..measurement import DEFAULT_ACTUATOR_ID
 from ..parameters import ACTUATOR_PARAMETER_SPECS, ActuatorParameters
@@ -25,7 +27,8 @@ class FaultModelNode(Node):
     Commands that are not valid contract samples, or whose stamp is not after
     the previous one, are skipped (with a throttled warning) and counted on
     ``/diagnostics``; two commands in a row stamped more than a second before
-    the previous one (a bag restarted) restart the model, one alone does not
+    the previous one, the second after the first (a bag restarted), restart the
+    model, one alone does not, and the old stream going on undoes the restart
     (:mod:`hydrofdi_ros.command_stamps`).
     """
 
@@ -40,7 +43,7 @@ class FaultModelNode(Node):
             {'actuator_id': DEFAULT_ACTUATOR_ID})['actuator_id']
         self._configure(actuator)
         self._counters = {'commands': 0, 'bad messages': 0, 'stamps not after the previous': 0,
-                          'restarts': 0}
+                          'restarts': 0, 'restarts undone': 0}
         self._problem = ''
         self._problem_ns = 0
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -61,6 +64,7 @@ class FaultModelNode(Node):
         """(Re)build the model from the actuator parameters; the state restarts."""
         self._model = FaultModel(ActuatorParameters.from_mapping(actuator))
         self._stamps: CommandStamps[tuple[int, float]] = CommandStamps()
+        self._before: FaultModel | None = None    # kept while a restart may be undone
 
     def _level(self) -> Level:
         """Level and message of the status now."""
@@ -74,6 +78,10 @@ class FaultModelNode(Node):
         self._problem, self._problem_ns = why, self._steady.now().nanoseconds
         self.get_logger().warn(why, throttle_duration_sec=1.0)
         self._status.changed()
+
+    def _say(self, problem: str) -> None:
+        self._problem, self._problem_ns = problem, self._steady.now().nanoseconds
+        self.get_logger().warn(problem)
 
     def _on_command(self, msg: JointState) -> None:
         stamp_ns = stamp_to_ns(msg.header.stamp)
@@ -97,10 +105,16 @@ class FaultModelNode(Node):
         if verdict == RESTART:
             self._counters['stamps not after the previous'] -= 1    # the held one is taken
             self._counters['restarts'] += 1
-            self._problem = 'command stamps jumped backwards: model restarted'
-            self._problem_ns = self._steady.now().nanoseconds
-            self.get_logger().warn(self._problem)
+            self._say('command stamps jumped backwards: model restarted')
+            if self._before is None:        # the old stream's model, should it go on
+                self._before = copy.deepcopy(self._model)
             self._model.reset()
+        elif verdict == RESUME:
+            self._counters['restarts undone'] += 1
+            self._say('the command stamps from before the restart go on: model restored')
+            self._model = self._before
+        if not self._stamps.restart_pending:
+            self._before = None
         for stamp, command in taken:
             x_m = self._model.update(command, stamp / 1e9)
             self._pub.publish(joint_state(stamp, self._actuator_id, x_m))
