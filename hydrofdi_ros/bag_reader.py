@@ -273,15 +273,17 @@ def _refuse_restarts(bag: RawBag, name: str, pos: tuple[np.ndarray, np.ndarray, 
     Refuse a bag whose samples' stamps jump back more than RESTART_JUMP_NS on both topics.
 
     ``pos``: the positions' (stamps, log times, arrival order); ``cmd``: the commands'
-    (stamps, arrival order). A stamp that jumps back, against the latest paired one
-    before it (in arrival order), on the positions and the commands alike: a rig's clock
+    (stamps, arrival order). Stamps (two or more) that jump back, against the latest
+    paired one before them (in arrival order), on the positions and the commands alike:
+    a rig's clock
     reset, a bag replayed again, or else the recorder's clock stepped back. Either way two
     runs of stamps that one evaluation cannot place, so a BagError. One topic's strays (an
-    old message sent again, a stamp left at 0) are no restart, in the nodes either.
+    old message sent again, a stamp left at 0), and one old sample, are no restart, in
+    the nodes either.
     """
     at, back, latest = _jumps_back(pos[0], pos[2], cmd[0])
     both = np.flatnonzero(np.isin(back, _jumps_back(cmd[0], cmd[1], pos[0])[1]))
-    if both.size:
+    if both.size > 1:                   # one old sample sent again: held in the nodes
         k = int(both[0])
         raise BagError(f'{bag.path}: the {name} stamps jump back'
                        f' {(latest[k] - back[k]) / 1e9:.6g} s at the sample logged'
@@ -342,31 +344,32 @@ def _integrated(bag: RawBag, name: str, stamps: np.ndarray, log: np.ndarray) -> 
     Return the indices of the commands (in arrival order) the Fault Model node integrates.
 
     Its rule, :class:`~.command_stamps.CommandStamps`: a command stamped at or before
-    the previous one is skipped, strays from long before too. Where the node restarts
-    the model for good (a new stream of stamps), a BagError: one evaluation cannot
-    place two runs of stamps.
+    the previous one is skipped, and so are strays from long before (a restart the old
+    stream undoes, or one still undone-able at the bag's end). Where the node's restart
+    holds (the new stream passed the old one's end in order), a BagError: one
+    evaluation cannot place two runs of stamps.
     """
     rule: CommandStamps[int] = CommandStamps()
     taken: list[int] = []
-    restart: tuple[int, int] | None = None     # (index, the stamp it jumped back from)
+    kept: list[tuple[int, int, int]] = []   # per restart: (index, stamp jumped from, taken)
     for k, stamp in enumerate(stamps.tolist()):
         last = rule.last
         verdict, indices = rule.take(stamp, k)
-        if verdict == RESTART and restart is None:
-            restart = indices[0], last
+        if verdict == RESTART:
+            kept.append((indices[0], last, len(taken)))
         elif verdict == RESUME:
-            restart = None                     # strays: the old stream goes on
-        if restart is None:
-            taken += indices
-        elif not rule.restart_pending:
-            break
-    if restart is not None:
-        k, last = restart
-        raise BagError(f'{bag.path}: the {name} stamps jump back'
-                       f' {(last - stamps[k]) / 1e9:.6g} s at the message logged'
-                       f' {(log[k] - bag.start_ns) / 1e9:.6g} s into the bag, where the Fault'
-                       ' Model node restarts (the rig\'s clock reset, or a bag replayed'
-                       ' again): split the bag')
+            del taken[kept[rule.depth][2]:]     # the strays since the restart
+        elif len(kept) > rule.depth:            # a restart confirmed: it holds
+            k, last, _ = kept[rule.depth]
+            raise BagError(f'{bag.path}: the {name} stamps jump back'
+                           f' {(last - stamps[k]) / 1e9:.6g} s at the message logged'
+                           f' {(log[k] - bag.start_ns) / 1e9:.6g} s into the bag, where the'
+                           ' Fault Model node restarts (the rig\'s clock reset, or a bag'
+                           ' replayed again): split the bag')
+        del kept[rule.depth:]
+        taken += indices
+    if kept:                                    # strays at the end: left out
+        del taken[kept[0][2]:]
     return np.array(taken, dtype=int)
 
 

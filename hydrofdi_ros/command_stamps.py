@@ -9,10 +9,11 @@ messages (a stamp left at 0, old messages sent again):
 
 - one such command is held; the model restarts only when the next command
   follows it (stamped after it), with both;
-- the restart stays undone-able: a later command stamped after the old
-  stream's last one, more than RESTART_JUMP_NS after the new stream's (the
-  old stream goes on), resumes the old stream, as if the others never came;
-  the new stream confirms the restart by passing the old stream's last stamp.
+- the restart can be undone until the new stream passes the old stream's
+  last stamp in order: a command stamped after that, more than
+  RESTART_JUMP_NS after the new stream's last (the old stream goes on),
+  resumes the old stream, as if the others never came. Restarts within a
+  restart stack up; a command resumes the latest stream it follows.
 
 Strays do not reset the model, which would then integrate from their stamps
 and leave x_M off for the samples after them, while the detector, which
@@ -40,7 +41,9 @@ class CommandStamps(Generic[T]):
     def __init__(self) -> None:
         self._last: int | None = None
         self._held: tuple[int, T] | None = None
-        self._before: int | None = None       # the old stream's last stamp, while undone-able
+        # The last stamps of the streams before each undone-able restart, oldest first (and
+        # largest: a restart's new stream is stamped before the stream it left).
+        self._before: list[int] = []
 
     @property
     def last(self) -> int | None:
@@ -48,27 +51,35 @@ class CommandStamps(Generic[T]):
         return self._last
 
     @property
+    def depth(self) -> int:
+        """
+        Return the restarts that may still be undone.
+
+        After RESUME, the caller restores the stream it kept at the restart of this index
+        (0 the oldest); after any verdict it forgets those kept at this index and above.
+        """
+        return len(self._before)
+
+    @property
     def restart_pending(self) -> bool:
-        """Tell whether the last restart may still be undone (the caller keeps the old model)."""
-        return self._before is not None
+        """Tell whether a restart may still be undone (the caller keeps the old model)."""
+        return bool(self._before)
 
     def take(self, stamp: int, payload: T) -> tuple[str, list[T]]:
         """Return the verdict on the command stamped ``stamp`` (ns), and what to integrate."""
-        before = self._before
-        if self._last is None or stamp > self._last:
-            if before is not None and stamp > before:
-                self._before = None
-                if stamp > self._last + RESTART_JUMP_NS:        # the old stream goes on
-                    self._last, self._held = stamp, None
-                    return RESUME, [payload]
+        last = self._last
+        if last is None or stamp > last:
             self._last, self._held = stamp, None
-            return TAKE, [payload]
-        if stamp > self._last - RESTART_JUMP_NS:
+            passed = next((i for i, end in enumerate(self._before) if stamp > end), None)
+            if passed is None:
+                return TAKE, [payload]
+            del self._before[passed:]           # confirmed (in order), or resumed (a jump)
+            return (RESUME if stamp > last + RESTART_JUMP_NS else TAKE), [payload]
+        if stamp > last - RESTART_JUMP_NS:
             return SKIP, []
         held = self._held
         if held is not None and held[0] < stamp:
-            if before is None:
-                self._before = self._last
+            self._before.append(last)
             self._last, self._held = stamp, None
             return RESTART, [held[1], payload]
         self._held = (stamp, payload)

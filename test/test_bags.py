@@ -353,7 +353,13 @@ def test_stamps_that_jump_back_against_the_log_times_are_refused(tmp_path: Path)
 
 def test_old_messages_sent_again_are_left_out_as_the_nodes_leave_them_out(
         tmp_path: Path) -> None:
-    """An old position, and two old commands in a row, from 1.9 s before: no restart."""
+    """
+    Old messages from 1.9 s before: no restart, in the nodes or offline.
+
+    An old position; two old commands in a row (the Fault Model restarts, and undoes it
+    when the stream goes on); an old sample (position and command); two old commands
+    at the bag's end (a restart still undone-able).
+    """
     n, ts = 300, 10**7
     u = 1e-3 * np.sin(np.arange(n) * 0.05)
     bag = tmp_path / 'strays'
@@ -364,16 +370,17 @@ def test_old_messages_sent_again_are_left_out_as_the_nodes_leave_them_out(
             stamp = 10**18 + ts * k
             writer.write(cmd, stamp, joint_state(stamp, 'a', u[k]))
             writer.write(pos, stamp, joint_state(stamp, 'a', u[k]))
-            if k in (200, 250):
-                for j in ((10,) if k == 200 else (60, 61)):
-                    old = 10**18 + ts * j
-                    writer.write(pos if k == 200 else cmd, stamp + 1, joint_state(old, 'a', 9e-3))
+            strays = {200: [(pos, 10)], 250: [(cmd, 60), (cmd, 61)],
+                      270: [(pos, 80), (cmd, 80)], n - 1: [(cmd, 100), (cmd, 101)]}
+            for topic, j in strays.get(k, []):
+                old = 10**18 + ts * j
+                writer.write(topic, stamp + 1, joint_state(old, 'a', 9e-3))
     flight = read_flight(bag)
     np.testing.assert_array_equal(flight.position, u)
     np.testing.assert_array_equal(flight.commands, u)
-    assert any('1 /actuator/position samples stamped before one fed before them' in w
+    assert any('2 /actuator/position samples stamped before one fed before them' in w
                for w in flight.warnings), flight.warnings
-    assert any('2 /actuator/command messages stamped no later than one before them' in w
+    assert any('5 /actuator/command messages stamped no later than one before them' in w
                for w in flight.warnings), flight.warnings
 
 

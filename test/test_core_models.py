@@ -295,6 +295,18 @@ def test_a_stray_command_stamp_is_held_and_two_in_a_row_restart_the_model():
     assert rule.restart_pending
     assert rule.take(12 * second + 1, 'b') == (TAKE, ['b']) and not rule.restart_pending
     assert rule.last == 12 * second + 1
+    # Restarts within a restart stack up; a command resumes the latest stream it follows:
+    # the replay, after two old commands within it (depth 1) ...
+    rule = CommandStamps()
+    for stamp in (100, 110, 50, 51, 52, 53):            # a stream, then a replay from 50 s
+        rule.take(stamp * second, stamp)
+    assert rule.depth == 1
+    assert [rule.take(stamp * second, stamp)[0] for stamp in (45, 46)] == [HOLD, RESTART]
+    assert rule.depth == 2
+    assert rule.take(54 * second, 54) == (RESUME, [54]) and rule.depth == 1
+    # ... or the first stream, after two pairs of old commands (depth 0).
+    assert [rule.take(stamp * second, stamp)[0] for stamp in (40, 41)] == [HOLD, RESTART]
+    assert rule.take(111 * second, 111) == (RESUME, [111]) and rule.depth == 0
 
 
 def test_streaming_fault_model_equals_batch_sample_for_sample():

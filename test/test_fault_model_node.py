@@ -96,5 +96,6 @@ def test_fault_model_node_reports_its_links_and_counts_bad_commands(start_node, 
     latest(lambda s: counters(s)['restarts undone'] == '1')
     assert node.proc.poll() is None
     assert node.stop() == 0
-    assert ('commands 262; bad messages 7; stamps not after the previous 2; restarts 1;'
+    # The two count as skipped commands, as offline (bag_reader leaves them out).
+    assert ('commands 260; bad messages 7; stamps not after the previous 4; restarts 1;'
             ' restarts undone 1' in node.output()), node.output()

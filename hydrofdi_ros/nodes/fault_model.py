@@ -64,7 +64,8 @@ class FaultModelNode(Node):
         """(Re)build the model from the actuator parameters; the state restarts."""
         self._model = FaultModel(ActuatorParameters.from_mapping(actuator))
         self._stamps: CommandStamps[tuple[int, float]] = CommandStamps()
-        self._before: FaultModel | None = None    # kept while a restart may be undone
+        # Per restart that may be undone: the model before it, and its commands count.
+        self._kept: list[tuple[FaultModel, int]] = []
 
     def _level(self) -> Level:
         """Level and message of the status now."""
@@ -106,15 +107,18 @@ class FaultModelNode(Node):
             self._counters['stamps not after the previous'] -= 1    # the held one is taken
             self._counters['restarts'] += 1
             self._say('command stamps jumped backwards: model restarted')
-            if self._before is None:        # the old stream's model, should it go on
-                self._before = copy.deepcopy(self._model)
+            # The stream before, should it go on, and the commands it had.
+            self._kept.append((copy.deepcopy(self._model), self._counters['commands']))
             self._model.reset()
         elif verdict == RESUME:
+            # The commands since its restart were strays: counted as skipped, as offline.
+            self._model, commands = self._kept[self._stamps.depth]
             self._counters['restarts undone'] += 1
+            self._counters['stamps not after the previous'] += (self._counters['commands']
+                                                                - commands)
+            self._counters['commands'] = commands
             self._say('the command stamps from before the restart go on: model restored')
-            self._model = self._before
-        if not self._stamps.restart_pending:
-            self._before = None
+        del self._kept[self._stamps.depth:]
         for stamp, command in taken:
             x_m = self._model.update(command, stamp / 1e9)
             self._pub.publish(joint_state(stamp, self._actuator_id, x_m))
