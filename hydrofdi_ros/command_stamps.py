@@ -11,9 +11,13 @@ messages (a stamp left at 0, old messages sent again):
   follows it (stamped after it), with both;
 - the restart can be undone until the new stream passes the old stream's
   last stamp in order: a command stamped after that, more than
-  RESTART_JUMP_NS after the new stream's last (the old stream goes on),
-  resumes the old stream, as if the others never came. Restarts within a
-  restart stack up; a command resumes the latest stream it follows.
+  :data:`RESUME_SPACINGS` of the old stream's last spacing after the new
+  stream's last stamp (the old stream goes on, after old messages sent
+  again), resumes the old stream, as if the others never came. Restarts
+  within a restart stack up; a command resumes the latest stream it follows.
+  A new stream that passes the old one's end after a gap, or at a sample
+  period over RESUME_SPACINGS times the old one's, resumes it too (wrongly:
+  x_M off for a few loop time constants).
 
 Strays do not reset the model, which would then integrate from their stamps
 and leave x_M off for the samples after them, while the detector, which
@@ -33,6 +37,11 @@ T = TypeVar('T')
 #: within RESTART_JUMP_NS); hold it (stamped further back); restart with the held one and
 #: it; resume the stream from before the restart (the caller restores its model) with it.
 TAKE, SKIP, HOLD, RESTART, RESUME = 'take', 'skip', 'hold', 'restart', 'resume'
+#: A command that passes the old stream's end resumes it if it is more than this many of the
+#: old stream's last spacing after the new stream's last stamp (a burst of old commands
+#: ending just before the old stream's end, then the old stream: a jump), else the restart
+#: holds (a new stream passing in order).
+RESUME_SPACINGS = 2.0
 
 
 class CommandStamps(Generic[T]):
@@ -41,9 +50,10 @@ class CommandStamps(Generic[T]):
     def __init__(self) -> None:
         self._last: int | None = None
         self._held: tuple[int, T] | None = None
-        # The last stamps of the streams before each undone-able restart, oldest first (and
-        # largest: a restart's new stream is stamped before the stream it left).
-        self._before: list[int] = []
+        self._spacing = RESTART_JUMP_NS          # between the last two commands taken
+        # The streams before each undone-able restart, oldest first: (last stamp, last
+        # spacing); the last stamps descend (a new stream is stamped before the one it left).
+        self._before: list[tuple[int, int]] = []
 
     @property
     def last(self) -> int | None:
@@ -69,17 +79,21 @@ class CommandStamps(Generic[T]):
         """Return the verdict on the command stamped ``stamp`` (ns), and what to integrate."""
         last = self._last
         if last is None or stamp > last:
+            if last is not None:
+                self._spacing = stamp - last
             self._last, self._held = stamp, None
-            passed = next((i for i, end in enumerate(self._before) if stamp > end), None)
+            passed = next((i for i, (end, _) in enumerate(self._before) if stamp > end), None)
             if passed is None:
                 return TAKE, [payload]
-            del self._before[passed:]           # confirmed (in order), or resumed (a jump)
-            return (RESUME if stamp > last + RESTART_JUMP_NS else TAKE), [payload]
+            jump = self._spacing > RESUME_SPACINGS * self._before[passed][1]
+            del self._before[passed:]           # resumed (a jump), or confirmed (in order)
+            return (RESUME if jump else TAKE), [payload]
         if stamp > last - RESTART_JUMP_NS:
             return SKIP, []
         held = self._held
         if held is not None and held[0] < stamp:
-            self._before.append(last)
+            self._before.append((last, self._spacing))
+            self._spacing = stamp - held[0]
             self._last, self._held = stamp, None
             return RESTART, [held[1], payload]
         self._held = (stamp, payload)

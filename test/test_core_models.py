@@ -307,6 +307,13 @@ def test_a_stray_command_stamp_is_held_and_two_in_a_row_restart_the_model():
     # ... or the first stream, after two pairs of old commands (depth 0).
     assert [rule.take(stamp * second, stamp)[0] for stamp in (40, 41)] == [HOLD, RESTART]
     assert rule.take(111 * second, 111) == (RESUME, [111]) and rule.depth == 0
+    # A burst of old commands ending within a second of the old stream's end, then the old
+    # stream: a jump of more than two of its spacings past the burst, so resumed.
+    rule, ms = CommandStamps(), 10_000_000
+    for k in range(1001):
+        rule.take(k * ms, k)
+    assert [rule.take(k * ms, k)[0] for k in (899, 900, 901)] == [HOLD, RESTART, TAKE]
+    assert rule.take(1001 * ms, 1001) == (RESUME, [1001])
 
 
 def test_streaming_fault_model_equals_batch_sample_for_sample():
