@@ -275,11 +275,10 @@ def _refuse_restarts(bag: RawBag, name: str, pos: tuple[np.ndarray, np.ndarray, 
     ``pos``: the positions' (stamps, log times, arrival order); ``cmd``: the commands'
     (stamps, arrival order). Stamps (two or more) that jump back, against the latest
     paired one before them (in arrival order), on the positions and the commands alike:
-    a rig's clock
-    reset, a bag replayed again, or else the recorder's clock stepped back. Either way two
-    runs of stamps that one evaluation cannot place, so a BagError. One topic's strays (an
-    old message sent again, a stamp left at 0), and one old sample, are no restart, in
-    the nodes either.
+    a rig's clock reset, a bag replayed again, or else the recorder's clock stepped back.
+    Either way two runs of stamps that one evaluation cannot place, so a BagError. One
+    topic's strays (an old message sent again, a stamp left at 0), and one old sample,
+    are no restart, in the nodes either.
     """
     at, back, latest = _jumps_back(pos[0], pos[2], cmd[0])
     both = np.flatnonzero(np.isin(back, _jumps_back(cmd[0], cmd[1], pos[0])[1]))
@@ -541,8 +540,8 @@ def read_flight(bag_path: Path | str, namespace: str | None = None,
                                         joint)
     shift = _clock_shift(bag, names[POSITION], pos_stamps, pos_log, warnings)
     cmd_stamps, cmd, cmd_log = _samples(bag, names[COMMAND], topics[COMMAND], warnings, joint)
-    # The commands the Fault Model node integrates: in arrival order, each one stamped after
-    # every one before it (it skips a duplicate or an out-of-order stamp).
+    # In arrival order: the refusal of two runs of stamps, then the commands the Fault Model
+    # node integrates (its CommandStamps rule: _integrated).
     arrival = _arrival_order(cmd_stamps, cmd_log)
     _refuse_restarts(bag, names[POSITION],
                      (pos_stamps, pos_log, _arrival_order(pos_stamps, pos_log)),
