@@ -28,7 +28,7 @@ import numpy as np
 from .bag_storage import BagError, RawBag, RawTopic, open_bag
 from .cdr import (BOOL, FLUID_PRESSURE, JOINT_STATE, TYPESTORE, decode_bools,
                   decode_fluid_pressures, decode_joint_states)
-from .command_stamps import RESTART, RESUME, CommandStamps
+from .command_stamps import CONFIRM, HOLD, RESUME, CommandStamps
 from .measurement import (DEFAULT_ACTUATOR_ID, MAX_READING, PLAUSIBLE_STROKE,
                           RESTART_JUMP_NS, is_reading)
 from .pairing import PAIRING_QUEUE, PairedSample, StampPairing
@@ -348,27 +348,27 @@ def _integrated(bag: RawBag, name: str, stamps: np.ndarray, log: np.ndarray) -> 
     holds (the new stream passed the old one's end in order), a BagError: one
     evaluation cannot place two runs of stamps.
     """
-    rule: CommandStamps[int] = CommandStamps()
+    # Kept per restart: (the held command's index, the stamp jumped from, the commands taken).
+    rule: CommandStamps[int, tuple[int, int, int]] = CommandStamps()
     taken: list[int] = []
-    kept: list[tuple[int, int, int]] = []   # per restart: (index, stamp jumped from, taken)
+    held = 0
     for k, stamp in enumerate(stamps.tolist()):
         last = rule.last
-        verdict, indices = rule.take(stamp, k)
-        if verdict == RESTART:
-            kept.append((indices[0], last, len(taken)))
-        elif verdict == RESUME:
-            del taken[kept[rule.depth][2]:]     # the strays since the restart
-        elif len(kept) > rule.depth:            # a restart confirmed: it holds
-            k, last, _ = kept[rule.depth]
+        verdict = rule.take(stamp, k, lambda: (held, last, len(taken)))
+        if verdict.kind == HOLD:
+            held = k
+        elif verdict.kind == RESUME:
+            del taken[verdict.kept[2]:]         # the strays since the restart
+        elif verdict.kind == CONFIRM:           # a restart confirmed: it holds
+            k, last, _ = verdict.kept
             raise BagError(f'{bag.path}: the {name} stamps jump back'
                            f' {(last - stamps[k]) / 1e9:.6g} s at the message logged'
                            f' {(log[k] - bag.start_ns) / 1e9:.6g} s into the bag, where the'
                            ' Fault Model node restarts (the rig\'s clock reset, or a bag'
                            ' replayed again): split the bag')
-        del kept[rule.depth:]
-        taken += indices
-    if kept:                                    # strays at the end: left out
-        del taken[kept[0][2]:]
+        taken += verdict.commands
+    if rule.oldest_kept is not None:            # strays at the end: left out
+        del taken[rule.oldest_kept[2]:]
     return np.array(taken, dtype=int)
 
 

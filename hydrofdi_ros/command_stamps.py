@@ -13,7 +13,9 @@ messages (a stamp left at 0, old messages sent again):
   last stamp in order: a command stamped after that, more than
   :data:`RESUME_SPACINGS` of the old stream's last spacing after the new
   stream's last stamp (the old stream goes on, after old messages sent
-  again), resumes the old stream, as if the others never came. Restarts
+  again), resumes the old stream, as if the others never came; one stamped
+  closer confirms the restart for good. What the caller kept at the restart
+  (its model) comes back with the verdict, to restore or let go. Restarts
   within a restart stack up; a command resumes the latest stream it follows.
   A new stream that passes the old one's end after a gap, or at a sample
   period over RESUME_SPACINGS times the old one's, resumes it too (wrongly:
@@ -27,16 +29,19 @@ arrive; the offline reader applies it to a bag's commands in arrival order.
 """
 from __future__ import annotations
 
-from typing import Generic, TypeVar
+from collections.abc import Callable
+from typing import Generic, NamedTuple, TypeVar
 
 from .measurement import RESTART_JUMP_NS
 
 T = TypeVar('T')
+S = TypeVar('S')
 
 #: Verdicts on a command: integrate it; skip it (stamped at or before the previous one,
 #: within RESTART_JUMP_NS); hold it (stamped further back); restart with the held one and
-#: it; resume the stream from before the restart (the caller restores its model) with it.
-TAKE, SKIP, HOLD, RESTART, RESUME = 'take', 'skip', 'hold', 'restart', 'resume'
+#: it; resume the stream from before a restart (the caller restores what it kept) with it;
+#: integrate it, which confirms a restart for good (what was kept at it is let go).
+TAKE, SKIP, HOLD, RESTART, RESUME, CONFIRM = 'take', 'skip', 'hold', 'restart', 'resume', 'confirm'
 #: A command that passes the old stream's end resumes it if it is more than this many of the
 #: old stream's last spacing after the new stream's last stamp (a burst of old commands
 #: ending just before the old stream's end, then the old stream: a jump), else the restart
@@ -44,16 +49,34 @@ TAKE, SKIP, HOLD, RESTART, RESUME = 'take', 'skip', 'hold', 'restart', 'resume'
 RESUME_SPACINGS = 2.0
 
 
-class CommandStamps(Generic[T]):
+class Verdict(NamedTuple, Generic[T, S]):
+    """What to do with a command: ``kind``, the payloads to integrate, what was kept."""
+
+    kind: str
+    commands: list[T]
+    kept: S | None = None
+    """On RESUME, the caller's state kept at the restart undone, to restore; on CONFIRM,
+    the one kept at the restart confirmed; else None."""
+
+
+class _Before(NamedTuple, Generic[S]):
+    """The stream before an undone-able restart: its last stamp and spacing (ns), the state."""
+
+    last: int
+    spacing: int
+    kept: S
+
+
+class CommandStamps(Generic[T, S]):
     """The rule above, one command at a time; ``payload`` is what the caller integrates."""
 
     def __init__(self) -> None:
         self._last: int | None = None
         self._held: tuple[int, T] | None = None
         self._spacing = RESTART_JUMP_NS          # between the last two commands taken
-        # The streams before each undone-able restart, oldest first: (last stamp, last
-        # spacing); the last stamps descend (a new stream is stamped before the one it left).
-        self._before: list[tuple[int, int]] = []
+        # The streams before each undone-able restart, oldest first; their last stamps
+        # descend (a new stream is stamped before the one it left).
+        self._before: list[_Before[S]] = []
 
     @property
     def last(self) -> int | None:
@@ -62,39 +85,41 @@ class CommandStamps(Generic[T]):
 
     @property
     def depth(self) -> int:
-        """
-        Return the restarts that may still be undone.
-
-        After RESUME, the caller restores the stream it kept at the restart of this index
-        (0 the oldest); after any verdict it forgets those kept at this index and above.
-        """
+        """Return the restarts that may still be undone."""
         return len(self._before)
 
     @property
-    def restart_pending(self) -> bool:
-        """Tell whether a restart may still be undone (the caller keeps the old model)."""
-        return bool(self._before)
+    def oldest_kept(self) -> S | None:
+        """Return the state kept at the oldest restart that may still be undone, None if none."""
+        return self._before[0].kept if self._before else None
 
-    def take(self, stamp: int, payload: T) -> tuple[str, list[T]]:
-        """Return the verdict on the command stamped ``stamp`` (ns), and what to integrate."""
+    def take(self, stamp: int, payload: T, keep: Callable[[], S]) -> Verdict[T, S]:
+        """
+        Return the verdict on the command stamped ``stamp`` (ns).
+
+        ``keep`` is called at a restart, before the caller restarts: what it returns (the
+        model, say) comes back with the RESUME that undoes that restart.
+        """
         last = self._last
         if last is None or stamp > last:
             if last is not None:
                 self._spacing = stamp - last
             self._last, self._held = stamp, None
-            passed = next((i for i, (end, _) in enumerate(self._before) if stamp > end), None)
+            passed = next((i for i, before in enumerate(self._before) if stamp > before.last),
+                          None)
             if passed is None:
-                return TAKE, [payload]
-            jump = self._spacing > RESUME_SPACINGS * self._before[passed][1]
+                return Verdict(TAKE, [payload])
+            before = self._before[passed]
             del self._before[passed:]           # resumed (a jump), or confirmed (in order)
-            return (RESUME if jump else TAKE), [payload]
+            jump = self._spacing > RESUME_SPACINGS * before.spacing
+            return Verdict(RESUME if jump else CONFIRM, [payload], before.kept)
         if stamp > last - RESTART_JUMP_NS:
-            return SKIP, []
+            return Verdict(SKIP, [])
         held = self._held
         if held is not None and held[0] < stamp:
-            self._before.append((last, self._spacing))
+            self._before.append(_Before(last, self._spacing, keep()))
             self._spacing = stamp - held[0]
             self._last, self._held = stamp, None
-            return RESTART, [held[1], payload]
+            return Verdict(RESTART, [held[1], payload])
         self._held = (stamp, payload)
-        return HOLD, []
+        return Verdict(HOLD, [])

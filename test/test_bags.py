@@ -317,13 +317,14 @@ def test_positions_without_a_position_are_said_to_be(tmp_path: Path) -> None:
 
 def test_stamps_that_jump_back_against_the_log_times_are_refused(tmp_path: Path) -> None:
     """A clock reset (> 1 s back), the rig's or the recorder's, is two runs of stamps."""
-    n, ts = 300, 10**7
+    n, ts = 400, 10**7
     u = 1e-3 * np.sin(np.arange(n) * 0.05)
 
-    def write(bag: Path, stamp_back: int = 0, log_back: int = 0,
+    def write(bag: Path, stamp_back: int = 0, log_back: int = 0, command_back: int = 0,
               swap: tuple[int, int] | None = None) -> Path:
-        # Every 10 ms; from sample 200 on the rig's stamps (or the recorder's log times)
-        # are that many samples behind; ``swap``: two positions arrive in each other's place.
+        # Every 10 ms; from sample 200 on the rig's stamps (or the recorder's log times, or
+        # the commands' stamps alone) are that many samples behind; ``swap``: two positions
+        # arrive in each other's place.
         with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
             pos, cmd = (writer.add_connection(f'/actuator/{t}', JOINT_STATE,
                                               typestore=TYPESTORE)
@@ -331,7 +332,8 @@ def test_stamps_that_jump_back_against_the_log_times_are_refused(tmp_path: Path)
             for k in range(n):
                 log = 10**18 + ts * (k - (log_back if k >= 200 else 0))
                 stamp = 10**18 + ts * (k - (stamp_back if k >= 200 else 0))
-                writer.write(cmd, log, joint_state(stamp, 'a', u[k]))
+                back = command_back if k >= 200 else 0
+                writer.write(cmd, log, joint_state(stamp - ts * back, 'a', u[k]))
                 j = dict([swap, swap[::-1]]).get(k, k) if swap else k
                 writer.write(pos, log, joint_state(stamp + (j - k) * ts, 'a', u[j]))
         return bag
@@ -349,6 +351,12 @@ def test_stamps_that_jump_back_against_the_log_times_are_refused(tmp_path: Path)
                                            r' sample logged .* into the bag, against its log'
                                            r' times \(the rig.s clock reset'):
             read_flight(write(tmp_path / name, **back))
+    # The commands' clock alone reset: the Fault Model node restarts for good once the new
+    # commands pass the old ones' end, in order (at sample 350).
+    with pytest.raises(BagError, match=r'/actuator/command stamps jump back 1.49 s at the'
+                                       r' message logged 2 s into the bag, where the Fault'
+                                       r' Model node restarts'):
+        read_flight(write(tmp_path / 'commands', command_back=150))
 
 
 def test_old_messages_sent_again_are_left_out_as_the_nodes_leave_them_out(

@@ -18,7 +18,8 @@ import pytest
 
 from hydrofdi_ros.aero_load import STIFFNESS_PER_DYNAMIC_PRESSURE as K_PER_Q
 from hydrofdi_ros.aero_load import AeroLoad
-from hydrofdi_ros.command_stamps import HOLD, RESTART, RESUME, SKIP, TAKE, CommandStamps
+from hydrofdi_ros.command_stamps import (CONFIRM, HOLD, RESTART, RESUME, SKIP, TAKE,
+                                         CommandStamps)
 from hydrofdi_ros.fault_model import FaultModel, simulate_fault_model, step_error
 from hydrofdi_ros.manoeuvres import command_profile
 from hydrofdi_ros.parameters import ActuatorParameters
@@ -277,7 +278,12 @@ def test_a_stray_command_stamp_is_held_and_two_in_a_row_restart_the_model():
     """The Fault Model's stamp rule: skip, hold a jump back, restart on a second, undo."""
     rule = CommandStamps()
     second = 1_000_000_000
-    verdicts = [rule.take(stamp, stamp) for stamp in (
+    kept = iter(range(100))             # what the caller keeps at each restart, in turn
+
+    def take(stamp, payload=None):
+        return rule.take(stamp, stamp if payload is None else payload, lambda: next(kept))
+
+    verdicts = [take(stamp)[:2] for stamp in (
         0, 10 * second, 10 * second, 19 * second // 2,  # on, a repeat, back within 1 s
         0,                                           # a stray from long before: held
         11 * second,                                 # the stream goes on: the stray forgotten
@@ -286,34 +292,34 @@ def test_a_stray_command_stamp_is_held_and_two_in_a_row_restart_the_model():
     assert verdicts == [(TAKE, [0]), (TAKE, [10 * second]), (SKIP, []), (SKIP, []),
                         (HOLD, []), (TAKE, [11 * second]), (HOLD, []), (HOLD, []),
                         (RESTART, [5 * second, 6 * second]), (TAKE, [7 * second])]
-    assert rule.restart_pending
-    # The old stream goes on (old messages sent again, twice): the restart is undone.
-    assert rule.take(12 * second, 'a') == (RESUME, ['a']) and not rule.restart_pending
+    assert rule.depth == 1 and rule.oldest_kept == 0
+    # The old stream goes on (old messages sent again, twice): the restart is undone, and
+    # what was kept at it comes back.
+    assert take(12 * second, 'a') == (RESUME, ['a'], 0) and rule.oldest_kept is None
     # A bag replayed again: restarted, confirmed once it passes the old stream's end.
-    assert [rule.take(k * second, k)[0] for k in range(13)] == [
-        HOLD, RESTART, *[TAKE] * 11]
-    assert rule.restart_pending
-    assert rule.take(12 * second + 1, 'b') == (TAKE, ['b']) and not rule.restart_pending
+    assert [take(k * second).kind for k in range(13)] == [HOLD, RESTART, *[TAKE] * 11]
+    assert rule.depth == 1 and rule.oldest_kept == 1
+    assert take(12 * second + 1, 'b') == (CONFIRM, ['b'], 1) and rule.depth == 0
     assert rule.last == 12 * second + 1
     # Restarts within a restart stack up; a command resumes the latest stream it follows:
     # the replay, after two old commands within it (depth 1) ...
-    rule = CommandStamps()
+    rule, kept = CommandStamps(), iter(range(100))
     for stamp in (100, 110, 50, 51, 52, 53):            # a stream, then a replay from 50 s
-        rule.take(stamp * second, stamp)
+        take(stamp * second)
     assert rule.depth == 1
-    assert [rule.take(stamp * second, stamp)[0] for stamp in (45, 46)] == [HOLD, RESTART]
+    assert [take(stamp * second).kind for stamp in (45, 46)] == [HOLD, RESTART]
     assert rule.depth == 2
-    assert rule.take(54 * second, 54) == (RESUME, [54]) and rule.depth == 1
+    assert take(54 * second) == (RESUME, [54 * second], 1) and rule.depth == 1
     # ... or the first stream, after two pairs of old commands (depth 0).
-    assert [rule.take(stamp * second, stamp)[0] for stamp in (40, 41)] == [HOLD, RESTART]
-    assert rule.take(111 * second, 111) == (RESUME, [111]) and rule.depth == 0
+    assert [take(stamp * second).kind for stamp in (40, 41)] == [HOLD, RESTART]
+    assert take(111 * second) == (RESUME, [111 * second], 0) and rule.depth == 0
     # A burst of old commands ending within a second of the old stream's end, then the old
     # stream: a jump of more than two of its spacings past the burst, so resumed.
     rule, ms = CommandStamps(), 10_000_000
     for k in range(1001):
-        rule.take(k * ms, k)
-    assert [rule.take(k * ms, k)[0] for k in (899, 900, 901)] == [HOLD, RESTART, TAKE]
-    assert rule.take(1001 * ms, 1001) == (RESUME, [1001])
+        take(k * ms)
+    assert [take(k * ms).kind for k in (899, 900, 901)] == [HOLD, RESTART, TAKE]
+    assert take(1001 * ms).kind == RESUME
 
 
 def test_streaming_fault_model_equals_batch_sample_for_sample():

@@ -63,9 +63,8 @@ class FaultModelNode(Node):
     def _configure(self, actuator: dict) -> None:
         """(Re)build the model from the actuator parameters; the state restarts."""
         self._model = FaultModel(ActuatorParameters.from_mapping(actuator))
-        self._stamps: CommandStamps[tuple[int, float]] = CommandStamps()
-        # Per restart that may be undone: the model before it, and its commands count.
-        self._kept: list[tuple[FaultModel, int]] = []
+        # Kept per restart that may be undone: the model before it, and its commands count.
+        self._stamps: CommandStamps[tuple[int, float], tuple[FaultModel, int]] = CommandStamps()
 
     def _level(self) -> Level:
         """Level and message of the status now."""
@@ -92,38 +91,39 @@ class FaultModelNode(Node):
             self._skip('bad messages', f'command skipped: {error}')
             return
         last = self._stamps.last
-        verdict, taken = self._stamps.take(stamp_ns, (stamp_ns, u))
-        if verdict == SKIP:
+        verdict = self._stamps.take(stamp_ns, (stamp_ns, u), self._kept)
+        if verdict.kind == SKIP:
             self._skip('stamps not after the previous',
                        'command skipped: stamp not after the previous one')
             return
-        if verdict == HOLD:
+        if verdict.kind == HOLD:
             self._skip('stamps not after the previous',
                        f'command skipped: stamp {(last - stamp_ns) / NS_PER_S:.3f} s before the'
                        ' previous one (held: the model restarts if the next command follows'
                        ' it)')
             return
-        if verdict == RESTART:
+        if verdict.kind == RESTART:
             self._counters['stamps not after the previous'] -= 1    # the held one is taken
             self._counters['restarts'] += 1
             self._say('command stamps jumped backwards: model restarted')
-            # The stream before, should it go on, and the commands it had.
-            self._kept.append((copy.deepcopy(self._model), self._counters['commands']))
             self._model.reset()
-        elif verdict == RESUME:
+        elif verdict.kind == RESUME:
             # The commands since its restart were strays: counted as skipped, as offline.
-            self._model, commands = self._kept[self._stamps.depth]
+            self._model, commands = verdict.kept
             self._counters['restarts undone'] += 1
             self._counters['stamps not after the previous'] += (self._counters['commands']
                                                                 - commands)
             self._counters['commands'] = commands
             self._say('the command stamps from before the restart go on: model restored')
-        del self._kept[self._stamps.depth:]
-        for stamp, command in taken:
+        for stamp, command in verdict.commands:
             x_m = self._model.update(command, stamp / 1e9)
             self._pub.publish(joint_state(stamp, self._actuator_id, x_m))
             self._counters['commands'] += 1
         self._status.changed()
+
+    def _kept(self) -> tuple[FaultModel, int]:
+        """Return the stream before a restart, should it go on: the model, its commands count."""
+        return copy.deepcopy(self._model), self._counters['commands']
 
     def destroy_node(self) -> None:
         """Log what was done with the commands, then destroy the node."""
