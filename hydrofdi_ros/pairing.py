@@ -27,6 +27,9 @@ three inputs share one ``header.stamp``, once, in stamp order.
   detector.
 - With air data, a sample waits until air data stamped at or after it came,
   and is fed with the latest stamped at or before it (none: dropped, unpaired).
+  Air data stamped more than RESTART_JUMP_NS before the latest is held apart,
+  counted as out of order: a restart takes it up (a new stream's air data
+  comes first), the next sample handed out forgets it (a stray).
 - When the streams end (a bag's end), :meth:`StampPairing.finish` drops what
   still waits.
 
@@ -100,6 +103,9 @@ class StampPairing:
         self._order: list[int] = []                # heap of the pending stamps
         self._latest = [-1] * len(self._names)     # newest stamp of each input
         self._air: deque[tuple[int, float]] = deque()   # (stamp, q), stamps ascending
+        # Air data stamped over RESTART_JUMP_NS before the latest: a new stream's if the
+        # samples restart (queue_limit at most), else strays; stamps ascending.
+        self._air_back: deque[tuple[int, float]] = deque()
         self._last_fed: int | None = None
         # Samples dropped since the last fed one: the inputs that came for each (the
         # latest queue_limit of them; of those before, the commands the Fault Model took).
@@ -118,6 +124,7 @@ class StampPairing:
     def air_data(self, enabled: bool) -> None:
         if enabled != self._air_data:
             self._air.clear()           # air data kept before a switch is not the latest
+            self._air_back.clear()
         self._air_data = enabled
 
     @property
@@ -197,14 +204,26 @@ class StampPairing:
         step = Step()
         if not self._air_data:
             return step
-        if self._air and stamp <= self._air[-1][0]:
-            if stamp >= self._air[-1][0] - RESTART_JUMP_NS:
-                self._reject(step, 'out_of_order', f'{self._air_name}: stamp'
-                             f' {stamp / NS_PER_S:.9f} s already passed')
-                return step
-            self._air.clear()           # a new stream (a bag replayed again), as in _restart
-        self._air.append((stamp, q))
-        self._flush(step)
+        if not self._air or stamp > self._air[-1][0]:
+            self._air.append((stamp, q))
+            self._flush(step)
+        elif stamp >= self._air[-1][0] - RESTART_JUMP_NS:
+            self._reject(step, 'out_of_order', f'{self._air_name}: stamp'
+                         f' {stamp / NS_PER_S:.9f} s already passed')
+        elif self._air_back and stamp <= self._air_back[-1][0] and (
+                stamp >= self._air_back[-1][0] - RESTART_JUMP_NS):
+            self._reject(step, 'out_of_order', f'{self._air_name}: stamp'
+                         f' {stamp / NS_PER_S:.9f} s not after the one held before it')
+        else:
+            if self._air_back and stamp <= self._air_back[-1][0]:
+                self._air_back.clear()          # jumped back again: those held were strays
+            self._air_back.append((stamp, q))
+            if len(self._air_back) > self._queue_limit:
+                self._air_back.popleft()
+            self._reject(step, 'out_of_order', f'{self._air_name}: stamp'
+                         f' {stamp / NS_PER_S:.9f} s is'
+                         f' {(self._air[-1][0] - stamp) / NS_PER_S:.3f} s before the latest:'
+                         ' held (a new stream\'s if the samples restart)')
         return step
 
     def finish(self) -> Step:
@@ -226,7 +245,8 @@ class StampPairing:
         self._order.clear()
         self._latest = [-1] * len(self._names)
         # Air data of the new stream may have come first (it is published first).
-        self._air = deque(a for a in self._air if a[0] < self._last_fed - RESTART_JUMP_NS)
+        self.counts.out_of_order -= len(self._air_back)
+        self._air, self._air_back = self._air_back, deque()
         self._last_fed = None
         self._back = {}
         self._forget_dropped()
@@ -265,8 +285,9 @@ class StampPairing:
             else:
                 step.samples.append(PairedSample(stamp, *slot, q, self._taken()))
                 self._last_fed = stamp
-                if self._back:          # the stream goes on: what was held back was stray
-                    self._back.clear()
+                if self._back or self._air_back:    # the stream goes on: what was held
+                    self._back.clear()              # back was stray
+                    self._air_back.clear()
             heapq.heappop(self._order)
             del self._pending[stamp]
 

@@ -214,3 +214,32 @@ def test_with_air_data_a_sample_waits_for_it_and_takes_the_latest_before():
                              'sample 1.070000000 s dropped: no actuator/position,'
                              ' fault_model/position']
     assert pair.counts.unpaired == 3 and pair.counts.no_air_data == 2
+
+
+def test_stray_air_data_from_long_before_is_held_apart_and_a_restart_takes_it_up():
+    """A stray keeps the latest q; a replay's air data, which comes first, is its new q."""
+    pair = pairing(air_data=True)
+    t = stamps(300).tolist()
+    fed = []
+    for k, stamp in enumerate(t):
+        if k % 10 == 0:                             # air data at a tenth of the rate
+            fed += pair.add_air(stamp, 1000.0 + k).samples
+        if k == 205:                                # a stamp left at 0, an old message
+            for stray in (0, t[20]):
+                step = pair.add_air(stray, 9.0)
+                assert not step.samples and step.problems[0].endswith(
+                    'before the latest: held (a new stream\'s if the samples restart)')
+        for index in range(3):
+            fed += pair.add(index, stamp, 0.0).samples
+    # Each sample takes the latest q stamped at or before it, the strays' never.
+    assert [s.stamp for s in fed] == t[:-9]
+    assert [s.q for s in fed] == [1000.0 + k // 10 * 10 for k in range(291)]
+    assert pair.counts.out_of_order == 2
+    # Replayed: its air data first, then its samples; the restart takes up its air data.
+    pair.add_air(t[0], 7000.0)
+    for index in range(3):
+        step = pair.add(index, t[0], 0.0)
+    assert step.restart is not None
+    assert [(s.stamp, s.q) for s in step.samples] == [(t[0], 7000.0)]
+    assert vars(pair.counts) == {'duplicates': 0, 'out_of_order': 2, 'unpaired': 0,
+                                 'no_air_data': 0, 'restarts': 1}
