@@ -30,7 +30,8 @@ arrive; the offline reader applies it to a bag's commands in arrival order.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Generic, NamedTuple, TypeVar
+from dataclasses import dataclass
+from typing import Generic, TypeVar
 
 from .measurement import RESTART_JUMP_NS
 
@@ -49,7 +50,8 @@ TAKE, SKIP, HOLD, RESTART, RESUME, CONFIRM = 'take', 'skip', 'hold', 'restart', 
 RESUME_SPACINGS = 2.0
 
 
-class Verdict(NamedTuple, Generic[T, S]):
+@dataclass(frozen=True)
+class Verdict(Generic[T, S]):
     """What to do with a command: ``kind``, the payloads to integrate, what was kept."""
 
     kind: str
@@ -59,7 +61,8 @@ class Verdict(NamedTuple, Generic[T, S]):
     the one kept at the restart confirmed; else None."""
 
 
-class _Before(NamedTuple, Generic[S]):
+@dataclass(frozen=True)
+class _Before(Generic[S]):
     """The stream before an undone-able restart: its last stamp and spacing (ns), the state."""
 
     last: int

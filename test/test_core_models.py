@@ -13,13 +13,15 @@ cost is per sub-step, nearly independent of the batch size.
 """
 from __future__ import annotations
 
+from dataclasses import astuple
+
 import numpy as np
 import pytest
 
 from hydrofdi_ros.aero_load import STIFFNESS_PER_DYNAMIC_PRESSURE as K_PER_Q
 from hydrofdi_ros.aero_load import AeroLoad
 from hydrofdi_ros.command_stamps import (CONFIRM, HOLD, RESTART, RESUME, SKIP, TAKE,
-                                         CommandStamps)
+                                         CommandStamps, Verdict)
 from hydrofdi_ros.fault_model import FaultModel, simulate_fault_model, step_error
 from hydrofdi_ros.manoeuvres import command_profile
 from hydrofdi_ros.parameters import ActuatorParameters
@@ -283,7 +285,7 @@ def test_a_stray_command_stamp_is_held_and_two_in_a_row_restart_the_model():
     def take(stamp, payload=None):
         return rule.take(stamp, stamp if payload is None else payload, lambda: next(kept))
 
-    verdicts = [take(stamp)[:2] for stamp in (
+    verdicts = [astuple(take(stamp))[:2] for stamp in (
         0, 10 * second, 10 * second, 19 * second // 2,  # on, a repeat, back within 1 s
         0,                                           # a stray from long before: held
         11 * second,                                 # the stream goes on: the stray forgotten
@@ -295,11 +297,11 @@ def test_a_stray_command_stamp_is_held_and_two_in_a_row_restart_the_model():
     assert rule.depth == 1 and rule.oldest_kept == 0
     # The old stream goes on (old messages sent again, twice): the restart is undone, and
     # what was kept at it comes back.
-    assert take(12 * second, 'a') == (RESUME, ['a'], 0) and rule.oldest_kept is None
+    assert take(12 * second, 'a') == Verdict(RESUME, ['a'], 0) and rule.oldest_kept is None
     # A bag replayed again: restarted, confirmed once it passes the old stream's end.
     assert [take(k * second).kind for k in range(13)] == [HOLD, RESTART, *[TAKE] * 11]
     assert rule.depth == 1 and rule.oldest_kept == 1
-    assert take(12 * second + 1, 'b') == (CONFIRM, ['b'], 1) and rule.depth == 0
+    assert take(12 * second + 1, 'b') == Verdict(CONFIRM, ['b'], 1) and rule.depth == 0
     assert rule.last == 12 * second + 1
     # Restarts within a restart stack up; a command resumes the latest stream it follows:
     # the replay, after two old commands within it (depth 1) ...
@@ -309,10 +311,10 @@ def test_a_stray_command_stamp_is_held_and_two_in_a_row_restart_the_model():
     assert rule.depth == 1
     assert [take(stamp * second).kind for stamp in (45, 46)] == [HOLD, RESTART]
     assert rule.depth == 2
-    assert take(54 * second) == (RESUME, [54 * second], 1) and rule.depth == 1
+    assert take(54 * second) == Verdict(RESUME, [54 * second], 1) and rule.depth == 1
     # ... or the first stream, after two pairs of old commands (depth 0).
     assert [take(stamp * second).kind for stamp in (40, 41)] == [HOLD, RESTART]
-    assert take(111 * second) == (RESUME, [111 * second], 0) and rule.depth == 0
+    assert take(111 * second) == Verdict(RESUME, [111 * second], 0) and rule.depth == 0
     # A burst of old commands ending within a second of the old stream's end, then the old
     # stream: a jump of more than two of its spacings past the burst, so resumed.
     rule, ms = CommandStamps(), 10_000_000
