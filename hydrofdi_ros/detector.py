@@ -41,6 +41,12 @@ every method shares:
   the lost samples' commands (``commands_in_gap``: a position lost, its command
   not; the node and the offline tools know it). A batch settles as one (its
   elements share their stamps, so their gaps): on the bound of the largest.
+* a sample period that changes: once a window of PERIOD_WINDOW stamp spacings
+  is more than PERIOD_CHANGE off the period (see there), the detector
+  warms up again and takes the stamps' new period (set or derived before), with
+  its built-in settings (a threshold set stays: the warning says it was set for
+  another period); the flag stays up. Kept on the old period, nominal
+  random flights (seed 5) at 0.01 s turned 0.1 s at 60 s false-alarmed in 13 of 40.
 
 Statistics (``preset``): ``paper`` (eqs. 26-27, :mod:`.paper_statistic`),
 ``tuned`` (:mod:`.tuned_statistic`, the default everywhere) and ``residual``
@@ -96,9 +102,11 @@ TABULATED_TOLERANCE = 0.01
 #: Decimals (of a second) of a period derived from stamps: absolute float stamps carry
 #: ~1e-7 s of rounding, which must not make the node's period differ from the offline one.
 PERIOD_DECIMALS = 6
-#: Stamp spacings per window whose median is checked against the detector's period, and the
-#: relative difference that is a sample period changing (period_change_warning): a stamp's
-#: jitter and a lost sample leave the medians alone.
+#: Stamp spacings per window checked against the detector's period, and the relative
+#: difference that is a sample period changing (the detector warms up again,
+#: period_change_warning): their median off the period by more, and more than half of them
+#: within that of the median (a new rate is regular; lost samples at random, or every
+#: third, and a stamp's jitter are not: their spacings spread over multiples or around).
 PERIOD_WINDOW = 50
 PERIOD_CHANGE = 0.1
 #: Stamp jitter, as a share of the sample period, beyond which the stamps are warned about
@@ -295,16 +303,25 @@ def stamp_jitter_warning(detector: 'StreamingDetector') -> str | None:
             ' jittered by 15-20 % false-alarmed)')
 
 
-def period_change_warning(detector: 'StreamingDetector') -> str | None:
-    """Say so when the stamps' spacing moved off the detector's period (a new period)."""
-    if detector.period_change is None:
+def period_change_warning(detector: 'StreamingDetector', first: bool = False) -> str | None:
+    """Say so when the stamps' spacing moved off the detector's period (latest or first change)."""
+    change = detector.first_period_change if first else detector.period_change
+    if change is None:
         return None
-    start, spacing = detector.period_change
-    source = 'set' if detector.config.sample_period else 'taken from the first stamps'
-    return (f'the detector runs at a sample period of {detector.sample_period:g} s ({source}),'
-            f' but the stamps are {spacing:g} s apart from about {start:.1f} s: the sample'
-            ' period changes, and the detector and its level hold for one (split the bag,'
-            ' or restart the detector)')
+    start, before, spacing = change
+    config, changes, now = detector.config, detector.period_changes, detector.sample_period
+    earliest = change == detector.first_period_change
+    source = ('set' if config.sample_period and earliest else
+              'taken from the first stamps' if earliest else 'taken from the stamps')
+    threshold_set = any(v > 0.0 for v in (config.threshold,
+                                          getattr(config, f'{config.preset}_threshold')))
+    return (f'the detector ran at a sample period of {before:g} s ({source}), but the stamps'
+            f' are {spacing:g} s apart from about {start:.1f} s: the sample period changes,'
+            ' and the detector warms up again on the stamps\' period'
+            f' ({changes} change{"s" * (changes > 1)}; now '
+            + (f'{now:g} s' if now is not None else 'warming up') + '): split the bag, or'
+            ' check the rig\'s sample rate'
+            + ('; the threshold set was for another period' if threshold_set else ''))
 
 
 def derived_period(spacing: np.ndarray, preset: str = 'tuned') -> float:
@@ -395,25 +412,39 @@ class StreamingDetector:
 
     def reset(self) -> None:
         """Forget everything (a new flight, or the clock jumped backwards)."""
-        self._stat: DecisionStatistic | None = None
-        self._first: list[tuple] = []
         self._period = self.config.sample_period or None
+        self._warm_up(False)
         #: Samples that settled after a gap, and gaps that started no settling (see
         #: MAX_SETTLING_SHARE): for the node's diagnostics.
         self.settling_samples = 0
         self.unsettled_gaps = 0
+        #: (stamp it starts at, s; the period before, s; its median spacing, s) of the
+        #: latest window of PERIOD_WINDOW spacings off the period (_period_changed), or
+        #: None; the same of the first; and how many such windows (each a warm-up again).
+        self.period_change: tuple[float, float, float] | None = None
+        self.first_period_change: tuple[float, float, float] | None = None
+        self.period_changes = 0
+        self._period_before: float | None = None
+
+    def _warm_up(self, latched: Any) -> None:
+        """Warm up (again) from the next sample, the flag ``latched`` kept up."""
+        self._stat: DecisionStatistic | None = None
+        self._first: list[tuple] = []
+        self._latched_before = latched
         # The spacings (no gap) less the period: their sum, sum of squares and count.
         self._offsets, self._squares, self._spacings = 0.0, 0.0, 0
         # The spacings of the window being filled, and the stamp it starts at.
         self._window: list[float] = []
         self._window_start = 0.0
-        #: (stamp it starts at, s; its median spacing, s) of the first window of
-        #: PERIOD_WINDOW spacings off the period by more than PERIOD_CHANGE, or None.
-        self.period_change: tuple[float, float] | None = None
 
     @property
     def sample_period(self) -> float | None:
         return self._period
+
+    @property
+    def last_period(self) -> float | None:
+        """Return the period in effect last: the one before a change while warming up again."""
+        return self._period or self._period_before
 
     @property
     def stamp_jitter(self) -> float | None:
@@ -445,7 +476,7 @@ class StreamingDetector:
         self._since_motion = np.full(shape, _NEVER)[()]
         self._active = np.zeros(shape, dtype=bool)[()]
         self._count = np.zeros(shape, dtype=int)[()]
-        self._latched = np.zeros(shape, dtype=bool)[()]
+        self._latched = np.zeros(shape, dtype=bool)[()] | self._latched_before
         self._n_confirm = max(1, int(round(c.confirmation_time / ts)))
         self._motion_step = c.motion_threshold * ts
         self._motion_hold = c.motion_hold
@@ -466,7 +497,8 @@ class StreamingDetector:
         """
         Take the paired sample of stamp ``t`` (s) and return the outputs at ``t``.
 
-        Without a configured ``sample_period``, the first PERIOD_SPACINGS + 1
+        Without a configured ``sample_period``, and after a change of period (a
+        window of spacings off it, even a configured one), the first PERIOD_SPACINGS + 1
         samples are held (warming up) and the period is the median of their
         spacings, so that one early or late stamp does not skew it, or the
         tabulated one it is within jitter of (:func:`derived_period`); stamps that
@@ -508,8 +540,9 @@ class StreamingDetector:
 
     def _idle_output(self, x: np.ndarray) -> DetectorOutput:
         zero = np.zeros(np.shape(x))
-        return DetectorOutput(zero, zero, np.zeros(np.shape(x), dtype=bool),
-                              np.full(np.shape(x), WARMING_UP), np.full(np.shape(x), np.nan))
+        latched = np.zeros(np.shape(x), dtype=bool) | self._latched_before
+        return DetectorOutput(zero, zero, latched, np.where(latched, FAULT, WARMING_UP),
+                              np.full(np.shape(x), np.nan))
 
     def _settling_time(self, u: np.ndarray, x_m: np.ndarray, spacing: float) -> float:
         """
@@ -539,12 +572,20 @@ class StreamingDetector:
         return min(saturated / a.saturation_speed + math.log(error / SETTLED_ERROR) / slowest,
                    MAX_SETTLING)
 
-    def _check_window(self) -> None:
-        """Note the first window of spacings whose median is off the period (a new period)."""
-        median = float(np.median(self._window))
-        if abs(median / self._period - 1.0) > PERIOD_CHANGE:
-            self.period_change = (self._window_start, median)
+    def _period_changed(self) -> bool:
+        """Tell whether the window of spacings is off the period (a new period)."""
+        window = np.array(self._window)
         self._window = []
+        median = float(np.median(window))
+        if abs(median - self._period) <= PERIOD_CHANGE * self._period:
+            return False
+        near = np.count_nonzero(abs(window - median) <= PERIOD_CHANGE * median)
+        if 2 * near <= len(window):
+            return False
+        self.period_change = (self._window_start, self._period, median)
+        self.first_period_change = self.first_period_change or self.period_change
+        self.period_changes += 1
+        return True
 
     def _step(self, t: float, x: np.ndarray, u: np.ndarray, x_m: np.ndarray,
               q: np.ndarray | None, commands_in_gap: int) -> DetectorOutput:
@@ -559,12 +600,15 @@ class StreamingDetector:
                 self._offsets += offset
                 self._squares += offset * offset
                 self._spacings += 1
-            if self.period_change is None:
-                if not self._window:
-                    self._window_start = self._t_prev
-                self._window.append(spacing)
-                if len(self._window) == PERIOD_WINDOW:
-                    self._check_window()
+            if not self._window:
+                self._window_start = self._t_prev
+            self._window.append(spacing)
+            if len(self._window) == PERIOD_WINDOW and self._period_changed():
+                # Warm up again, on the stamps' period: this sample is the first.
+                self._period_before, self._period = self._period, None
+                self._warm_up(self._latched)
+                self._first.append((t, x, u, x_m, q, commands_in_gap))
+                return self._idle_output(x)
             self._gaps_in_row = self._gaps_in_row + 1 if gap else 0
             if gap and self._gaps_in_row <= MAX_GAPS_IN_ROW:
                 lost = round(spacing / self._period) - 1

@@ -32,8 +32,8 @@ import numpy as np
 from .bag_reader import DECISIONS, BagError, FlightRecord, read_flight
 from .bag_storage import MCAP
 from .calibration import Flight, calibrate_simulated, calibrate_threshold
-from .detector import (PERIOD_SPACINGS, PRESETS, PeriodError, derived_period,
-                       period_change_warning, run_detector, stamp_jitter_warning,
+from .detector import (PERIOD_SPACINGS, PRESETS, PeriodError, StreamingDetector,
+                       derived_period, period_change_warning, run_detector, stamp_jitter_warning,
                        untabulated_period_warning)
 from .evaluation import RunScore, first_alarm, summarise
 from .fault_model import FaultModel
@@ -120,9 +120,9 @@ class FlightRun:
     (:func:`.detector.untabulated_period_warning`)."""
     jitter: str | None = None
     """The warning that the stamps jitter, or None (:func:`.detector.stamp_jitter_warning`)."""
-    period_change: str | None = None
-    """The warning that the sample period changes, or None
-    (:func:`.detector.period_change_warning`)."""
+    period_changes: tuple[str, ...] = ()
+    """The warnings that the sample period changes: at the first change, and at the latest
+    if it changed more than once (:func:`.detector.period_change_warning`)."""
 
 
 def run_flight(flight: FlightRecord, params: ToolParameters,
@@ -148,14 +148,21 @@ def run_flight(flight: FlightRecord, params: ToolParameters,
         if progress:
             progress(min(start + CHUNK, n), n)
     outputs = {k: np.concatenate([c[k] for c in chunks]) for k in chunks[0]}
-    # Resolved when the detector starts, so unset on a flight too short to start it.
-    period = detector.sample_period
+    # Resolved when the detector starts, so unset on a flight too short to start it; the
+    # one before a change of period if the flight ends warming up again.
+    period = detector.last_period
     return FlightRun(x_m, outputs, getattr(detector, 'threshold', None),
                      getattr(detector, 'confirmation_time', None), period,
                      detector.config.motion_threshold,
                      None if period is None else untabulated_period_warning(detector.config,
                                                                             period),
-                     stamp_jitter_warning(detector), period_change_warning(detector))
+                     stamp_jitter_warning(detector), _period_change_warnings(detector))
+
+
+def _period_change_warnings(detector: StreamingDetector) -> tuple[str, ...]:
+    """Warn of the first change of the sample period, and of the latest if there were more."""
+    changes = detector.period_changes
+    return tuple(period_change_warning(detector, first) for first in (True, False)[:changes])
 
 
 @dataclass
@@ -255,7 +262,7 @@ def _period_warnings(flight: FlightRecord, run: FlightRun, params: ToolParameter
     if len(flight.t) < 2 or run.sample_period is None:
         return []
     found = [f'{flight.name}: {w}' for w in (run.untabulated, run.jitter) if w]
-    period, spacing = run.sample_period, np.diff(flight.t)
+    spacing = np.diff(flight.t)
     stops = np.flatnonzero(spacing > LONG_GAP)
     if stops.size:
         k = int(stops[np.argmax(spacing[stops])])
@@ -263,12 +270,11 @@ def _period_warnings(flight: FlightRecord, run: FlightRun, params: ToolParameter
                      f' {flight.t[k]:.1f} s ({stops.size} stop{"s" * (stops.size > 1)} over'
                      f' {LONG_GAP:g} s): a recorder paused, a link lost, or two recordings in'
                      ' one bag (evaluate them apart); the detector takes it for lost samples')
-    stamps = float(np.median(spacing))
-    if params.detector.get('sample_period') and abs(period - stamps) > PERIOD_TOLERANCE * stamps:
-        found.append(f'{flight.name}: the parameter file sets sample_period = {period:g} s'
+    stamps, given = float(np.median(spacing)), params.detector.get('sample_period')
+    if given and abs(given - stamps) > PERIOD_TOLERANCE * stamps:
+        found.append(f'{flight.name}: the parameter file sets sample_period = {given:g} s'
                      f' but the stamps are {stamps:g} s apart')
-    elif run.period_change:                             # the detector's own check
-        found.append(f'{flight.name}: {run.period_change}')
+    found += [f'{flight.name}: {w}' for w in run.period_changes]   # the detector's own check
     return found
 
 

@@ -9,10 +9,13 @@ twins runs alone, as the detector node and the offline tools run it (a batch
 settles as one, on its largest element: not the node's figure), its sample
 period from the stamps. Patterns: ``every2`` (every second sample lost),
 ``every3`` (every third), ``randP`` (P % at random), ``jitterP`` (each stamp off
-by a normal error of P % of the period rms, kept increasing).
+by a normal error of P % of the period rms, kept increasing), ``slowN`` and
+``fastN`` (the sample period changes at half the flight: every N-th sample
+only from then on, or only until then; the commands go on at the plant's rate).
 
     python scripts/losses.py --seed 7 every2 every3 rand30 rand10
     python scripts/losses.py jitter10 jitter15 jitter20
+    python scripts/losses.py slow10 fast10
 """
 from __future__ import annotations
 
@@ -45,8 +48,12 @@ def delivered(pattern: str, t: np.ndarray, rng: np.random.Generator
         keep = np.ones(n, bool)
         stamps = t + rng.normal(0.0, int(pattern[6:]) / 100 * (t[1] - t[0]), n)
         stamps = np.maximum.accumulate(stamps - k * 1e-6) + k * 1e-6    # 1 µs apart at least
+    elif pattern.startswith(('slow', 'fast')):
+        later = k >= n // 2
+        keep = (k % int(pattern[4:]) == 0) | (later if pattern.startswith('fast') else ~later)
     else:
-        raise SystemExit(f'losses: unknown pattern {pattern!r} (everyN, randP or jitterP)')
+        raise SystemExit(f'losses: unknown pattern {pattern!r} (everyN, randP, jitterP, slowN'
+                         ' or fastN)')
     keep[:WARM_UP] = True
     return keep, stamps
 

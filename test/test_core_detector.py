@@ -16,7 +16,7 @@ from hydrofdi_ros.calibration import (REMARK2_MARGIN, TUNED_MARGIN, arl_floor,
 from hydrofdi_ros.detector import (FAULT, IDLE, MAX_SETTLING, MONITORING, PERIOD_SPACINGS,
                                    PRESETS, SETTLED_ERROR, STATISTICS, WARMING_UP,
                                    DetectorConfig, default_threshold, make_detector,
-                                   run_detector, stamp_jitter_warning,
+                                   period_change_warning, run_detector, stamp_jitter_warning,
                                    untabulated_period_warning)
 from hydrofdi_ros.fault_model import simulate_fault_model
 from hydrofdi_ros.flight_conditions import paper_grid, random_scenarios
@@ -151,6 +151,53 @@ def test_the_stamps_jitter_is_measured_and_a_large_one_warned_about():
     assert large == pytest.approx(8e-4, rel=0.1) and small == pytest.approx(2e-4, rel=0.1)
     assert warning.startswith(f'the stamps jitter by {large * 1e3:.3g} ms rms, 8% of the 0.01 s')
     assert quiet is None and none is None and lossy < 1e-9
+
+
+def decimated_after(flight, t_change: float, every: int = 10):
+    """Keep every ``every``-th sample from ``t_change`` on (the rig's rate cut); x_M anew."""
+    keep = (flight.t < t_change) | (np.arange(len(flight.t)) % every == 0)
+    t, x, u = flight.t[keep], flight.position[keep], flight.command[keep]
+    return t, x, u, simulate_fault_model(A, u, t)
+
+
+@pytest.mark.parametrize('sample_period', [0.0, 0.01])
+def test_a_sample_period_that_changes_warms_the_detector_up_again(sample_period):
+    """
+    0.01 s, then 0.1 s from 60 s: the detector takes the new period, with no false flag.
+
+    Kept on 0.01 s, this nominal random flight false-alarmed at 76.9 s (and 12 more of
+    40 like it); a period set is left for the stamps' once they contradict it.
+    """
+    nominal = replace(random_scenarios(33, seed=5, sample_periods=(0.01,), duration=120.0,
+                                       fault_window=(70.0, 90.0))[32], fault_time=-1.0)
+    t, x, u, x_m = decimated_after(simulate_batch([nominal], A)[0], 60.0)
+    det = make_detector(A, 'tuned', sample_period=sample_period)
+    out = run_detector(det, t, x, u, x_m)
+    assert not out['fault'].any()
+    assert det.sample_period == 0.1 and det.period_changes == 1
+    start, before, spacing = det.period_change
+    # The first window of 50 spacings that are mostly 0.1 s.
+    assert before == 0.01 and spacing == pytest.approx(0.1) and 59.75 < start < 62.5
+    # Warming up again once a window of 5 s at 0.1 s told the change, for 11 samples.
+    warming = t[out['state'] == WARMING_UP]
+    assert 64.0 < warming[-1] < 67.0 and np.any(out['state'][t > warming[-1]] == MONITORING)
+    assert period_change_warning(det).startswith(
+        'the detector ran at a sample period of 0.01 s ('
+        + ('set' if sample_period else 'taken from the first stamps') + '), but the stamps'
+        f' are 0.1 s apart from about {start:.1f} s')
+    assert period_change_warning(det).endswith('(1 change; now 0.1 s): split the bag, or check'
+                                               ' the rig\'s sample rate')
+
+
+def test_the_flag_stays_up_while_the_detector_warms_up_at_a_new_period():
+    """A disconnection flagged before the period changes stays flagged, sample for sample."""
+    faulty = Scenario(sample_period=0.01, fault_time=22.0, duration=60.0, seed=4)
+    t, x, u, x_m = decimated_after(simulate_batch([faulty], A)[0], 40.0)
+    det = make_detector(A, 'tuned')
+    out = run_detector(det, t, x, u, x_m)
+    flagged = np.flatnonzero(out['fault'])
+    assert 22.0 < t[flagged[0]] < 30.0 and np.all(out['fault'][flagged[0]:])
+    assert det.period_changes == 1 and np.all(out['state'][flagged[0]:] == FAULT)
 
 
 @pytest.mark.parametrize('ts', [0.1, 0.01])
@@ -414,7 +461,7 @@ def test_a_lossy_link_does_not_keep_the_detector_settling():
     out = run_detector(det, t, x, u, simulate_fault_model(A, u, t))
     flag = _first_flag(t, out['fault'])
     assert flag is not None and s.fault_time <= flag <= s.fault_time + 10.0
-    assert det.unsettled_gaps > 0
+    assert det.unsettled_gaps > 0 and det.period_changes == 0    # lost samples, no new period
     assert np.mean(out['state'][t > 5.0] == WARMING_UP) < 0.25
 
 

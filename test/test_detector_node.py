@@ -306,14 +306,14 @@ def test_jittery_stamps_and_a_new_period_are_reported(start_node, probe):
     assert values['last problem'].startswith('the stamps jitter by '), values
     assert 0.8 <= float(values['stamp jitter'].split(' ms')[0]) <= 1.2, values
     assert values['untabulated sample period'] == 'no'
-    # Then the period doubles: said once, the detector holding for the first.
+    # Then the period doubles: said, the detector warming up again on the new one.
     later = stamps[-1] + 20_000_000 * np.arange(1, 101)
     for stamp in later.tolist():
         for index in range(len(INPUTS)):
             feeder.send(index, joint_state(stamp, ACTUATOR_ID, 0.0))
     status = wait_status(probe, feeder, lambda s: 'changes' in counters(s)['last problem'])
     assert counters(status)['last problem'].startswith(
-        'the detector runs at a sample period of 0.01 s (taken from the first stamps), but the'
+        'the detector ran at a sample period of 0.01 s (taken from the first stamps), but the'
         ' stamps are 0.02 s apart from about'), counters(status)
     assert detector.stop() == 0
 

@@ -286,7 +286,7 @@ def test_a_sample_period_that_changes_in_the_bag_is_warned_about(tmp_path: Path)
     bag = write_bag(tmp_path / 'changes', BagSignals(START_NS + np.round(t * 1e9).astype(
         np.int64), u, u))
     found = evaluate_bag(bag, ToolParameters()).warnings
-    assert any('runs at a sample period of 0.1 s (taken from the first stamps), but the stamps'
+    assert any('ran at a sample period of 0.1 s (taken from the first stamps), but the stamps'
                ' are 0.05 s apart from about 10.1 s: the sample period changes' in w
                for w in found), found
     # Jitter (0.3 ms at 0.1 s) and lost samples (3 %) are no change of period.
@@ -310,8 +310,12 @@ def test_a_sample_period_that_changes_in_the_bag_is_warned_about(tmp_path: Path)
     assert any('sample period changes' in w for w in from_stamps), from_stamps
     # A period set right, and the bag changes it: the detector says so too.
     first = evaluate_bag(bag, ToolParameters(detector={'sample_period': 0.05})).warnings
-    assert any('runs at a sample period of 0.05 s (set), but the stamps are 0.1 s apart from'
+    assert any('ran at a sample period of 0.05 s (set), but the stamps are 0.1 s apart from'
                ' about 0.0 s' in w for w in first), first
+    # ... and back to 0.05 s at 10 s: the latest change is said as well.
+    assert any('ran at a sample period of 0.1 s (taken from the stamps), but the stamps are'
+               ' 0.05 s apart from about 10.' in w and '(2 changes; now 0.05 s)' in w
+               for w in first), first
 
 
 def test_commands_that_are_not_readings_are_dropped_and_stamps_without_a_period_refused(

@@ -41,7 +41,8 @@ set is logged once, reported as the last problem and kept on /diagnostics
 (:func:`~hydrofdi_ros.detector.untabulated_period_warning`); stamps that
 jitter by more than 5 % of the period, likewise, with the jitter under
 ``stamp jitter`` (:func:`~hydrofdi_ros.detector.stamp_jitter_warning`), and
-a sample period that changes (:func:`~hydrofdi_ros.detector.period_change_warning`).
+a sample period that changes, at each change (the detector warms up again on
+the new period: :func:`~hydrofdi_ros.detector.period_change_warning`).
 """
 from __future__ import annotations
 
@@ -156,8 +157,11 @@ class DetectorNode(Node):
 
     def _forget_timing(self) -> None:
         """Forget what was said of the period and the jitter (a new detector, or stream)."""
-        self._period_checked, self._untabulated = False, None
-        self._said: set[str] = set()    # the timing warnings said (once each)
+        # The period changes when the period was last checked (each new one is), and the
+        # timing warnings said: the jitter once, the period change once per change.
+        self._period_checked: int | None = None
+        self._untabulated: str | None = None
+        self._said: set[tuple[str, int]] = set()
 
     def _on_actuator(self, values: dict) -> None:
         self._actuator = values
@@ -260,17 +264,19 @@ class DetectorNode(Node):
         self._status.changed()
 
     def _check_timing(self) -> None:
-        """Say once that the period has no built-in threshold, that stamps jitter, or change."""
+        """Say that a (new) period has no built-in threshold, that stamps jitter, or change."""
         detector = self._detector
-        if not self._period_checked and detector.sample_period is not None:
-            self._period_checked = True
+        changes = detector.period_changes
+        if self._period_checked != changes and detector.sample_period is not None:
+            self._period_checked = changes
             self._untabulated = untabulated_period_warning(detector.config,
                                                            detector.sample_period)
             if self._untabulated:
                 self._say(self._untabulated, self._steady.now().nanoseconds)
         for kind, warning in (('jitter', stamp_jitter_warning), ('change', period_change_warning)):
-            if kind not in self._said and (text := warning(detector)):
-                self._said.add(kind)
+            said = (kind, changes if kind == 'change' else 0)
+            if said not in self._said and (text := warning(detector)):
+                self._said.add(said)
                 self._say(text, self._steady.now().nanoseconds)
 
     def destroy_node(self) -> None:
