@@ -25,7 +25,8 @@ from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from .detector import MONITORING, default_threshold, make_detector, run_detector
+from .detector import (MONITORING, default_threshold, make_detector, period_change_warning,
+                       run_detector)
 from .fault_model import simulate_fault_model
 from .flight_conditions import random_scenarios
 from .parameters import ActuatorParameters
@@ -46,15 +47,25 @@ SMALLEST_CHANGE = 0.3e-3
 Flight = tuple[np.ndarray | None, ...]
 
 
+class PeriodChangeError(ValueError):
+    """A nominal flight whose sample period changes: one threshold would serve two periods."""
+
+    def __init__(self, flight: int, warning: str) -> None:
+        super().__init__(f'{warning}; calibrate per sample period, on flights that keep it')
+        self.flight = flight    # its index among the flights
+
+
 def _residuals(flights: Iterable[Flight], actuator: ActuatorParameters, preset: str,
                params: Mapping[str, Any]) -> list[dict[str, np.ndarray]]:
     # A threshold that never raises the raw alarm: the statistic over the whole flight, as no
     # latched flag takes samples out of the monitored ones (0 would mean the built-in).
     never = 1e12 if preset == 'tuned' else sys.float_info.min
     outs = []
-    for flight in flights:
+    for k, flight in enumerate(flights):
         det = make_detector(actuator, preset, **{**params, 'threshold': never})
         outs.append(run_detector(det, *flight))
+        if det.period_changes:
+            raise PeriodChangeError(k, period_change_warning(det, first=True))
     return outs
 
 

@@ -41,12 +41,14 @@ every method shares:
   the lost samples' commands (``commands_in_gap``: a position lost, its command
   not; the node and the offline tools know it). A batch settles as one (its
   elements share their stamps, so their gaps): on the bound of the largest.
-* a sample period that changes: once a window of PERIOD_WINDOW stamp spacings
-  is more than PERIOD_CHANGE off the period (see there), the detector
-  warms up again and takes the stamps' new period (set or derived before), with
-  its built-in settings (a threshold set stays: the warning says it was set for
-  another period); the flag stays up. Kept on the old period, nominal
-  random flights (seed 5) at 0.01 s turned 0.1 s at 60 s false-alarmed in 13 of 40.
+* a sample period that changes: once the latest PERIOD_WINDOW stamp spacings
+  are more than PERIOD_CHANGE off the period and regular (see there), the
+  detector starts again on their period (over a set one too), its settings
+  taken again for it (a built-in one for the new period; one set stays, and a
+  threshold set is said to be for another); the flag stays up. Kept on the old
+  period, nominal random flights (seed 5) at 0.01 s turned 0.1 s at 60 s
+  false-alarmed in 13 of 40. The spacings count towards the stamp jitter once
+  they leave the window, so that those of a new period never do.
 
 Statistics (``preset``): ``paper`` (eqs. 26-27, :mod:`.paper_statistic`),
 ``tuned`` (:mod:`.tuned_statistic`, the default everywhere) and ``residual``
@@ -102,15 +104,24 @@ TABULATED_TOLERANCE = 0.01
 #: Decimals (of a second) of a period derived from stamps: absolute float stamps carry
 #: ~1e-7 s of rounding, which must not make the node's period differ from the offline one.
 PERIOD_DECIMALS = 6
-#: Stamp spacings per window checked against the detector's period, and the relative
-#: difference that is a sample period changing (the detector warms up again,
-#: period_change_warning): their median off the period by more, and more than half of them
-#: within that of the median (a new rate is regular; lost samples at random, or every
-#: third, and a stamp's jitter are not: their spacings spread over multiples or around).
+#: The latest stamp spacings checked against the detector's period (every PERIOD_CHECK
+#: spacings), the relative difference of their median from it that is a new sample period
+#: (the detector starts again, period_change_warning), the standard errors of the median
+#: it must also be beyond (stamps jittered by 20 % of the period moved the median of 50
+#: spacings more than 10 % in 5 of 10 000 checks, 30 % in 51: a start again in about one of
+#: three nominal flights of 60 s at 0.01 s, a false alarm in 156), and the most
+#: their median absolute deviation may be, relative to their median, for one: a new rate is
+#: regular, even with stamps jittered by 20 % of it (a deviation of 0.19 of the median);
+#: samples lost at random, or every third, spread the spacings over multiples of the period
+#: (a third of the median or more).
 PERIOD_WINDOW = 50
+PERIOD_CHECK = 10
 PERIOD_CHANGE = 0.1
+PERIOD_CHANGE_Z = 6.0
+PERIOD_SPREAD = 0.25
 #: Stamp jitter, as a share of the sample period, beyond which the stamps are warned about
-#: (stamp_jitter_warning), and the spacings (no gap) it is measured over first.
+#: (stamp_jitter_warning), and the spacings (no gap, out of the period-change window) it is
+#: measured over first.
 STAMP_JITTER = 0.05
 JITTER_SPACINGS = 100
 #: Standard errors of the spacings' median within which it is taken for the nearest
@@ -168,7 +179,8 @@ class DetectorConfig:
 
 
 DETECTOR_PARAMETER_SPECS: dict[str, ParameterSpec] = {
-    'sample_period': ParameterSpec(0.0, 10.0, 'sample period, s (0: from the stamps)'),
+    'sample_period': ParameterSpec(0.0, 10.0, 'sample period, s (0: from the stamps; stamps'
+                                   ' at a new rate override it)'),
     'threshold': ParameterSpec(0.0, 1e12, 'decision threshold of the active preset (0: the'
                                ' preset\'s own threshold below)'),
     'tuned_threshold': ParameterSpec(0.0, 1e12, 'CUSUM level h of the tuned preset (0: built-in'
@@ -284,16 +296,20 @@ def untabulated_period_warning(config: DetectorConfig, sample_period: float) -> 
 
 
 def stamp_jitter_warning(detector: 'StreamingDetector') -> str | None:
+    """Say so when the detector's stamps jitter by more than STAMP_JITTER of its period."""
+    return jitter_warning(detector.stamp_jitter, detector.sample_period)
+
+
+def jitter_warning(jitter: float | None, period: float) -> str | None:
     """
-    Say so when the detector's stamps jitter by more than STAMP_JITTER of its period.
+    Say so when stamps ``period`` (s) apart jitter by more than STAMP_JITTER of it.
 
     The Fault Model integrates from stamp to stamp as if they were the sampling
     instants, so x_M errs by about the speed times a stamp's error: nominal flights
     of the random set (seed 7) at 0.1 s, their stamps jittered by 15-20 % of the
     period, false-alarmed in 1 of 144 (none at 5 and 10 %; ``scripts/losses.py
-    jitterP``, docs/results.md). None below it, or before it is known.
+    jitterP``, docs/results.md). None below it, or before ``jitter`` (s) is known.
     """
-    jitter, period = detector.stamp_jitter, detector.sample_period
     if jitter is None or jitter <= STAMP_JITTER * period:
         return None
     return (f'the stamps jitter by {jitter * 1e3:.3g} ms rms, {jitter / period:.0%} of the'
@@ -308,20 +324,20 @@ def period_change_warning(detector: 'StreamingDetector', first: bool = False) ->
     change = detector.first_period_change if first else detector.period_change
     if change is None:
         return None
-    start, before, spacing = change
-    config, changes, now = detector.config, detector.period_changes, detector.sample_period
-    earliest = change == detector.first_period_change
-    source = ('set' if config.sample_period and earliest else
-              'taken from the first stamps' if earliest else 'taken from the stamps')
+    start, before, after, number = change
+    config = detector.config
+    source = (('set' if config.sample_period else 'taken from the first stamps') if number == 1
+              else 'taken from the stamps')
+    # A threshold set is for the period set, or else the first one the detector took.
+    meant = config.sample_period or detector.first_period_change[1]
     threshold_set = any(v > 0.0 for v in (config.threshold,
                                           getattr(config, f'{config.preset}_threshold')))
     return (f'the detector ran at a sample period of {before:g} s ({source}), but the stamps'
-            f' are {spacing:g} s apart from about {start:.1f} s: the sample period changes,'
-            ' and the detector warms up again on the stamps\' period'
-            f' ({changes} change{"s" * (changes > 1)}; now '
-            + (f'{now:g} s' if now is not None else 'warming up') + '): split the bag, or'
-            ' check the rig\'s sample rate'
-            + ('; the threshold set was for another period' if threshold_set else ''))
+            f' are {after:g} s apart from about {start:.1f} s: the sample period changes,'
+            f' and the detector starts again at {after:g} s (change {number}): split the bag,'
+            ' or check the rig\'s sample rate'
+            + ('; the threshold set was for another period'
+               if threshold_set and abs(after - meant) > TABULATED_TOLERANCE * meant else ''))
 
 
 def derived_period(spacing: np.ndarray, preset: str = 'tuned') -> float:
@@ -413,38 +429,35 @@ class StreamingDetector:
     def reset(self) -> None:
         """Forget everything (a new flight, or the clock jumped backwards)."""
         self._period = self.config.sample_period or None
-        self._warm_up(False)
         #: Samples that settled after a gap, and gaps that started no settling (see
         #: MAX_SETTLING_SHARE): for the node's diagnostics.
         self.settling_samples = 0
         self.unsettled_gaps = 0
-        #: (stamp it starts at, s; the period before, s; its median spacing, s) of the
-        #: latest window of PERIOD_WINDOW spacings off the period (_period_changed), or
-        #: None; the same of the first; and how many such windows (each a warm-up again).
-        self.period_change: tuple[float, float, float] | None = None
-        self.first_period_change: tuple[float, float, float] | None = None
+        #: (stamp it starts at, s; the period before, s; the new one, s; its number) of
+        #: the latest change of the sample period (_period_changed), or None; the same of
+        #: the first; and how many.
+        self.period_change: tuple[float, float, float, int] | None = None
+        self.first_period_change: tuple[float, float, float, int] | None = None
         self.period_changes = 0
-        self._period_before: float | None = None
+        #: The periods (s) the detector ran at before the current one, each with the
+        #: largest stamp jitter (s) measured at it (None if never): for the offline warnings.
+        self.earlier_periods: dict[float, float | None] = {}
+        self._warm_up()
 
-    def _warm_up(self, latched: Any) -> None:
-        """Warm up (again) from the next sample, the flag ``latched`` kept up."""
+    def _warm_up(self) -> None:
+        """Warm up from the next sample: the period, if not known, and the statistic."""
         self._stat: DecisionStatistic | None = None
         self._first: list[tuple] = []
-        self._latched_before = latched
-        # The spacings (no gap) less the period: their sum, sum of squares and count.
+        # The spacings (no gap) out of the window, less the period: sum, sum of squares, count.
         self._offsets, self._squares, self._spacings = 0.0, 0.0, 0
-        # The spacings of the window being filled, and the stamp it starts at.
-        self._window: list[float] = []
-        self._window_start = 0.0
+        # The latest spacings, the stamps they start at, and spacings since the last check.
+        self._window: deque[float] = deque()
+        self._window_stamps: deque[float] = deque()
+        self._unchecked = 0
 
     @property
     def sample_period(self) -> float | None:
         return self._period
-
-    @property
-    def last_period(self) -> float | None:
-        """Return the period in effect last: the one before a change while warming up again."""
-        return self._period or self._period_before
 
     @property
     def stamp_jitter(self) -> float | None:
@@ -476,7 +489,7 @@ class StreamingDetector:
         self._since_motion = np.full(shape, _NEVER)[()]
         self._active = np.zeros(shape, dtype=bool)[()]
         self._count = np.zeros(shape, dtype=int)[()]
-        self._latched = np.zeros(shape, dtype=bool)[()] | self._latched_before
+        self._latched = np.zeros(shape, dtype=bool)[()]
         self._n_confirm = max(1, int(round(c.confirmation_time / ts)))
         self._motion_step = c.motion_threshold * ts
         self._motion_hold = c.motion_hold
@@ -497,13 +510,13 @@ class StreamingDetector:
         """
         Take the paired sample of stamp ``t`` (s) and return the outputs at ``t``.
 
-        Without a configured ``sample_period``, and after a change of period (a
-        window of spacings off it, even a configured one), the first PERIOD_SPACINGS + 1
+        Without a configured ``sample_period``, the first PERIOD_SPACINGS + 1
         samples are held (warming up) and the period is the median of their
         spacings, so that one early or late stamp does not skew it, or the
         tabulated one it is within jitter of (:func:`derived_period`); stamps that
         give none raise :class:`PeriodError`, and the next sample starts warming
-        up again.
+        up again. Stamps at a new regular rate start it again on their period
+        (PERIOD_WINDOW), the flag kept up.
         ``dynamic_pressure`` (Pa, at least 0) is needed with
         ``use_dynamic_pressure`` and ignored without. ``commands_in_gap``: how many
         commands the Fault Model took after the previous sample and before this one
@@ -540,9 +553,8 @@ class StreamingDetector:
 
     def _idle_output(self, x: np.ndarray) -> DetectorOutput:
         zero = np.zeros(np.shape(x))
-        latched = np.zeros(np.shape(x), dtype=bool) | self._latched_before
-        return DetectorOutput(zero, zero, latched, np.where(latched, FAULT, WARMING_UP),
-                              np.full(np.shape(x), np.nan))
+        return DetectorOutput(zero, zero, np.zeros(np.shape(x), dtype=bool),
+                              np.full(np.shape(x), WARMING_UP), np.full(np.shape(x), np.nan))
 
     def _settling_time(self, u: np.ndarray, x_m: np.ndarray, spacing: float) -> float:
         """
@@ -572,20 +584,53 @@ class StreamingDetector:
         return min(saturated / a.saturation_speed + math.log(error / SETTLED_ERROR) / slowest,
                    MAX_SETTLING)
 
-    def _period_changed(self) -> bool:
-        """Tell whether the window of spacings is off the period (a new period)."""
+    def _window_spacing(self, t_prev: float, spacing: float) -> None:
+        """Take a spacing into the window; the one it pushes out counts towards the jitter."""
+        self._window.append(spacing)
+        self._window_stamps.append(t_prev)
+        self._unchecked += 1
+        if len(self._window) > PERIOD_WINDOW:
+            old = self._window.popleft()
+            self._window_stamps.popleft()
+            if old <= GAP_FACTOR * self._period:
+                offset = old - self._period
+                self._offsets += offset
+                self._squares += offset * offset
+                self._spacings += 1
+
+    def _period_changed(self) -> float | None:
+        """
+        Return the window's sample period if it is a new one, else None.
+
+        New: its median more than PERIOD_CHANGE off the period and PERIOD_CHANGE_Z
+        standard errors (a stamp jitter moves the median of n spacings by about
+        1.2533 s/√n, s their spread: :func:`derived_period`), and its median
+        absolute deviation at most PERIOD_SPREAD of it (a regular new rate). It
+        starts at the first spacing within PERIOD_CHANGE of the median, and its
+        period is that of the spacings from there (:func:`derived_period`): the
+        median of the window, old spacings and new, is biased towards the old.
+        """
+        self._unchecked = 0
         window = np.array(self._window)
-        self._window = []
         median = float(np.median(window))
-        if abs(median - self._period) <= PERIOD_CHANGE * self._period:
-            return False
-        near = np.count_nonzero(abs(window - median) <= PERIOD_CHANGE * median)
-        if 2 * near <= len(window):
-            return False
-        self.period_change = (self._window_start, self._period, median)
-        self.first_period_change = self.first_period_change or self.period_change
+        deviation = float(np.median(abs(window - median)))
+        off = abs(median - self._period)
+        if (off <= PERIOD_CHANGE * self._period or deviation > PERIOD_SPREAD * median
+                or off <= PERIOD_CHANGE_Z * 1.2533 * 1.4826 * deviation / math.sqrt(window.size)):
+            return None
+        first = int(np.argmax(abs(window - median) <= PERIOD_CHANGE * median))
+        period = derived_period(window[first:], self.config.preset)
+        if not period > 0.0:
+            return None
+        start = self._window_stamps[first]
         self.period_changes += 1
-        return True
+        self.period_change = (start, self._period, period, self.period_changes)
+        self.first_period_change = self.first_period_change or self.period_change
+        jitter = self.stamp_jitter
+        known = self.earlier_periods.get(self._period)
+        self.earlier_periods[self._period] = (known if jitter is None else jitter
+                                              if known is None else max(known, jitter))
+        return period
 
     def _step(self, t: float, x: np.ndarray, u: np.ndarray, x_m: np.ndarray,
               q: np.ndarray | None, commands_in_gap: int) -> DetectorOutput:
@@ -595,20 +640,16 @@ class StreamingDetector:
         if self._t_prev is not None:
             spacing = t - self._t_prev
             gap = spacing > GAP_FACTOR * self._period
-            if not gap:
-                offset = spacing - self._period
-                self._offsets += offset
-                self._squares += offset * offset
-                self._spacings += 1
-            if not self._window:
-                self._window_start = self._t_prev
-            self._window.append(spacing)
-            if len(self._window) == PERIOD_WINDOW and self._period_changed():
-                # Warm up again, on the stamps' period: this sample is the first.
-                self._period_before, self._period = self._period, None
-                self._warm_up(self._latched)
-                self._first.append((t, x, u, x_m, q, commands_in_gap))
-                return self._idle_output(x)
+            self._window_spacing(self._t_prev, spacing)
+            if (len(self._window) == PERIOD_WINDOW and self._unchecked >= PERIOD_CHECK
+                    and (period := self._period_changed())):
+                # Start again on the stamps' period, the flag kept: this sample is the first.
+                latched = self._latched
+                self._warm_up()
+                self._period = period
+                self._start(x)
+                self._latched = latched
+                return self._step(t, x, u, x_m, q, commands_in_gap)
             self._gaps_in_row = self._gaps_in_row + 1 if gap else 0
             if gap and self._gaps_in_row <= MAX_GAPS_IN_ROW:
                 lost = round(spacing / self._period) - 1

@@ -31,9 +31,9 @@ import numpy as np
 
 from .bag_reader import DECISIONS, BagError, FlightRecord, read_flight
 from .bag_storage import MCAP
-from .calibration import Flight, calibrate_simulated, calibrate_threshold
+from .calibration import Flight, PeriodChangeError, calibrate_simulated, calibrate_threshold
 from .detector import (PERIOD_SPACINGS, PRESETS, PeriodError, StreamingDetector,
-                       derived_period, period_change_warning, run_detector, stamp_jitter_warning,
+                       derived_period, jitter_warning, period_change_warning, run_detector,
                        untabulated_period_warning)
 from .evaluation import RunScore, first_alarm, summarise
 from .fault_model import FaultModel
@@ -115,11 +115,12 @@ class FlightRun:
     sample_period: float | None
     motion_threshold: float
     """The detector's ``motion_threshold`` (m/s): below it, no decision (Remark 1)."""
-    untabulated: str | None = None
-    """The warning that the built-in threshold of another sample period is used, or None
-    (:func:`.detector.untabulated_period_warning`)."""
-    jitter: str | None = None
-    """The warning that the stamps jitter, or None (:func:`.detector.stamp_jitter_warning`)."""
+    untabulated: tuple[str, ...] = ()
+    """The warnings that the built-in threshold of another sample period is used, one per
+    such period the detector ran at (:func:`.detector.untabulated_period_warning`)."""
+    jitter: tuple[str, ...] = ()
+    """The warnings that the stamps jitter, one per period the detector ran at with stamps
+    that jitter (:func:`.detector.jitter_warning`)."""
     period_changes: tuple[str, ...] = ()
     """The warnings that the sample period changes: at the first change, and at the latest
     if it changed more than once (:func:`.detector.period_change_warning`)."""
@@ -148,15 +149,22 @@ def run_flight(flight: FlightRecord, params: ToolParameters,
         if progress:
             progress(min(start + CHUNK, n), n)
     outputs = {k: np.concatenate([c[k] for c in chunks]) for k in chunks[0]}
-    # Resolved when the detector starts, so unset on a flight too short to start it; the
-    # one before a change of period if the flight ends warming up again.
-    period = detector.last_period
+    # Resolved when the detector starts, so unset on a flight too short to start it.
+    period = detector.sample_period
+    periods = {**detector.earlier_periods}
+    if period is not None:
+        periods[period] = detector.stamp_jitter     # the current period's, last
+    config = detector.config
     return FlightRun(x_m, outputs, getattr(detector, 'threshold', None),
                      getattr(detector, 'confirmation_time', None), period,
-                     detector.config.motion_threshold,
-                     None if period is None else untabulated_period_warning(detector.config,
-                                                                            period),
-                     stamp_jitter_warning(detector), _period_change_warnings(detector))
+                     config.motion_threshold,
+                     _said(untabulated_period_warning(config, p) for p in periods),
+                     _said(jitter_warning(j, p) for p, j in periods.items()),
+                     _period_change_warnings(detector))
+
+
+def _said(warnings: Iterable[str | None]) -> tuple[str, ...]:
+    return tuple(w for w in warnings if w)
 
 
 def _period_change_warnings(detector: StreamingDetector) -> tuple[str, ...]:
@@ -261,7 +269,7 @@ def _period_warnings(flight: FlightRecord, run: FlightRun, params: ToolParameter
     """Warn of an untabulated period, of jittery stamps, and of stamps spaced otherwise."""
     if len(flight.t) < 2 or run.sample_period is None:
         return []
-    found = [f'{flight.name}: {w}' for w in (run.untabulated, run.jitter) if w]
+    found = [f'{flight.name}: {w}' for w in run.untabulated + run.jitter]
     spacing = np.diff(flight.t)
     stops = np.flatnonzero(spacing > LONG_GAP)
     if stops.size:
@@ -283,18 +291,22 @@ def _too_few_for_a_period(samples: int) -> str:
             f' from their stamps ({PERIOD_SPACINGS + 1} needed)')
 
 
-def decidable(run: FlightRun) -> str | None:
+def decidable(run: FlightRun, t: np.ndarray) -> str | None:
     """
     Say why the detector could take no decision on a flight, or None if it could.
 
-    It needs a sample period from the stamps, and motion: a Fault Model speed above
-    ``motion_threshold`` (Remark 1's gate). A flight that moves but ends before a
-    statistic is ready (the paper's prefilter) could be decided: a miss is a miss.
+    ``t``: the flight's stamps (s). It needs a sample period from them, and motion:
+    a Fault Model speed above ``motion_threshold`` (Remark 1's gate). A flight that
+    moves but ends before a statistic is ready (the paper's prefilter) could be
+    decided: a miss is a miss.
     """
     if run.sample_period is None:
         return _too_few_for_a_period(len(run.x_m))
+    # As the detector's gate (at the period in effect: the stamps' spacing, at most the
+    # latest period across a gap).
     threshold = run.motion_threshold
-    if not np.any(np.abs(np.diff(run.x_m)) > threshold * run.sample_period):
+    step = threshold * np.minimum(np.diff(t), run.sample_period)
+    if not np.any(np.abs(np.diff(run.x_m)) > step):
         return (f'the Fault Model never moved faster than motion_threshold ({threshold:g} m/s):'
                 ' at rest the detector takes no decision (Remark 1)')
     return None
@@ -352,7 +364,7 @@ def evaluate_bag(path: Path | str, params: ToolParameters, namespace: str | None
     run = run_flight(flight, params, progress)
     fault = run.outputs['fault']
     online = online_agreement(flight, fault)
-    why = decidable(run)
+    why = decidable(run, flight.t)
     undecided = [f'{flight.name}: the detector could take no decision: {why}; not scored'
                  ] if why else []
     return BagEvaluation(path=path, flight=flight, run=run, score=score_flight(flight, fault),
@@ -420,8 +432,11 @@ def calibrate_bags(paths: Sequence[Path | str], params: ToolParameters,
                        ' sample period')
     period = next(iter(periods.values()))
     detector = _calibration_detector(params, period)
-    thresholds = {f'{preset}_threshold': float(calibrate_threshold(
-        flights, params.actuator, preset, detector)) for preset in PRESETS}
+    try:
+        thresholds = {f'{preset}_threshold': float(calibrate_threshold(
+            flights, params.actuator, preset, detector)) for preset in PRESETS}
+    except PeriodChangeError as error:
+        raise BagError(f'{paths[error.flight]}: {error}') from None
     return {**params.actuator.to_mapping(), **detector, **thresholds}
 
 

@@ -11,7 +11,9 @@ period from the stamps. Patterns: ``every2`` (every second sample lost),
 ``every3`` (every third), ``randP`` (P % at random), ``jitterP`` (each stamp off
 by a normal error of P % of the period rms, kept increasing), ``slowN`` and
 ``fastN`` (the sample period changes at half the flight: every N-th sample
-only from then on, or only until then; the commands go on at the plant's rate).
+only from then on, or only until then; the Fault Model gets the commands
+delivered, as with lost samples). Each line ends with how often the detector
+took a new sample period (the same for every flight: they share the stamps).
 
     python scripts/losses.py --seed 7 every2 every3 rand30 rand10
     python scripts/losses.py jitter10 jitter15 jitter20
@@ -73,11 +75,15 @@ def main() -> None:
             keep, stamps = delivered(pattern, flights.t, np.random.default_rng(2))
             t, u, x = stamps[keep], flights.command[:, keep], flights.position[:, keep]
             x_m = simulate_fault_model(actuator, u, t)
-            alarms = [nominal.index(s) for j, s in enumerate(batch) if run_detector(
-                make_detector(actuator, 'tuned'), t, x[j], u[j], x_m[j])['fault'].any()]
+            alarms, changes = [], set()
+            for j, s in enumerate(batch):
+                detector = make_detector(actuator, 'tuned')
+                if run_detector(detector, t, x[j], u[j], x_m[j])['fault'].any():
+                    alarms.append(nominal.index(s))
+                changes.add(detector.period_changes)
             print(f'{period:g} s, {pattern} ({1 - keep.mean():.0%} lost): {len(alarms)} false'
-                  f' alarms of {len(batch)} nominal flights {alarms}'
-                  f' ({time.time() - start:.0f} s)', flush=True)
+                  f' alarms of {len(batch)} nominal flights {alarms}; changes of period'
+                  f' {sorted(changes)} ({time.time() - start:.0f} s)', flush=True)
 
 
 if __name__ == '__main__':

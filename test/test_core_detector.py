@@ -5,6 +5,7 @@ One batch of simulated flights (0.1 s, 30 s, full plant) serves every test here.
 """
 from __future__ import annotations
 
+import math
 import sys
 from dataclasses import replace
 
@@ -153,15 +154,36 @@ def test_the_stamps_jitter_is_measured_and_a_large_one_warned_about():
     assert quiet is None and none is None and lossy < 1e-9
 
 
-def decimated_after(flight, t_change: float, every: int = 10):
-    """Keep every ``every``-th sample from ``t_change`` on (the rig's rate cut); x_M anew."""
-    keep = (flight.t < t_change) | (np.arange(len(flight.t)) % every == 0)
+def decimated_after(flight, t_change: float, every: int = 10, lost: float = 0.0,
+                    jitter: float = 0.0):
+    """
+    Keep every ``every``-th sample from ``t_change`` on (the rig's rate cut); x_M anew.
+
+    Of those, a share ``lost`` is lost at random, and the stamps jitter by ``jitter``
+    (a share of the new period, rms; the samples taken at the regular instants).
+    """
+    rng = np.random.default_rng(11)
+    k = np.arange(len(flight.t))
+    later = flight.t >= t_change
+    keep = ~later | ((k % every == 0) & (rng.random(k.size) >= lost))
     t, x, u = flight.t[keep], flight.position[keep], flight.command[keep]
-    return t, x, u, simulate_fault_model(A, u, t)
+    x_m = simulate_fault_model(A, u, t)
+    period = every * (flight.t[1] - flight.t[0])
+    stamps = t + later[keep] * rng.normal(0.0, jitter * period, t.size)
+    return np.maximum.accumulate(stamps), x, u, x_m
+
+
+def changed_at(det, t, x, u, x_m) -> float:
+    """Feed the samples one by one; return the stamp at which the period first changed."""
+    for k in range(len(t)):
+        det.update(t[k], x[k], u[k], x_m[k])
+        if det.period_changes:
+            return t[k]
+    return math.inf
 
 
 @pytest.mark.parametrize('sample_period', [0.0, 0.01])
-def test_a_sample_period_that_changes_warms_the_detector_up_again(sample_period):
+def test_a_sample_period_that_changes_starts_the_detector_again(sample_period):
     """
     0.01 s, then 0.1 s from 60 s: the detector takes the new period, with no false flag.
 
@@ -175,21 +197,61 @@ def test_a_sample_period_that_changes_warms_the_detector_up_again(sample_period)
     out = run_detector(det, t, x, u, x_m)
     assert not out['fault'].any()
     assert det.sample_period == 0.1 and det.period_changes == 1
-    start, before, spacing = det.period_change
-    # The first window of 50 spacings that are mostly 0.1 s.
-    assert before == 0.01 and spacing == pytest.approx(0.1) and 59.75 < start < 62.5
-    # Warming up again once a window of 5 s at 0.1 s told the change, for 11 samples.
-    warming = t[out['state'] == WARMING_UP]
-    assert 64.0 < warming[-1] < 67.0 and np.any(out['state'][t > warming[-1]] == MONITORING)
-    assert period_change_warning(det).startswith(
+    start, before, after, number = det.period_change
+    assert (before, after, number) == (0.01, 0.1, 1) and 59.9 < start < 60.1
+    assert det.first_period_change == det.period_change
+    # Told once 26-35 of the 50 latest spacings are 0.1 s; started again at once.
+    told = changed_at(make_detector(A, 'tuned', sample_period=sample_period), t, x, u, x_m)
+    assert 62.5 < told < 63.6
+    # Its statistic (not ready across the gaps the new spacings are at 0.01 s) warms up again
+    # from the change on, not 10 samples later.
+    warming = t[(out['state'] == WARMING_UP) & (t > 1.0)]
+    assert 60.0 < warming[0] < told < warming[-1] < told + 3.0
+    assert np.any(out['state'][t > warming[-1]] == MONITORING)
+    assert period_change_warning(det) == (
         'the detector ran at a sample period of 0.01 s ('
         + ('set' if sample_period else 'taken from the first stamps') + '), but the stamps'
-        f' are 0.1 s apart from about {start:.1f} s')
-    assert period_change_warning(det).endswith('(1 change; now 0.1 s): split the bag, or check'
-                                               ' the rig\'s sample rate')
+        f' are 0.1 s apart from about {start:.1f} s: the sample period changes, and the'
+        ' detector starts again at 0.1 s (change 1): split the bag, or check the rig\'s'
+        ' sample rate')
 
 
-def test_the_flag_stays_up_while_the_detector_warms_up_at_a_new_period():
+@pytest.mark.parametrize('lost, jitter', [(0.3, 0.0), (0.0, 0.15), (0.0, 0.2)])
+def test_a_new_period_is_told_through_lost_samples_and_jitter(lost, jitter):
+    """
+    30 % of the new rate's samples lost, or its stamps jittered by 15-20 %: still 0.1 s.
+
+    The new period comes from the window that told it (a median of 10 more spacings, 30 %
+    of them lost, took 0.15 or 0.2 s in 24 of 200 runs); the stamps' jitter at the old
+    period is kept apart from the new spacings, which never count towards it.
+    """
+    nominal = replace(random_scenarios(33, seed=5, sample_periods=(0.01,), duration=120.0,
+                                       fault_window=(70.0, 90.0))[32], fault_time=-1.0)
+    t, x, u, x_m = decimated_after(simulate_batch([nominal], A)[0], 60.0, lost=lost,
+                                   jitter=jitter)
+    det = make_detector(A, 'tuned')
+    out = run_detector(det, t, x, u, x_m)
+    assert det.period_changes == 1 and det.sample_period == 0.1
+    assert not out['fault'].any()
+    assert list(det.earlier_periods) == [0.01] and det.earlier_periods[0.01] < 1e-9
+
+
+def test_jittered_stamps_are_no_new_period():
+    """
+    Stamps jittered by 30 % of the period, 50 000 of them: the period never changes.
+
+    Their medians of 50 spacings stray more than 10 % off, but within the standard
+    errors the jitter gives them (without that test, 51 changes in 100 000 spacings).
+    """
+    rng = np.random.default_rng(1)
+    t = np.maximum.accumulate(TS * np.arange(50_000) + rng.normal(0.0, 0.3 * TS, 50_000))
+    det = make_detector(A, 'tuned', sample_period=TS)
+    zero = np.zeros(t.size)
+    run_detector(det, t, zero, zero, zero)
+    assert det.period_changes == 0 and det.sample_period == TS
+
+
+def test_the_flag_stays_up_when_the_detector_starts_again_at_a_new_period():
     """A disconnection flagged before the period changes stays flagged, sample for sample."""
     faulty = Scenario(sample_period=0.01, fault_time=22.0, duration=60.0, seed=4)
     t, x, u, x_m = decimated_after(simulate_batch([faulty], A)[0], 40.0)

@@ -314,8 +314,20 @@ def test_a_sample_period_that_changes_in_the_bag_is_warned_about(tmp_path: Path)
                ' about 0.0 s' in w for w in first), first
     # ... and back to 0.05 s at 10 s: the latest change is said as well.
     assert any('ran at a sample period of 0.1 s (taken from the stamps), but the stamps are'
-               ' 0.05 s apart from about 10.' in w and '(2 changes; now 0.05 s)' in w
-               for w in first), first
+               ' 0.05 s apart from about 10.' in w and '(change 2)' in w for w in first), first
+    # Calibrating on it would give one threshold for two periods: refused, the bag named.
+    with pytest.raises(BagError, match=r'changes.*: .*calibrate per sample period'):
+        calibrate_bags([bag], ToolParameters())
+    # 0.012 s with stamps jittered by 10 %, then 0.1 s: the first period's warnings stay.
+    rng = np.random.default_rng(4)
+    early = np.maximum.accumulate(0.012 * np.arange(300) + rng.normal(0.0, 1.2e-3, 300))
+    mixed = np.concatenate([early, 3.6 + 0.1 * np.arange(1, 101)])
+    both = write_bag(tmp_path / 'both', BagSignals(START_NS + np.round(mixed * 1e9).astype(
+        np.int64), 1e-3 * np.sin(mixed), 1e-3 * np.sin(mixed)))
+    said = evaluate_bag(both, ToolParameters()).warnings
+    assert any('no built-in tuned threshold for a sample period of 0.012' in w for w in said)
+    assert any('of the 0.012' in w and 'the stamps jitter by 1.' in w for w in said), said
+    assert not any('of the 0.1 s' in w for w in said), said
 
 
 def test_commands_that_are_not_readings_are_dropped_and_stamps_without_a_period_refused(

@@ -37,11 +37,11 @@ detector is told so (``commands_in_gap``: it need not settle after the gap).
 Stamps that jump back by more than a second (a bag restarted) reset the
 detector once a sample of them is complete; one stray message does not. A
 sample period without a built-in threshold (neither 0.1 nor 0.01 s) and none
-set is logged once, reported as the last problem and kept on /diagnostics
+set is logged once per period taken, reported as the last problem and kept on /diagnostics
 (:func:`~hydrofdi_ros.detector.untabulated_period_warning`); stamps that
 jitter by more than 5 % of the period, likewise, with the jitter under
 ``stamp jitter`` (:func:`~hydrofdi_ros.detector.stamp_jitter_warning`), and
-a sample period that changes, at each change (the detector warms up again on
+a sample period that changes, at each change (the detector starts again on
 the new period: :func:`~hydrofdi_ros.detector.period_change_warning`).
 """
 from __future__ import annotations
@@ -158,7 +158,7 @@ class DetectorNode(Node):
     def _forget_timing(self) -> None:
         """Forget what was said of the period and the jitter (a new detector, or stream)."""
         # The period changes when the period was last checked (each new one is), and the
-        # timing warnings said: the jitter once, the period change once per change.
+        # timing warnings said (each once per period: per change).
         self._period_checked: int | None = None
         self._untabulated: str | None = None
         self._said: set[tuple[str, int]] = set()
@@ -274,9 +274,8 @@ class DetectorNode(Node):
             if self._untabulated:
                 self._say(self._untabulated, self._steady.now().nanoseconds)
         for kind, warning in (('jitter', stamp_jitter_warning), ('change', period_change_warning)):
-            said = (kind, changes if kind == 'change' else 0)
-            if said not in self._said and (text := warning(detector)):
-                self._said.add(said)
+            if (kind, changes) not in self._said and (text := warning(detector)):
+                self._said.add((kind, changes))
                 self._say(text, self._steady.now().nanoseconds)
 
     def destroy_node(self) -> None:
