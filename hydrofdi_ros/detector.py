@@ -105,20 +105,23 @@ TABULATED_TOLERANCE = 0.01
 #: ~1e-7 s of rounding, which must not make the node's period differ from the offline one.
 PERIOD_DECIMALS = 6
 #: The latest stamp spacings checked against the detector's period (every PERIOD_CHECK
-#: spacings), the relative difference of their median from it that is a new sample period
-#: (the detector starts again, period_change_warning), the standard errors of the median
-#: it must also be beyond (stamps jittered by 20 % of the period moved the median of 50
-#: spacings more than 10 % in 5 of 10 000 checks, 30 % in 51: a start again in about one of
-#: three nominal flights of 60 s at 0.01 s, a false alarm in 156), and the most
-#: their median absolute deviation may be, relative to their median, for one: a new rate is
-#: regular, even with stamps jittered by 20 % of it (a deviation of 0.19 of the median);
-#: samples lost at random, or every third, spread the spacings over multiples of the period
-#: (a third of the median or more).
+#: spacings; rounded to PERIOD_DECIMALS, so that the node's epoch stamps and a bag's agree),
+#: and what makes them a new sample period (the detector starts again,
+#: period_change_warning): their median more than PERIOD_CHANGE off the period, and beyond
+#: PERIOD_CHANGE_Z standard errors of the two (stamps jittered by 20 % of the period moved
+#: the median of 50 spacings more than 10 % in 5 of 10 000 checks, 30 % in 51; the period
+#: derived from 10 jittered spacings is off by more); their median absolute deviation under
+#: PERIOD_SPREAD of the median, and at least PERIOD_NEAR of them within PERIOD_CHANGE of
+#: it: a new rate is regular, even with stamps jittered by 20 % of it (a deviation of 0.19
+#: of the median, 28 % of the spacings near it), while samples lost at random, or every
+#: third, spread the spacings over multiples of the period, a median between two of them
+#: (60-70 % lost: told 10-22 times an hour at 0.01 s without PERIOD_NEAR).
 PERIOD_WINDOW = 50
 PERIOD_CHECK = 10
 PERIOD_CHANGE = 0.1
 PERIOD_CHANGE_Z = 6.0
 PERIOD_SPREAD = 0.25
+PERIOD_NEAR = 0.2
 #: Stamp jitter, as a share of the sample period, beyond which the stamps are warned about
 #: (stamp_jitter_warning), and the spacings (no gap, out of the period-change window) it is
 #: measured over first.
@@ -429,10 +432,15 @@ class StreamingDetector:
     def reset(self) -> None:
         """Forget everything (a new flight, or the clock jumped backwards)."""
         self._period = self.config.sample_period or None
+        # The spacings the period was derived from (a set one: none, exact).
+        self._period_spacings = math.inf
         #: Samples that settled after a gap, and gaps that started no settling (see
         #: MAX_SETTLING_SHARE): for the node's diagnostics.
         self.settling_samples = 0
         self.unsettled_gaps = 0
+        #: Samples in motion (Remark 1's gate open: the Fault Model faster than
+        #: motion_threshold, or within motion_hold of it), per element of a batch.
+        self.moving_samples: Any = 0
         #: (stamp it starts at, s; the period before, s; the new one, s; its number) of
         #: the latest change of the sample period (_period_changed), or None; the same of
         #: the first; and how many.
@@ -544,7 +552,7 @@ class StreamingDetector:
                 self._first = []        # warm up again from the next sample
                 raise PeriodError('stamps must increase, at least 1 µs apart in the median, to'
                                   ' derive the sample period; the samples held are dropped')
-            self._period = period
+            self._period, self._period_spacings = period, PERIOD_SPACINGS
         self._start(x)
         for sample in self._first:
             out = self._step(*sample)
@@ -586,7 +594,7 @@ class StreamingDetector:
 
     def _window_spacing(self, t_prev: float, spacing: float) -> None:
         """Take a spacing into the window; the one it pushes out counts towards the jitter."""
-        self._window.append(spacing)
+        self._window.append(round(spacing, PERIOD_DECIMALS))
         self._window_stamps.append(t_prev)
         self._unchecked += 1
         if len(self._window) > PERIOD_WINDOW:
@@ -602,27 +610,36 @@ class StreamingDetector:
         """
         Return the window's sample period if it is a new one, else None.
 
-        New: its median more than PERIOD_CHANGE off the period and PERIOD_CHANGE_Z
-        standard errors (a stamp jitter moves the median of n spacings by about
-        1.2533 s/√n, s their spread: :func:`derived_period`), and its median
-        absolute deviation at most PERIOD_SPREAD of it (a regular new rate). It
-        starts at the first spacing within PERIOD_CHANGE of the median, and its
-        period is that of the spacings from there (:func:`derived_period`): the
-        median of the window, old spacings and new, is biased towards the old.
+        New: see PERIOD_WINDOW (a stamp jitter moves the median of n spacings by
+        about 1.2533 s/√n, s their spread, 1.4826 times their median absolute
+        deviation: :func:`derived_period`; the period's own error counts, from the
+        spacings it was derived from). The new rate starts after the window's last
+        spacing within PERIOD_CHANGE of the old period (leaving PERIOD_SPACINGS at
+        least), and its period is that of the spacings from there (none if that is
+        the old period again).
         """
         self._unchecked = 0
         window = np.array(self._window)
         median = float(np.median(window))
-        deviation = float(np.median(abs(window - median)))
+        distance = abs(window - median)
+        deviation = float(np.median(distance))
         off = abs(median - self._period)
-        if (off <= PERIOD_CHANGE * self._period or deviation > PERIOD_SPREAD * median
-                or off <= PERIOD_CHANGE_Z * 1.2533 * 1.4826 * deviation / math.sqrt(window.size)):
+        error = 1.2533 * 1.4826 * deviation * math.sqrt(1.0 / window.size
+                                                        + 1.0 / self._period_spacings)
+        if (off <= PERIOD_CHANGE * self._period or off <= PERIOD_CHANGE_Z * error
+                or deviation >= PERIOD_SPREAD * median
+                or np.count_nonzero(distance <= PERIOD_CHANGE * median)
+                < PERIOD_NEAR * window.size):
             return None
-        first = int(np.argmax(abs(window - median) <= PERIOD_CHANGE * median))
+        old = np.flatnonzero(abs(window - self._period) <= PERIOD_CHANGE * self._period)
+        first = min(int(old[-1]) + 1 if old.size else 0, window.size - PERIOD_SPACINGS)
         period = derived_period(window[first:], self.config.preset)
-        if not period > 0.0:
+        # None either when the latest spacings are back at the old rate (a change told
+        # too late: every tenth sample lost for 29 spacings, then none).
+        if not period > 0.0 or abs(period - self._period) <= PERIOD_CHANGE * self._period:
             return None
         start = self._window_stamps[first]
+        self._period_spacings = window.size - first
         self.period_changes += 1
         self.period_change = (start, self._period, period, self.period_changes)
         self.first_period_change = self.first_period_change or self.period_change
@@ -671,6 +688,7 @@ class StreamingDetector:
             self._since_motion = (self._since_motion + self._period) * np.logical_not(moving)
         self._xm_prev = x_m
         active = self._since_motion <= self._motion_hold
+        self.moving_samples = self.moving_samples + active
         settling = self._settle_left > 0
         self._settle_share += self._share_alpha * (settling - self._settle_share)
         if settling:

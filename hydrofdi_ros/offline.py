@@ -115,6 +115,8 @@ class FlightRun:
     sample_period: float | None
     motion_threshold: float
     """The detector's ``motion_threshold`` (m/s): below it, no decision (Remark 1)."""
+    moving_samples: int
+    """The samples the detector took to be in motion (its gate open)."""
     untabulated: tuple[str, ...] = ()
     """The warnings that the built-in threshold of another sample period is used, one per
     such period the detector ran at (:func:`.detector.untabulated_period_warning`)."""
@@ -152,12 +154,13 @@ def run_flight(flight: FlightRecord, params: ToolParameters,
     # Resolved when the detector starts, so unset on a flight too short to start it.
     period = detector.sample_period
     periods = {**detector.earlier_periods}
-    if period is not None:
-        periods[period] = detector.stamp_jitter     # the current period's, last
+    if period is not None:      # the current period, last (it may have run before)
+        jitters = [j for j in (periods.pop(period, None), detector.stamp_jitter) if j is not None]
+        periods[period] = max(jitters, default=None)
     config = detector.config
     return FlightRun(x_m, outputs, getattr(detector, 'threshold', None),
                      getattr(detector, 'confirmation_time', None), period,
-                     config.motion_threshold,
+                     config.motion_threshold, int(detector.moving_samples),
                      _said(untabulated_period_warning(config, p) for p in periods),
                      _said(jitter_warning(j, p) for p, j in periods.items()),
                      _period_change_warnings(detector))
@@ -291,22 +294,18 @@ def _too_few_for_a_period(samples: int) -> str:
             f' from their stamps ({PERIOD_SPACINGS + 1} needed)')
 
 
-def decidable(run: FlightRun, t: np.ndarray) -> str | None:
+def decidable(run: FlightRun) -> str | None:
     """
     Say why the detector could take no decision on a flight, or None if it could.
 
-    ``t``: the flight's stamps (s). It needs a sample period from them, and motion:
-    a Fault Model speed above ``motion_threshold`` (Remark 1's gate). A flight that
-    moves but ends before a statistic is ready (the paper's prefilter) could be
-    decided: a miss is a miss.
+    It needs a sample period from the stamps, and motion: a Fault Model speed above
+    ``motion_threshold`` (Remark 1's gate). A flight that moves but ends before a
+    statistic is ready (the paper's prefilter) could be decided: a miss is a miss.
     """
     if run.sample_period is None:
         return _too_few_for_a_period(len(run.x_m))
-    # As the detector's gate (at the period in effect: the stamps' spacing, at most the
-    # latest period across a gap).
     threshold = run.motion_threshold
-    step = threshold * np.minimum(np.diff(t), run.sample_period)
-    if not np.any(np.abs(np.diff(run.x_m)) > step):
+    if not run.moving_samples:
         return (f'the Fault Model never moved faster than motion_threshold ({threshold:g} m/s):'
                 ' at rest the detector takes no decision (Remark 1)')
     return None
@@ -364,7 +363,7 @@ def evaluate_bag(path: Path | str, params: ToolParameters, namespace: str | None
     run = run_flight(flight, params, progress)
     fault = run.outputs['fault']
     online = online_agreement(flight, fault)
-    why = decidable(run, flight.t)
+    why = decidable(run)
     undecided = [f'{flight.name}: the detector could take no decision: {why}; not scored'
                  ] if why else []
     return BagEvaluation(path=path, flight=flight, run=run, score=score_flight(flight, fault),
@@ -390,10 +389,16 @@ def summary(evaluations: Sequence[BagEvaluation], failed: int = 0) -> dict[str, 
 
 
 def sample_period_of(flight: FlightRecord) -> float:
-    """Return the sample period the detector takes from the flight's first stamps."""
+    """
+    Return the sample period of the flight's stamps, from all their spacings.
+
+    Not the detector's from its first ones: stamps jittered by 10 % of the
+    period gave a period off enough for the rest to be told a new one in 3 of
+    100 flights of 120 s, and calibrate would refuse such a bag.
+    """
     if len(flight.t) < PERIOD_SPACINGS + 1:
         raise BagError(f'{flight.name}: {_too_few_for_a_period(len(flight.t))}')
-    return derived_period(np.diff(flight.t[:PERIOD_SPACINGS + 1]))
+    return derived_period(np.diff(flight.t))
 
 
 def nominal_flight(path: Path | str, params: ToolParameters,

@@ -219,11 +219,13 @@ def test_a_sample_period_that_changes_starts_the_detector_again(sample_period):
 @pytest.mark.parametrize('lost, jitter', [(0.3, 0.0), (0.0, 0.15), (0.0, 0.2)])
 def test_a_new_period_is_told_through_lost_samples_and_jitter(lost, jitter):
     """
-    30 % of the new rate's samples lost, or its stamps jittered by 15-20 %: still 0.1 s.
+    30 % of the new rate's samples lost, or its stamps jittered by 15-20 %: 0.1 s, told once.
 
     The new period comes from the window that told it (a median of 10 more spacings, 30 %
-    of them lost, took 0.15 or 0.2 s in 24 of 200 runs); the stamps' jitter at the old
-    period is kept apart from the new spacings, which never count towards it.
+    of them lost, took 0.15 or 0.2 s in 24 of 200 runs): 0.1 s, or within the jitter's
+    error of it (beyond PERIOD_SNAP_LIMIT, the median of 41 spacings jittered by 20 % is
+    not taken for 0.1 s); the stamps' jitter at the old period is kept apart from the new
+    spacings, which never count towards it.
     """
     nominal = replace(random_scenarios(33, seed=5, sample_periods=(0.01,), duration=120.0,
                                        fault_window=(70.0, 90.0))[32], fault_time=-1.0)
@@ -231,24 +233,52 @@ def test_a_new_period_is_told_through_lost_samples_and_jitter(lost, jitter):
                                    jitter=jitter)
     det = make_detector(A, 'tuned')
     out = run_detector(det, t, x, u, x_m)
-    assert det.period_changes == 1 and det.sample_period == 0.1
+    assert det.period_changes == 1
+    assert det.sample_period == 0.1 if jitter < 0.2 else 0.09 < det.sample_period < 0.11
     assert not out['fault'].any()
     assert list(det.earlier_periods) == [0.01] and det.earlier_periods[0.01] < 1e-9
 
 
-def test_jittered_stamps_are_no_new_period():
+@pytest.mark.parametrize('lost, jitter', [(0.0, 0.3), (0.65, 0.0), (0.4, 0.2)])
+def test_jittered_stamps_and_lost_samples_are_no_new_period(lost, jitter):
     """
-    Stamps jittered by 30 % of the period, 50 000 of them: the period never changes.
+    Stamps jittered by 30 % of the period, or 65 % of the samples lost: no new period.
 
-    Their medians of 50 spacings stray more than 10 % off, but within the standard
-    errors the jitter gives them (without that test, 51 changes in 100 000 spacings).
+    Jittered, the medians of 50 spacings stray more than 10 % off, but within the
+    standard errors the jitter gives them (without that test, 51 changes in 100 000
+    spacings); lost at random, a median between two multiples of the period has no
+    spacings near it (without PERIOD_NEAR, 65 % lost was told 22 times an hour).
     """
     rng = np.random.default_rng(1)
-    t = np.maximum.accumulate(TS * np.arange(50_000) + rng.normal(0.0, 0.3 * TS, 50_000))
+    n = 50_000
+    keep = rng.random(n) >= lost
+    keep[:PERIOD_SPACINGS + 1] = True
+    t = np.maximum.accumulate((TS * np.arange(n) + rng.normal(0.0, jitter * TS, n))[keep])
     det = make_detector(A, 'tuned', sample_period=TS)
     zero = np.zeros(t.size)
     run_detector(det, t, zero, zero, zero)
     assert det.period_changes == 0 and det.sample_period == TS
+
+
+def test_epoch_stamps_tell_the_same_changes_as_a_bags():
+    """
+    The node's stamps (epoch seconds) and a bag's (from its start) tell the same changes.
+
+    Spacings are rounded to 1 µs before they are judged: unrounded, a tie at
+    PERIOD_SPREAD fell one way for the one, the other way for the other.
+    """
+    rng = np.random.default_rng(2)
+    n = 30_000
+    keep = (rng.random(n) >= 0.4) | (np.arange(n) < PERIOD_SPACINGS + 1)
+    keep[n // 2:] &= np.arange(n - n // 2) % 2 == 0     # and then every second one lost
+    t = 0.01 * np.arange(n)[keep]
+    told = []
+    for origin in (0.0, 1_700_000_000.0):
+        det = make_detector(A, 'residual')
+        zero = np.zeros(t.size)
+        out = run_detector(det, origin + t, zero, zero, zero)
+        told.append((det.period_changes, det.period_change[1:], out['state'].tolist()))
+    assert told[0] == told[1] and told[0][0] == 1 and told[0][1] == (0.01, 0.02, 1)
 
 
 def test_the_flag_stays_up_when_the_detector_starts_again_at_a_new_period():

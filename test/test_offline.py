@@ -287,7 +287,7 @@ def test_a_sample_period_that_changes_in_the_bag_is_warned_about(tmp_path: Path)
         np.int64), u, u))
     found = evaluate_bag(bag, ToolParameters()).warnings
     assert any('ran at a sample period of 0.1 s (taken from the first stamps), but the stamps'
-               ' are 0.05 s apart from about 10.1 s: the sample period changes' in w
+               ' are 0.05 s apart from about 9.9 s: the sample period changes' in w
                for w in found), found
     # Jitter (0.3 ms at 0.1 s) and lost samples (3 %) are no change of period.
     rng = np.random.default_rng(3)
@@ -314,7 +314,7 @@ def test_a_sample_period_that_changes_in_the_bag_is_warned_about(tmp_path: Path)
                ' about 0.0 s' in w for w in first), first
     # ... and back to 0.05 s at 10 s: the latest change is said as well.
     assert any('ran at a sample period of 0.1 s (taken from the stamps), but the stamps are'
-               ' 0.05 s apart from about 10.' in w and '(change 2)' in w for w in first), first
+               ' 0.05 s apart from about 9.9 s' in w and '(change 2)' in w for w in first), first
     # Calibrating on it would give one threshold for two periods: refused, the bag named.
     with pytest.raises(BagError, match=r'changes.*: .*calibrate per sample period'):
         calibrate_bags([bag], ToolParameters())
