@@ -421,6 +421,11 @@ class PeriodError(ValueError):
     """The stamps held while warming up give no sample period (see StreamingDetector.update)."""
 
 
+def _larger(a: float | None, b: float | None) -> float | None:
+    """Return the larger of two measurements, either of which may be missing (None)."""
+    return b if a is None else a if b is None else max(a, b)
+
+
 class StreamingDetector:
     """Gate + statistic + confirmation + latch, sample by sample (see module doc)."""
 
@@ -466,6 +471,14 @@ class StreamingDetector:
     @property
     def sample_period(self) -> float | None:
         return self._period
+
+    @property
+    def jitter_by_period(self) -> dict[float, float | None]:
+        """Return every period run at (the current one last), with its largest stamp jitter."""
+        periods = dict(self.earlier_periods)
+        if self._period is not None:
+            periods[self._period] = _larger(periods.pop(self._period, None), self.stamp_jitter)
+        return periods
 
     @property
     def stamp_jitter(self) -> float | None:
@@ -643,10 +656,8 @@ class StreamingDetector:
         self.period_changes += 1
         self.period_change = (start, self._period, period, self.period_changes)
         self.first_period_change = self.first_period_change or self.period_change
-        jitter = self.stamp_jitter
-        known = self.earlier_periods.get(self._period)
-        self.earlier_periods[self._period] = (known if jitter is None else jitter
-                                              if known is None else max(known, jitter))
+        self.earlier_periods[self._period] = _larger(self.earlier_periods.get(self._period),
+                                                     self.stamp_jitter)
         return period
 
     def _step(self, t: float, x: np.ndarray, u: np.ndarray, x_m: np.ndarray,

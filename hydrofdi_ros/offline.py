@@ -153,11 +153,7 @@ def run_flight(flight: FlightRecord, params: ToolParameters,
     outputs = {k: np.concatenate([c[k] for c in chunks]) for k in chunks[0]}
     # Resolved when the detector starts, so unset on a flight too short to start it.
     period = detector.sample_period
-    periods = {**detector.earlier_periods}
-    if period is not None:      # the current period, last (it may have run before)
-        jitters = [j for j in (periods.pop(period, None), detector.stamp_jitter) if j is not None]
-        periods[period] = max(jitters, default=None)
-    config = detector.config
+    periods, config = detector.jitter_by_period, detector.config
     return FlightRun(x_m, outputs, getattr(detector, 'threshold', None),
                      getattr(detector, 'confirmation_time', None), period,
                      config.motion_threshold, int(detector.moving_samples),
