@@ -260,25 +260,38 @@ def test_jittered_stamps_and_lost_samples_are_no_new_period(lost, jitter):
     assert det.period_changes == 0 and det.sample_period == TS
 
 
-def test_epoch_stamps_tell_the_same_changes_as_a_bags():
-    """
-    The node's stamps (epoch seconds) and a bag's (from its start) tell the same changes.
-
-    Spacings are rounded to 1 µs before they are judged: unrounded, a tie at
-    PERIOD_SPREAD fell one way for the one, the other way for the other.
-    """
+def _lossy_then_every_second_lost() -> tuple[np.ndarray, float]:
+    """40 % of 0.01 s samples lost at random, then every second one: one change."""
     rng = np.random.default_rng(2)
     n = 30_000
     keep = (rng.random(n) >= 0.4) | (np.arange(n) < PERIOD_SPACINGS + 1)
-    keep[n // 2:] &= np.arange(n - n // 2) % 2 == 0     # and then every second one lost
-    t = 0.01 * np.arange(n)[keep]
+    keep[n // 2:] &= np.arange(n - n // 2) % 2 == 0
+    return 0.01 * np.arange(n)[keep], 0.02
+
+
+def _a_tenth_faster() -> tuple[np.ndarray, float]:
+    """0.01 s, then exactly 0.009 s: a median exactly PERIOD_CHANGE off, the tie."""
+    return np.concatenate([0.01 * np.arange(2000), 20.0 + 0.009 * np.arange(1, 2001)]), 0.009
+
+
+@pytest.mark.parametrize('stamps', [_lossy_then_every_second_lost, _a_tenth_faster])
+def test_epoch_stamps_tell_the_same_changes_as_a_bags(stamps):
+    """
+    The node's stamps (epoch seconds) and a bag's (from its start) tell the same changes.
+
+    Spacings are rounded to 1 µs before they are judged: unrounded, a period
+    changed by exactly PERIOD_CHANGE was a change from a bag's stamps and none
+    from epoch stamps (their spacings off by up to 2.4e-7 s, a double's step
+    at 1.7e9 s).
+    """
+    t, after = stamps()
     told = []
     for origin in (0.0, 1_700_000_000.0):
         det = make_detector(A, 'residual')
         zero = np.zeros(t.size)
         out = run_detector(det, origin + t, zero, zero, zero)
         told.append((det.period_changes, det.period_change[1:], out['state'].tolist()))
-    assert told[0] == told[1] and told[0][0] == 1 and told[0][1] == (0.01, 0.02, 1)
+    assert told[0] == told[1] and told[0][0] == 1 and told[0][1] == (0.01, after, 1)
 
 
 def test_the_flag_stays_up_when_the_detector_starts_again_at_a_new_period():
