@@ -336,7 +336,8 @@ def period_change_warning(detector: 'StreamingDetector', first: bool = False) ->
     threshold_set = any(v > 0.0 for v in (config.threshold,
                                           getattr(config, f'{config.preset}_threshold')))
     return (f'the detector ran at a sample period of {before:g} s ({source}), but the stamps'
-            f' are {after:g} s apart from about {start:.1f} s: the sample period changes,'
+            f' are {after:g} s apart from about {start - detector.first_stamp:.1f} s after'
+            f' the first sample (stamp {start:.1f} s): the sample period changes,'
             f' and the detector starts again at {after:g} s (change {number}): split the bag,'
             ' or check the rig\'s sample rate'
             + ('; the threshold set was for another period'
@@ -452,6 +453,9 @@ class StreamingDetector:
         self.period_change: tuple[float, float, float, int] | None = None
         self.first_period_change: tuple[float, float, float, int] | None = None
         self.period_changes = 0
+        #: The stamp of the first sample taken (s), or None: the warnings say times from it,
+        #: so that the node (epoch stamps) and a bag (seconds into it) say the same.
+        self.first_stamp: float | None = None
         #: The periods (s) the detector ran at before the current one, each with the
         #: largest stamp jitter (s) measured at it (None if never): for the offline warnings.
         self.earlier_periods: dict[float, float | None] = {}
@@ -553,6 +557,8 @@ class StreamingDetector:
             q = _floats(dynamic_pressure)
             if not np.all(np.isfinite(q) & (q >= 0.0)):
                 raise ValueError(f'dynamic pressure must be finite and at least 0 Pa, got {q}')
+        if self.first_stamp is None:
+            self.first_stamp = t
         if self._stat is not None:
             return self._step(t, x, u, x_m, q, commands_in_gap)
         self._first.append((t, x, u, x_m, q, commands_in_gap))

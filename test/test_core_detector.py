@@ -211,7 +211,8 @@ def test_a_sample_period_that_changes_starts_the_detector_again(sample_period):
     assert period_change_warning(det) == (
         'the detector ran at a sample period of 0.01 s ('
         + ('set' if sample_period else 'taken from the first stamps') + '), but the stamps'
-        f' are 0.1 s apart from about {start:.1f} s: the sample period changes, and the'
+        f' are 0.1 s apart from about {start - t[0]:.1f} s after the first sample (stamp'
+        f' {start:.1f} s): the sample period changes, and the'
         ' detector starts again at 0.1 s (change 1): split the bag, or check the rig\'s'
         ' sample rate')
 

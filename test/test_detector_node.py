@@ -1,6 +1,7 @@
 """The detector node alone, fed by this test over DDS."""
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -312,9 +313,15 @@ def test_jittery_stamps_and_a_new_period_are_reported(start_node, probe):
         for index in range(len(INPUTS)):
             feeder.send(index, joint_state(stamp, ACTUATOR_ID, 0.0))
     status = wait_status(probe, feeder, lambda s: 'changes' in counters(s)['last problem'])
-    assert counters(status)['last problem'].startswith(
+    problem = counters(status)['last problem']
+    assert problem.startswith(
         'the detector ran at a sample period of 0.01 s (taken from the first stamps), but the'
-        ' stamps are 0.02 s apart from about'), counters(status)
+        ' stamps are 0.02 s apart from about'), problem
+    # Told in seconds after the first sample, as offline; and at the stamp (epoch seconds).
+    after = (later[0] - stamps[0]) / 1e9
+    told = re.search(r'about (\S+) s after the first sample \(stamp (\S+) s\)', problem)
+    assert told and after - 0.1 <= float(told[1]) <= after + 1.0, problem
+    assert abs(float(told[2]) - float(told[1]) - stamps[0] / 1e9) < 0.1, problem
     assert detector.stop() == 0
 
 

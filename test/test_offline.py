@@ -287,8 +287,8 @@ def test_a_sample_period_that_changes_in_the_bag_is_warned_about(tmp_path: Path)
         np.int64), u, u))
     found = evaluate_bag(bag, ToolParameters()).warnings
     assert any('ran at a sample period of 0.1 s (taken from the first stamps), but the stamps'
-               ' are 0.05 s apart from about 9.9 s: the sample period changes' in w
-               for w in found), found
+               ' are 0.05 s apart from about 9.9 s after the first sample (stamp 9.9 s): the'
+               ' sample period changes' in w for w in found), found
     # Jitter (0.3 ms at 0.1 s) and lost samples (3 %) are no change of period.
     rng = np.random.default_rng(3)
     stamps = np.round(10**8 * np.arange(300) + 3e5 * rng.standard_normal(300)).astype(np.int64)
@@ -311,10 +311,11 @@ def test_a_sample_period_that_changes_in_the_bag_is_warned_about(tmp_path: Path)
     # A period set right, and the bag changes it: the detector says so too.
     first = evaluate_bag(bag, ToolParameters(detector={'sample_period': 0.05})).warnings
     assert any('ran at a sample period of 0.05 s (set), but the stamps are 0.1 s apart from'
-               ' about 0.0 s' in w for w in first), first
+               ' about 0.0 s after' in w for w in first), first
     # ... and back to 0.05 s at 10 s: the latest change is said as well.
     assert any('ran at a sample period of 0.1 s (taken from the stamps), but the stamps are'
-               ' 0.05 s apart from about 9.9 s' in w and '(change 2)' in w for w in first), first
+               ' 0.05 s apart from about 9.9 s after' in w and '(change 2)' in w
+               for w in first), first
     # Calibrating on it would give one threshold for two periods: refused, the bag named.
     with pytest.raises(BagError, match=r'changes.*: .*calibrate per sample period'):
         calibrate_bags([bag], ToolParameters())
