@@ -317,11 +317,14 @@ def test_jittery_stamps_and_a_new_period_are_reported(start_node, probe):
     assert problem.startswith(
         'the detector ran at a sample period of 0.01 s (taken from the first stamps), but the'
         ' stamps are 0.02 s apart from about'), problem
-    # Told in seconds after the first sample, as offline; and at the stamp (epoch seconds).
+    # Told in seconds after the first sample, as offline; and at the stamp (epoch seconds):
+    # their difference is the first sample's stamp (to the rounding; within the first
+    # second fed, should DDS have lost the very first).
     after = (later[0] - stamps[0]) / 1e9
     told = re.search(r'about (\S+) s after the first sample \(stamp (\S+) s\)', problem)
-    assert told and after - 0.1 <= float(told[1]) <= after + 1.0, problem
-    assert abs(float(told[2]) - float(told[1]) - stamps[0] / 1e9) < 0.1, problem
+    assert told and after - 1.1 <= float(told[1]) <= after + 1.0, problem
+    first = float(told[2]) - float(told[1])
+    assert stamps[0] / 1e9 - 0.1 < first < stamps[0] / 1e9 + 1.0, problem
     assert detector.stop() == 0
 
 
