@@ -96,7 +96,7 @@ SETTLING_MEMORY = 10.0
 #: Commands remembered for the error bound: a lost command beyond its neighbours (at a
 #: reversal) moved at most as fast as the changes between the last ones.
 COMMAND_MEMORY = 6
-#: Stamp spacings whose median gives the sample period when it is not configured.
+#: Stamp spacings that give the sample period when it is not configured (derived_period).
 PERIOD_SPACINGS = 10
 #: Relative distance from a tabulated sample period within which its built-in settings
 #: count as calibrated (see untabulated_period_warning).
@@ -127,11 +127,15 @@ PERIOD_NEAR = 0.2
 #: measured over first.
 STAMP_JITTER = 0.05
 JITTER_SPACINGS = 100
-#: Standard errors of the spacings' median within which it is taken for the nearest
-#: tabulated sample period: the stamps' jitter explains the difference (derived_period);
-#: never further than PERIOD_SNAP_LIMIT (relative) from it.
+#: Standard errors of the spacings' median within which a period derived from stamps is
+#: taken for the nearest tabulated one: the stamps' jitter explains the difference
+#: (derived_period); never further than PERIOD_SNAP_LIMIT (relative) from it.
 PERIOD_JITTER_Z = 3.0
 PERIOD_SNAP_LIMIT = 0.05
+#: Largest distance, in stamps, of the pairs whose slopes give a period, and the stamps
+#: beyond which they are thinned out (_stamp_line).
+SLOPE_LAG = 10
+SLOPE_STAMPS = 10_000
 WARMING_UP, IDLE, MONITORING, FAULT = range(4)
 
 
@@ -344,29 +348,59 @@ def period_change_warning(detector: 'StreamingDetector', first: bool = False) ->
                if threshold_set and abs(after - meant) > TABULATED_TOLERANCE * meant else ''))
 
 
+def _stamp_line(elapsed: np.ndarray, periods: np.ndarray) -> tuple[float, float]:
+    """
+    Fit stamps ``elapsed`` (s) to the periods they are counted at: (spread, slope).
+
+    The slope is the median over the pairs of stamps at most SLOPE_LAG apart
+    (Theil-Sen, local), of every stamp up to SLOPE_STAMPS of them and evenly
+    chosen beyond; the spread is the RMS of those stamps about the line (a
+    miscounted period is a step in it).
+    """
+    step = max(1, elapsed.size // SLOPE_STAMPS)
+    elapsed, periods = elapsed[::step], periods[::step]
+    slopes = [(elapsed[lag:] - elapsed[:-lag]) / (periods[lag:] - periods[:-lag])
+              for lag in range(1, min(SLOPE_LAG, elapsed.size - 1) + 1)]
+    slope = float(np.median(np.concatenate(slopes)))
+    return float(np.std(elapsed - slope * periods)), slope
+
+
 def derived_period(spacing: np.ndarray, preset: str = 'tuned') -> float:
     """
-    Return the sample period of stamps ``spacing`` (s) apart.
+    Return the sample period of stamps ``spacing`` (s) apart (rounded to PERIOD_DECIMALS).
 
-    Their median, which a lost sample or an early stamp leaves alone; but the
-    nearest period ``preset`` has built-in settings for when the median is
-    within PERIOD_JITTER_Z of its standard errors of it, and PERIOD_SNAP_LIMIT:
-    a stamp jitter moves the median of n spacings by about 1.2533 s/√n (s their
-    spread, 1.4826 times their median absolute deviation). Stamps of a 0.01 s
-    clock jittered by 0.5 ms (a driver stamping on receipt) gave a median more
-    than 1 % off, so the untabulated warning, in 52 % of starts, 75 % at 1 ms;
-    now 0.9 % and 11 %. Stamps without jitter give their median, whatever it is.
+    Their median, which a lost sample or one early or late stamp leaves alone,
+    refined within the jitter's error of it (PERIOD_JITTER_Z of the median's
+    standard errors, 1.2533 s/√n, s 1.4826 times the spacings' median absolute
+    deviation) by the slope of the stamps against the periods they are at
+    (:func:`_stamp_line`): counted one per spacing, or, when that fits them
+    worse, each spacing as the whole number of medians nearest to it, at least
+    one (lost samples). The nearest period ``preset`` has built-in settings for
+    is taken within that error and PERIOD_SNAP_LIMIT of it. Ten spacings of a
+    0.01 s clock jittered by 1 ms (a driver stamping on receipt) gave a median
+    more than 1 % off in 74 % of starts, and a period other than 0.01 s in
+    11.6 % with the median alone, in 0.3 % refined; of a 0.1 s clock jittered by
+    20 %, 41 % and 15 %. Stamps without jitter give their median, whatever it is.
     """
+    spacing = np.round(spacing, PERIOD_DECIMALS)
     median = float(np.median(spacing))
     if not median > 0.0:
         return round(median, PERIOD_DECIMALS)       # no period (the caller says so)
-    spread = 1.4826 * float(np.median(np.abs(spacing - median)))
-    nearest = _nearest_key(DEFAULT_THRESHOLDS[preset], median)
-    off = abs(median - nearest)
-    if (off <= PERIOD_JITTER_Z * 1.2533 * spread / math.sqrt(len(spacing))
-            and off <= PERIOD_SNAP_LIMIT * nearest):
+    error = (PERIOD_JITTER_Z * 1.2533 * 1.4826 * float(np.median(np.abs(spacing - median)))
+             / math.sqrt(len(spacing)))
+    period = median
+    if error > 0.0 and np.all(np.isfinite(spacing)):
+        elapsed = np.concatenate(([0.0], np.cumsum(spacing)))
+        lost = np.maximum(np.rint(spacing / median), 1.0)
+        _, slope = min(_stamp_line(elapsed, periods) for periods in (
+            np.arange(elapsed.size, dtype=float), np.concatenate(([0.0], np.cumsum(lost)))))
+        if slope > 0.0 and abs(slope - median) <= error:
+            period = slope
+    nearest = _nearest_key(DEFAULT_THRESHOLDS[preset], period)
+    off = abs(period - nearest)
+    if off <= error and off <= PERIOD_SNAP_LIMIT * nearest:
         return nearest
-    return round(median, PERIOD_DECIMALS)
+    return round(period, PERIOD_DECIMALS)
 
 
 def default_threshold(preset: str, sample_period: float) -> float:
@@ -537,8 +571,9 @@ class StreamingDetector:
 
         Without a configured ``sample_period``, the first PERIOD_SPACINGS + 1
         samples are held (warming up) and the period is the median of their
-        spacings, so that one early or late stamp does not skew it, or the
-        tabulated one it is within jitter of (:func:`derived_period`); stamps that
+        spacings, which one early or late stamp does not skew, refined by the
+        stamps' slope, or the tabulated one it is within jitter of
+        (:func:`derived_period`); stamps that
         give none raise :class:`PeriodError`, and the next sample starts warming
         up again. Stamps at a new regular rate start it again on their period
         (PERIOD_WINDOW), the flag kept up.

@@ -112,22 +112,23 @@ def test_one_early_stamp_does_not_skew_the_sample_period():
 
 def test_stamps_jittered_around_a_tabulated_period_give_that_period():
     """
-    A 0.01 s clock stamped with 0.5 ms of jitter: the period is 0.01 s, untabulated never.
+    A 0.01 s clock stamped with 1 ms of jitter: the period is 0.01 s, untabulated never.
 
-    The spacings' median alone was over 1 % off in half of the starts. A period the
-    jitter cannot explain (0.0105 s with 0.05 ms), or stamps without jitter, keep theirs.
+    The spacings' median alone was over 1 % off in three quarters of the starts (and
+    taken for 0.01 s, as the jitter explains it, in 88 %). A period the jitter cannot
+    explain (0.0105 s with 0.05 ms), or stamps without jitter, keep theirs.
     """
     rng = np.random.default_rng(3)
     n = PERIOD_SPACINGS + 1
     periods, medians = [], []
     for _ in range(200):
         det = make_detector(A, 'tuned')
-        stamps = 5.0 + 0.01 * np.arange(n) + rng.normal(0, 5e-4, n)
+        stamps = 5.0 + 0.01 * np.arange(n) + rng.normal(0, 1e-3, n)
         run_detector(det, stamps, *np.zeros((3, n)))
         periods.append(det.sample_period)
         medians.append(np.median(np.diff(stamps)))
-    assert np.mean(np.abs(np.array(medians) / 0.01 - 1) > 0.01) > 0.3
-    assert np.mean(np.array(periods) == 0.01) >= 0.97
+    assert np.mean(np.abs(np.array(medians) / 0.01 - 1) > 0.01) > 0.6
+    assert np.mean(np.array(periods) == 0.01) >= 0.98
     for period, jitter in ((0.0105, 5e-5), (0.0105, 0.0), (0.02, 0.0)):
         det = make_detector(A, 'tuned')
         stamps = 5.0 + period * np.arange(30) + rng.normal(0, jitter, 30)
@@ -223,10 +224,10 @@ def test_a_new_period_is_told_through_lost_samples_and_jitter(lost, jitter):
     30 % of the new rate's samples lost, or its stamps jittered by 15-20 %: 0.1 s, told once.
 
     The new period comes from the window that told it (a median of 10 more spacings, 30 %
-    of them lost, took 0.15 or 0.2 s in 24 of 200 runs): 0.1 s, or within the jitter's
-    error of it (beyond PERIOD_SNAP_LIMIT, the median of 41 spacings jittered by 20 % is
-    not taken for 0.1 s); the stamps' jitter at the old period is kept apart from the new
-    spacings, which never count towards it.
+    of them lost, took 0.15 or 0.2 s in 24 of 200 runs): 0.1 s (the median of the 41
+    spacings jittered by 20 % was 0.094 s, beyond PERIOD_SNAP_LIMIT; their slope is not);
+    the stamps' jitter at the old period is kept apart from the new spacings, which never
+    count towards it.
     """
     nominal = replace(random_scenarios(33, seed=5, sample_periods=(0.01,), duration=120.0,
                                        fault_window=(70.0, 90.0))[32], fault_time=-1.0)
@@ -235,7 +236,7 @@ def test_a_new_period_is_told_through_lost_samples_and_jitter(lost, jitter):
     det = make_detector(A, 'tuned')
     out = run_detector(det, t, x, u, x_m)
     assert det.period_changes == 1
-    assert det.sample_period == 0.1 if jitter < 0.2 else 0.09 < det.sample_period < 0.11
+    assert det.sample_period == 0.1
     assert not out['fault'].any()
     assert list(det.earlier_periods) == [0.01] and det.earlier_periods[0.01] < 1e-9
 
