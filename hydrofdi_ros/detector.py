@@ -136,6 +136,11 @@ PERIOD_SNAP_LIMIT = 0.05
 #: beyond which they are thinned out (_stamp_line).
 SLOPE_LAG = 10
 SLOPE_STAMPS = 10_000
+#: Share of the stamps' RMS about the line, counted one period a spacing, below which the
+#: count with lost samples must bring it to be taken: a lost sample is a step of a whole
+#: period there, while extra periods fit jitter alone a little better (at 1, a 0.1 s clock
+#: jittered by 20 % gave a period other than 0.1 s in 15 % of starts, at 0.5 in 2.5 %).
+LOSSY_FIT = 0.5
 WARMING_UP, IDLE, MONITORING, FAULT = range(4)
 
 
@@ -374,13 +379,14 @@ def derived_period(spacing: np.ndarray, preset: str = 'tuned') -> float:
     standard errors, 1.2533 s/√n, s 1.4826 times the spacings' median absolute
     deviation) by the slope of the stamps against the periods they are at
     (:func:`_stamp_line`): counted one per spacing, or, when that fits them
-    worse, each spacing as the whole number of medians nearest to it, at least
-    one (lost samples). The nearest period ``preset`` has built-in settings for
-    is taken within that error and PERIOD_SNAP_LIMIT of it. Ten spacings of a
-    0.01 s clock jittered by 1 ms (a driver stamping on receipt) gave a median
-    more than 1 % off in 74 % of starts, and a period other than 0.01 s in
-    11.6 % with the median alone, in 0.3 % refined; of a 0.1 s clock jittered by
-    20 %, 41 % and 15 %. Stamps without jitter give their median, whatever it is.
+    worse by far (LOSSY_FIT), each spacing as the whole number of medians
+    nearest to it, at least one (lost samples). The nearest period ``preset``
+    has built-in settings for is taken within that error and PERIOD_SNAP_LIMIT
+    of it. Ten spacings of a 0.01 s clock jittered by 1 ms (a driver stamping on
+    receipt) gave a median more than 1 % off in 74 % of starts, and a period
+    other than 0.01 s in 11.6 % with the median alone, in 0.3 % refined; of a
+    0.1 s clock jittered by 20 %, 41 % and 2.5 %. Stamps without jitter give
+    their median, whatever it is.
     """
     spacing = np.round(spacing, PERIOD_DECIMALS)
     median = float(np.median(spacing))
@@ -392,8 +398,9 @@ def derived_period(spacing: np.ndarray, preset: str = 'tuned') -> float:
     if error > 0.0 and np.all(np.isfinite(spacing)):
         elapsed = np.concatenate(([0.0], np.cumsum(spacing)))
         lost = np.maximum(np.rint(spacing / median), 1.0)
-        _, slope = min(_stamp_line(elapsed, periods) for periods in (
-            np.arange(elapsed.size, dtype=float), np.concatenate(([0.0], np.cumsum(lost)))))
+        regular = _stamp_line(elapsed, np.arange(elapsed.size, dtype=float))
+        lossy = _stamp_line(elapsed, np.concatenate(([0.0], np.cumsum(lost))))
+        _, slope = lossy if lossy[0] < LOSSY_FIT * regular[0] else regular
         if slope > 0.0 and abs(slope - median) <= error:
             period = slope
     nearest = _nearest_key(DEFAULT_THRESHOLDS[preset], period)

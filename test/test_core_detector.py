@@ -115,20 +115,23 @@ def test_stamps_jittered_around_a_tabulated_period_give_that_period():
     A 0.01 s clock stamped with 1 ms of jitter: the period is 0.01 s, untabulated never.
 
     The spacings' median alone was over 1 % off in three quarters of the starts (and
-    taken for 0.01 s, as the jitter explains it, in 88 %). A period the jitter cannot
+    taken for 0.01 s, as the jitter explains it, in 88 %). A 0.1 s clock jittered by
+    20 %: 0.1 s in 59 % of starts with the median alone, 85 % with lost samples counted
+    wherever they fit the stamps better (LOSSY_FIT 1). A period the jitter cannot
     explain (0.0105 s with 0.05 ms), or stamps without jitter, keep theirs.
     """
     rng = np.random.default_rng(3)
     n = PERIOD_SPACINGS + 1
-    periods, medians = [], []
-    for _ in range(200):
-        det = make_detector(A, 'tuned')
-        stamps = 5.0 + 0.01 * np.arange(n) + rng.normal(0, 1e-3, n)
-        run_detector(det, stamps, *np.zeros((3, n)))
-        periods.append(det.sample_period)
-        medians.append(np.median(np.diff(stamps)))
-    assert np.mean(np.abs(np.array(medians) / 0.01 - 1) > 0.01) > 0.6
-    assert np.mean(np.array(periods) == 0.01) >= 0.98
+    for period, jitter, share in ((0.01, 1e-3, 0.98), (0.1, 0.02, 0.93)):
+        periods, medians = [], []
+        for _ in range(200):
+            det = make_detector(A, 'tuned')
+            stamps = np.sort(5.0 + period * np.arange(n) + rng.normal(0, jitter, n))
+            run_detector(det, stamps, *np.zeros((3, n)))
+            periods.append(det.sample_period)
+            medians.append(np.median(np.diff(stamps)))
+        assert np.mean(np.abs(np.array(medians) / period - 1) > 0.01) > 0.6
+        assert np.mean(np.array(periods) == period) >= share, (period, jitter)
     for period, jitter in ((0.0105, 5e-5), (0.0105, 0.0), (0.02, 0.0)):
         det = make_detector(A, 'tuned')
         stamps = 5.0 + period * np.arange(30) + rng.normal(0, jitter, 30)
