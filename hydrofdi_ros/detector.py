@@ -331,8 +331,14 @@ def jitter_warning(jitter: float | None, period: float) -> str | None:
             ' jittered by 15-20 % false-alarmed)')
 
 
-def period_change_warning(detector: 'StreamingDetector', first: bool = False) -> str | None:
-    """Say so when the stamps' spacing moved off the detector's period (latest or first change)."""
+def period_change_warning(detector: 'StreamingDetector', first: bool = False,
+                          origin: float = 0.0) -> str | None:
+    """
+    Say so when the stamps' spacing moved off the detector's period (latest or first change).
+
+    ``origin`` (s) is added to the detector's stamps for the stamp said (the node feeds
+    seconds since its first sample, and says the stamp in epoch seconds).
+    """
     change = detector.first_period_change if first else detector.period_change
     if change is None:
         return None
@@ -346,7 +352,7 @@ def period_change_warning(detector: 'StreamingDetector', first: bool = False) ->
                                           getattr(config, f'{config.preset}_threshold')))
     return (f'the detector ran at a sample period of {before:g} s ({source}), but the stamps'
             f' are {after:g} s apart from about {start - detector.first_stamp:.1f} s after'
-            f' the first sample (stamp {start:.1f} s): the sample period changes,'
+            f' the first sample (stamp {start + origin:.1f} s): the sample period changes,'
             f' and the detector starts again at {after:g} s (change {number}): split the bag,'
             ' or check the rig\'s sample rate'
             + ('; the threshold set was for another period'

@@ -15,7 +15,7 @@ from std_msgs.msg import Bool, Float64
 from hydrofdi_ros import synthetic_bag
 from hydrofdi_ros.bag_reader import read_flight
 from hydrofdi_ros.cdr import JOINT_STATE, TYPESTORE
-from hydrofdi_ros.detector import PERIOD_SPACINGS, make_detector, run_detector
+from hydrofdi_ros.detector import PERIOD_SPACINGS, derived_period, make_detector, run_detector
 from hydrofdi_ros.fault_model import simulate_fault_model
 from hydrofdi_ros.nodes.common import (LATCHED_QOS, SIGNAL_QOS, joint_state, ns_to_stamp,
                                        sec_to_ns)
@@ -325,6 +325,30 @@ def test_jittery_stamps_and_a_new_period_are_reported(start_node, probe):
     assert told and after - 1.1 <= float(told[1]) <= after + 1.0, problem
     first = float(told[2]) - float(told[1])
     assert stamps[0] / 1e9 - 0.1 < first < stamps[0] / 1e9 + 1.0, problem
+    assert detector.stop() == 0
+
+
+def test_a_jittered_clock_gives_the_period_a_replay_of_its_bag_does(start_node, probe):
+    """
+    A 12.4 ms clock jittered by 0.5 ms, stamped in epoch ns: the node's period is a replay's.
+
+    Its warm-up spacings in epoch seconds round to other µs than in seconds into a bag:
+    fed epoch seconds, the node took 0.012371 s where a replay takes 0.012372 s (whether
+    or not DDS lost the first sample); it feeds seconds since its first sample.
+    """
+    detector = start_node('detector')
+    feeder = Feeder(probe)
+    rng = np.random.default_rng(365)
+    since = np.maximum.accumulate(12_400_000 * np.arange(40)
+                                  + rng.normal(0, 500_000, 40).astype(np.int64))
+    for stamp in (1_712_345_678_900_000_000 + since).tolist():
+        for index in range(len(INPUTS)):
+            feeder.send(index, joint_state(stamp, ACTUATOR_ID, 0.0))
+    status = wait_status(probe, feeder, lambda s: counters(s)['untabulated sample period'] != 'no')
+    told = counters(status)['untabulated sample period']
+    replay = derived_period(np.diff(since[:PERIOD_SPACINGS + 1] / 1e9))
+    assert told.startswith(f'no built-in tuned threshold for a sample period of {replay:g} s'), (
+        told, replay)
     assert detector.stop() == 0
 
 

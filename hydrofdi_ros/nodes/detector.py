@@ -43,6 +43,8 @@ jitter by more than 5 % of the period, likewise, with the jitter under
 ``stamp jitter`` (:func:`~hydrofdi_ros.detector.stamp_jitter_warning`), and
 a sample period that changes, at each change (the detector starts again on
 the new period: :func:`~hydrofdi_ros.detector.period_change_warning`).
+The detector is fed seconds since the first sample's stamp, as a replay of the
+bag is fed seconds into it, so that both round the stamps' spacings alike.
 """
 from __future__ import annotations
 
@@ -162,6 +164,9 @@ class DetectorNode(Node):
         self._period_checked: int | None = None
         self._untabulated: str | None = None
         self._said: set[tuple[str, int]] = set()
+        # The detector takes seconds since the first sample's stamp (ns), as a replay of the
+        # bag takes seconds into it: epoch seconds would round its spacings to other µs.
+        self._origin: int | None = None
 
     def _on_actuator(self, values: dict) -> None:
         self._actuator = values
@@ -242,10 +247,12 @@ class DetectorNode(Node):
     def _feed(self, sample: PairedSample) -> None:
         was_fault = self._output is not None and self._output.fault
         stamp = sample.stamp
+        if self._origin is None:
+            self._origin = stamp
         try:
-            self._output = out = self._detector.update(stamp / NS_PER_S, sample.x, sample.u,
-                                                       sample.x_m, sample.q,
-                                                       sample.commands_in_gap)
+            self._output = out = self._detector.update((stamp - self._origin) / NS_PER_S,
+                                                       sample.x, sample.u, sample.x_m,
+                                                       sample.q, sample.commands_in_gap)
         except PeriodError as error:    # warming up on stamps that give no sample period
             self._reject('bad', f'sample {stamp / NS_PER_S:.9f} s: {error}',
                          self._steady.now().nanoseconds)
@@ -273,7 +280,9 @@ class DetectorNode(Node):
                                                            detector.sample_period)
             if self._untabulated:
                 self._say(self._untabulated, self._steady.now().nanoseconds)
-        for kind, warning in (('jitter', stamp_jitter_warning), ('change', period_change_warning)):
+        origin = self._origin / NS_PER_S
+        for kind, warning in (('jitter', stamp_jitter_warning),
+                              ('change', lambda d: period_change_warning(d, origin=origin))):
             if (kind, changes) not in self._said and (text := warning(detector)):
                 self._said.add((kind, changes))
                 self._say(text, self._steady.now().nanoseconds)
