@@ -403,10 +403,12 @@ def derived_period(spacing: np.ndarray, preset: str = 'tuned') -> float:
     period = median
     if error > 0.0 and np.all(np.isfinite(spacing)):
         elapsed = np.concatenate(([0.0], np.cumsum(spacing)))
-        lost = np.maximum(np.rint(spacing / median), 1.0)
-        regular = _stamp_line(elapsed, np.arange(elapsed.size, dtype=float))
-        lossy = _stamp_line(elapsed, np.concatenate(([0.0], np.cumsum(lost))))
-        _, slope = lossy if lossy[0] < LOSSY_FIT * regular[0] else regular
+        spans = np.maximum(np.rint(spacing / median), 1.0)
+        _, slope = regular = _stamp_line(elapsed, np.arange(elapsed.size, dtype=float))
+        if np.any(spans > 1.0):     # else the count with lost samples is this one
+            lossy = _stamp_line(elapsed, np.concatenate(([0.0], np.cumsum(spans))))
+            if lossy[0] < LOSSY_FIT * regular[0]:
+                slope = lossy[1]
         if slope > 0.0 and abs(slope - median) <= error:
             period = slope
     nearest = _nearest_key(DEFAULT_THRESHOLDS[preset], period)
