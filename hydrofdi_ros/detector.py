@@ -41,14 +41,13 @@ every method shares:
   the lost samples' commands (``commands_in_gap``: a position lost, its command
   not; the node and the offline tools know it). A batch settles as one (its
   elements share their stamps, so their gaps): on the bound of the largest.
-* a sample period that changes: once the latest PERIOD_WINDOW stamp spacings
-  are more than PERIOD_CHANGE off the period and regular (see there), the
-  detector starts again on their period (over a set one too), its settings
-  taken again for it (a built-in one for the new period; one set stays, and a
-  threshold set is said to be for another); the flag stays up. Kept on the old
-  period, nominal random flights (seed 5) at 0.01 s turned 0.1 s at 60 s
-  false-alarmed in 13 of 40. The spacings count towards the stamp jitter once
-  they leave the window, so that those of a new period never do.
+* a sample period that changes: once the latest stamp spacings are at a new
+  regular rate (:class:`.sample_period.PeriodWatch`, which also measures the
+  stamps' jitter), the detector starts again on their period (over a set one
+  too), its settings taken again for it (a built-in one for the new period;
+  one set stays, and a threshold set is said to be for another); the flag
+  stays up. Kept on the old period, nominal random flights (seed 5) at 0.01 s
+  turned 0.1 s at 60 s false-alarmed in 13 of 40.
 
 Statistics (``preset``): ``paper`` (eqs. 26-27, :mod:`.paper_statistic`),
 ``tuned`` (:mod:`.tuned_statistic`, the default everywhere) and ``residual``
@@ -71,12 +70,12 @@ from .fault_model import loop_gain
 from .paper_statistic import PaperStatistic
 from .parameters import ActuatorParameters, ParameterSpec, check_choice, validate_fields
 from .residual_baseline import ResidualStatistic
+from .sample_period import (GAP_FACTOR, PERIOD_SPACINGS, NewPeriod, PeriodWatch, derived_period,
+                            jitter_warning, nearest)
 from .statistic import DecisionStatistic
 from .tuned_statistic import TunedStatistic
 
 STATE_NAMES = ('warming_up', 'idle', 'monitoring', 'fault')
-#: Stamp spacing, in sample periods, beyond which a sample counts as missing.
-GAP_FACTOR = 1.5
 #: A missing sample is reported to the statistic only within this many such
 #: spacings in a row: more in a row means the sample period is wrong, not dropouts.
 MAX_GAPS_IN_ROW = 3
@@ -96,51 +95,9 @@ SETTLING_MEMORY = 10.0
 #: Commands remembered for the error bound: a lost command beyond its neighbours (at a
 #: reversal) moved at most as fast as the changes between the last ones.
 COMMAND_MEMORY = 6
-#: Stamp spacings that give the sample period when it is not configured (derived_period).
-PERIOD_SPACINGS = 10
 #: Relative distance from a tabulated sample period within which its built-in settings
 #: count as calibrated (see untabulated_period_warning).
 TABULATED_TOLERANCE = 0.01
-#: Decimals (of a second) of a period derived from stamps: absolute float stamps carry
-#: ~1e-7 s of rounding, which must not make the node's period differ from the offline one.
-PERIOD_DECIMALS = 6
-#: The latest stamp spacings checked against the detector's period (every PERIOD_CHECK
-#: spacings; rounded to PERIOD_DECIMALS, so that the node's epoch stamps and a bag's agree),
-#: and what makes them a new sample period (the detector starts again,
-#: period_change_warning): their median more than PERIOD_CHANGE off the period, and beyond
-#: PERIOD_CHANGE_Z standard errors of the two (stamps jittered by 20 % of the period moved
-#: the median of 50 spacings more than 10 % in 5 of 10 000 checks, 30 % in 51; the period
-#: derived from 10 jittered spacings is off by more); their median absolute deviation under
-#: PERIOD_SPREAD of the median, and at least PERIOD_NEAR of them within PERIOD_CHANGE of
-#: it: a new rate is regular, even with stamps jittered by 20 % of it (a deviation of 0.19
-#: of the median, 28 % of the spacings near it), while samples lost at random, or every
-#: third, spread the spacings over multiples of the period, a median between two of them
-#: (60-70 % lost: told 10-22 times an hour at 0.01 s without PERIOD_NEAR).
-PERIOD_WINDOW = 50
-PERIOD_CHECK = 10
-PERIOD_CHANGE = 0.1
-PERIOD_CHANGE_Z = 6.0
-PERIOD_SPREAD = 0.25
-PERIOD_NEAR = 0.2
-#: Stamp jitter, as a share of the sample period, beyond which the stamps are warned about
-#: (stamp_jitter_warning), and the spacings (no gap, out of the period-change window) it is
-#: measured over first.
-STAMP_JITTER = 0.05
-JITTER_SPACINGS = 100
-#: Standard errors of the spacings' median within which a period derived from stamps is
-#: taken for the nearest tabulated one: the stamps' jitter explains the difference
-#: (derived_period); never further than PERIOD_SNAP_LIMIT (relative) from it.
-PERIOD_JITTER_Z = 3.0
-PERIOD_SNAP_LIMIT = 0.05
-#: Largest distance, in stamps, of the pairs whose slopes give a period, and the stamps
-#: beyond which they are thinned out (_stamp_line).
-SLOPE_LAG = 10
-SLOPE_STAMPS = 10_000
-#: Share of the stamps' RMS about the line, counted one period a spacing, below which the
-#: count with lost samples must bring it to be taken: a lost sample is a step of a whole
-#: period there, while extra periods fit jitter alone a little better (at 1, a 0.1 s clock
-#: jittered by 20 % gave a period other than 0.1 s in 15 % of starts, at 0.5 in 2.5 %).
-LOSSY_FIT = 0.5
 WARMING_UP, IDLE, MONITORING, FAULT = range(4)
 
 
@@ -279,13 +236,9 @@ DEFAULT_CONFIRMATION_MARGINS: dict[float, float] = {0.1: 1.0, 0.01: 1.25}
 DEFAULT_TRACKING_THRESHOLDS: dict[float, float] = {0.1: 0.0, 0.01: 5e-5}
 
 
-def _nearest_key(table: Mapping[float, float], sample_period: float) -> float:
-    return min(table, key=lambda p: abs(math.log(p / sample_period)))
-
-
 def nearest_period(table: Mapping[float, float], sample_period: float) -> float:
     """Return the entry of ``table`` (keyed by sample period) nearest to ``sample_period``."""
-    return table[_nearest_key(table, sample_period)]
+    return table[nearest(table, sample_period)]
 
 
 def untabulated_period_warning(config: DetectorConfig, sample_period: float) -> str | None:
@@ -297,38 +250,19 @@ def untabulated_period_warning(config: DetectorConfig, sample_period: float) -> 
     period has checked (the other built-in settings are taken from it too, as
     design choices). None when the period is tabulated or the threshold is given.
     """
-    nearest = _nearest_key(DEFAULT_THRESHOLDS[config.preset], sample_period)
+    near = nearest(DEFAULT_THRESHOLDS[config.preset], sample_period)
     # Exactly 1 % off counts as tabulated (0.101 - 0.1 is 0.0010000000000000009 in floats).
-    if (abs(sample_period - nearest) <= TABULATED_TOLERANCE * nearest * (1.0 + 1e-9)
+    if (abs(sample_period - near) <= TABULATED_TOLERANCE * near * (1.0 + 1e-9)
             or max(config.threshold, getattr(config, f'{config.preset}_threshold')) > 0.0):
         return None
     return (f'no built-in {config.preset} threshold for a sample period of {sample_period:g} s:'
-            f' that of {nearest:g} s is used, unchecked at {sample_period:g} s; calibrate for'
+            f' that of {near:g} s is used, unchecked at {sample_period:g} s; calibrate for'
             ' it (hydrofdi calibrate) and run with that file')
 
 
 def stamp_jitter_warning(detector: 'StreamingDetector') -> str | None:
     """Say so when the detector's stamps jitter by more than STAMP_JITTER of its period."""
     return jitter_warning(detector.stamp_jitter, detector.sample_period)
-
-
-def jitter_warning(jitter: float | None, period: float) -> str | None:
-    """
-    Say so when stamps ``period`` (s) apart jitter by more than STAMP_JITTER of it.
-
-    The Fault Model integrates from stamp to stamp as if they were the sampling
-    instants, so x_M errs by about the speed times a stamp's error: nominal flights
-    of the random set (seed 7) at 0.1 s, their stamps jittered by 15-20 % of the
-    period, false-alarmed in 1 of 144 (none at 5 and 10 %; ``scripts/losses.py
-    jitterP``, docs/results.md). None below it, or before ``jitter`` (s) is known.
-    """
-    if jitter is None or jitter <= STAMP_JITTER * period:
-        return None
-    return (f'the stamps jitter by {jitter * 1e3:.3g} ms rms, {jitter / period:.0%} of the'
-            f' {period:g} s sample period: if the samples are taken at regular instants, stamp'
-            ' them then (INTERFACE.md); the Fault Model takes the stamps for the sampling'
-            ' instants, and x_M errs by the speed times a stamp\'s error (nominal flights'
-            ' jittered by 15-20 % false-alarmed)')
 
 
 def period_change_warning(detector: 'StreamingDetector', first: bool = False,
@@ -357,65 +291,6 @@ def period_change_warning(detector: 'StreamingDetector', first: bool = False,
             ' or check the rig\'s sample rate'
             + ('; the threshold set was for another period'
                if threshold_set and abs(after - meant) > TABULATED_TOLERANCE * meant else ''))
-
-
-def _stamp_line(elapsed: np.ndarray, periods: np.ndarray) -> tuple[float, float]:
-    """
-    Fit stamps ``elapsed`` (s) to the periods they are counted at: (spread, slope).
-
-    The slope is the median over the pairs of stamps at most SLOPE_LAG apart
-    (Theil-Sen, local), of every stamp up to SLOPE_STAMPS of them and evenly
-    chosen beyond; the spread is the RMS of those stamps about the line (a
-    miscounted period is a step in it).
-    """
-    step = max(1, elapsed.size // SLOPE_STAMPS)
-    elapsed, periods = elapsed[::step], periods[::step]
-    slopes = [(elapsed[lag:] - elapsed[:-lag]) / (periods[lag:] - periods[:-lag])
-              for lag in range(1, min(SLOPE_LAG, elapsed.size - 1) + 1)]
-    slope = float(np.median(np.concatenate(slopes)))
-    return float(np.std(elapsed - slope * periods)), slope
-
-
-def derived_period(spacing: np.ndarray, preset: str = 'tuned') -> float:
-    """
-    Return the sample period of stamps ``spacing`` (s) apart (rounded to PERIOD_DECIMALS).
-
-    Their median, which a lost sample or one early or late stamp leaves alone,
-    refined within the jitter's error of it (PERIOD_JITTER_Z of the median's
-    standard errors, 1.2533 s/√n, s 1.4826 times the spacings' median absolute
-    deviation) by the slope of the stamps against the periods they are at
-    (:func:`_stamp_line`): counted one per spacing, or, when that fits them
-    worse by far (LOSSY_FIT), each spacing as the whole number of medians
-    nearest to it, at least one (lost samples). The nearest period ``preset``
-    has built-in settings for is taken within that error and PERIOD_SNAP_LIMIT
-    of it. Ten spacings of a 0.01 s clock jittered by 1 ms (a driver stamping on
-    receipt) gave a median more than 1 % off in 74 % of starts, and a period
-    other than 0.01 s in 11.6 % with the median alone, in 0.3 % refined; of a
-    0.1 s clock jittered by 20 %, 41 % and 2.5 %. Stamps without jitter give
-    their median, whatever it is.
-    """
-    spacing = np.round(spacing, PERIOD_DECIMALS)
-    median = float(np.median(spacing))
-    if not median > 0.0:
-        return round(median, PERIOD_DECIMALS)       # no period (the caller says so)
-    error = (PERIOD_JITTER_Z * 1.2533 * 1.4826 * float(np.median(np.abs(spacing - median)))
-             / math.sqrt(len(spacing)))
-    period = median
-    if error > 0.0 and np.all(np.isfinite(spacing)):
-        elapsed = np.concatenate(([0.0], np.cumsum(spacing)))
-        spans = np.maximum(np.rint(spacing / median), 1.0)
-        _, slope = regular = _stamp_line(elapsed, np.arange(elapsed.size, dtype=float))
-        if np.any(spans > 1.0):     # else the count with lost samples is this one
-            lossy = _stamp_line(elapsed, np.concatenate(([0.0], np.cumsum(spans))))
-            if lossy[0] < LOSSY_FIT * regular[0]:
-                slope = lossy[1]
-        if slope > 0.0 and abs(slope - median) <= error:
-            period = slope
-    nearest = _nearest_key(DEFAULT_THRESHOLDS[preset], period)
-    off = abs(period - nearest)
-    if off <= error and off <= PERIOD_SNAP_LIMIT * nearest:
-        return nearest
-    return round(period, PERIOD_DECIMALS)
 
 
 def default_threshold(preset: str, sample_period: float) -> float:
@@ -514,12 +389,7 @@ class StreamingDetector:
         """Warm up from the next sample: the period, if not known, and the statistic."""
         self._stat: DecisionStatistic | None = None
         self._first: list[tuple] = []
-        # The spacings (no gap) out of the window, less the period: sum, sum of squares, count.
-        self._offsets, self._squares, self._spacings = 0.0, 0.0, 0
-        # The latest spacings, the stamps they start at, and spacings since the last check.
-        self._window: deque[float] = deque()
-        self._window_stamps: deque[float] = deque()
-        self._unchecked = 0
+        self._watch: PeriodWatch | None = None
 
     @property
     def sample_period(self) -> float | None:
@@ -535,17 +405,8 @@ class StreamingDetector:
 
     @property
     def stamp_jitter(self) -> float | None:
-        """
-        Return the stamps' jitter (s): the standard deviation of the spacings, /√2.
-
-        Over the spacings that are no gap (independent jitter σ on each stamp spreads
-        the spacings by √2 σ; a period other than the detector's is no jitter); None
-        before JITTER_SPACINGS of them.
-        """
-        n = self._spacings
-        if n < JITTER_SPACINGS:
-            return None
-        return math.sqrt(max(self._squares / n - (self._offsets / n) ** 2, 0.0) / 2)
+        """Return the stamps' jitter at the current period (s; :attr:`PeriodWatch.jitter`)."""
+        return None if self._watch is None else self._watch.jitter
 
     def _start(self, x: np.ndarray) -> None:
         c, ts = self.config, self._period
@@ -558,6 +419,7 @@ class StreamingDetector:
             for name, table in built_in.items()})
         self.threshold, self.confirmation_time = c.threshold, c.confirmation_time
         self._stat = STATISTICS[c.preset](self.actuator, c, ts)
+        self._watch = PeriodWatch(ts, self._period_spacings)
         shape = np.shape(x)
         self._xm_prev: np.ndarray | None = None
         self._since_motion = np.full(shape, _NEVER)[()]
@@ -588,10 +450,10 @@ class StreamingDetector:
         samples are held (warming up) and the period is the median of their
         spacings, which one early or late stamp does not skew, refined by the
         stamps' slope, or the tabulated one it is within jitter of
-        (:func:`derived_period`); stamps that
+        (:func:`.sample_period.derived_period`); stamps that
         give none raise :class:`PeriodError`, and the next sample starts warming
         up again. Stamps at a new regular rate start it again on their period
-        (PERIOD_WINDOW), the flag kept up.
+        (:class:`.sample_period.PeriodWatch`), the flag kept up.
         ``dynamic_pressure`` (Pa, at least 0) is needed with
         ``use_dynamic_pressure`` and ignored without. ``commands_in_gap``: how many
         commands the Fault Model took after the previous sample and before this one
@@ -616,7 +478,7 @@ class StreamingDetector:
             if len(self._first) <= PERIOD_SPACINGS:
                 return self._idle_output(x)
             spacing = np.diff([sample[0] for sample in self._first])
-            period = derived_period(spacing, self.config.preset)
+            period = derived_period(spacing, DEFAULT_THRESHOLDS[self.config.preset])
             if not (np.all(spacing > 0.0) and period > 0.0):
                 self._first = []        # warm up again from the next sample
                 raise PeriodError('stamps must increase, at least 1 µs apart in the median, to'
@@ -661,60 +523,15 @@ class StreamingDetector:
         return min(saturated / a.saturation_speed + math.log(error / SETTLED_ERROR) / slowest,
                    MAX_SETTLING)
 
-    def _window_spacing(self, t_prev: float, spacing: float) -> None:
-        """Take a spacing into the window; the one it pushes out counts towards the jitter."""
-        self._window.append(round(spacing, PERIOD_DECIMALS))
-        self._window_stamps.append(t_prev)
-        self._unchecked += 1
-        if len(self._window) > PERIOD_WINDOW:
-            old = self._window.popleft()
-            self._window_stamps.popleft()
-            if old <= GAP_FACTOR * self._period:
-                offset = old - self._period
-                self._offsets += offset
-                self._squares += offset * offset
-                self._spacings += 1
-
-    def _period_changed(self) -> float | None:
-        """
-        Return the window's sample period if it is a new one, else None.
-
-        New: see PERIOD_WINDOW (a stamp jitter moves the median of n spacings by
-        about 1.2533 s/√n, s their spread, 1.4826 times their median absolute
-        deviation: :func:`derived_period`; the period's own error counts, from the
-        spacings it was derived from). The new rate starts after the window's last
-        spacing within PERIOD_CHANGE of the old period (leaving PERIOD_SPACINGS at
-        least), and its period is that of the spacings from there (none if that is
-        the old period again).
-        """
-        self._unchecked = 0
-        window = np.array(self._window)
-        median = float(np.median(window))
-        distance = abs(window - median)
-        deviation = float(np.median(distance))
-        off = abs(median - self._period)
-        error = 1.2533 * 1.4826 * deviation * math.sqrt(1.0 / window.size
-                                                        + 1.0 / self._period_spacings)
-        if (off <= PERIOD_CHANGE * self._period or off <= PERIOD_CHANGE_Z * error
-                or deviation >= PERIOD_SPREAD * median
-                or np.count_nonzero(distance <= PERIOD_CHANGE * median)
-                < PERIOD_NEAR * window.size):
-            return None
-        old = np.flatnonzero(abs(window - self._period) <= PERIOD_CHANGE * self._period)
-        first = min(int(old[-1]) + 1 if old.size else 0, window.size - PERIOD_SPACINGS)
-        period = derived_period(window[first:], self.config.preset)
-        # None either when the latest spacings are back at the old rate (a change told
-        # too late: every tenth sample lost for 29 spacings, then none).
-        if not period > 0.0 or abs(period - self._period) <= PERIOD_CHANGE * self._period:
-            return None
-        start = self._window_stamps[first]
-        self._period_spacings = window.size - first
+    def _new_period(self, change: NewPeriod) -> None:
+        """Record a change of the sample period (the watch's), and warm up on the new one."""
         self.period_changes += 1
-        self.period_change = (start, self._period, period, self.period_changes)
+        self.period_change = (change.start, self._period, change.period, self.period_changes)
         self.first_period_change = self.first_period_change or self.period_change
         self.earlier_periods[self._period] = _larger(self.earlier_periods.get(self._period),
                                                      self.stamp_jitter)
-        return period
+        self._warm_up()
+        self._period, self._period_spacings = change.period, change.spacings
 
     def _step(self, t: float, x: np.ndarray, u: np.ndarray, x_m: np.ndarray,
               q: np.ndarray | None, commands_in_gap: int) -> DetectorOutput:
@@ -724,13 +541,12 @@ class StreamingDetector:
         if self._t_prev is not None:
             spacing = t - self._t_prev
             gap = spacing > GAP_FACTOR * self._period
-            self._window_spacing(self._t_prev, spacing)
-            if (len(self._window) == PERIOD_WINDOW and self._unchecked >= PERIOD_CHECK
-                    and (period := self._period_changed())):
+            change = self._watch.take(self._t_prev, spacing,
+                                      DEFAULT_THRESHOLDS[self.config.preset])
+            if change is not None:
                 # Start again on the stamps' period, the flag kept: this sample is the first.
                 latched = self._latched
-                self._warm_up()
-                self._period = period
+                self._new_period(change)
                 self._start(x)
                 self._latched = latched
                 return self._step(t, x, u, x_m, q, commands_in_gap)

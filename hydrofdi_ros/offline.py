@@ -32,13 +32,13 @@ import numpy as np
 from .bag_reader import DECISIONS, BagError, FlightRecord, read_flight
 from .bag_storage import MCAP
 from .calibration import Flight, PeriodChangeError, calibrate_simulated, calibrate_threshold
-from .detector import (PERIOD_SPACINGS, PRESETS, PeriodError, StreamingDetector,
-                       derived_period, jitter_warning, period_change_warning, run_detector,
-                       untabulated_period_warning)
+from .detector import (PRESETS, PeriodError, StreamingDetector, period_change_warning,
+                       run_detector, untabulated_period_warning)
 from .evaluation import RunScore, first_alarm, summarise
 from .fault_model import FaultModel
 from .params_file import ToolParameters
 from .plant import PlantParameters
+from .sample_period import PERIOD_SPACINGS, derived_period, jitter_warning
 
 #: Samples per detector call, so that a long bag reports progress.
 CHUNK = 20_000
@@ -122,7 +122,7 @@ class FlightRun:
     such period the detector ran at (:func:`.detector.untabulated_period_warning`)."""
     jitter: tuple[str, ...] = ()
     """The warnings that the stamps jitter, one per period the detector ran at with stamps
-    that jitter (:func:`.detector.jitter_warning`)."""
+    that jitter (:func:`.sample_period.jitter_warning`)."""
     period_changes: tuple[str, ...] = ()
     """The warnings that the sample period changes: at the first change, and at the latest
     if it changed more than once (:func:`.detector.period_change_warning`)."""

@@ -14,8 +14,8 @@ import pytest
 
 from hydrofdi_ros.calibration import (REMARK2_MARGIN, TUNED_MARGIN, arl_floor,
                                       built_in_level_warning, calibrate_threshold)
-from hydrofdi_ros.detector import (FAULT, IDLE, MAX_SETTLING, MONITORING, PERIOD_SPACINGS,
-                                   PRESETS, SETTLED_ERROR, STATISTICS, WARMING_UP,
+from hydrofdi_ros.detector import (FAULT, IDLE, MAX_SETTLING, MONITORING, PRESETS,
+                                   SETTLED_ERROR, STATISTICS, WARMING_UP,
                                    DetectorConfig, default_threshold, make_detector,
                                    period_change_warning, run_detector, stamp_jitter_warning,
                                    untabulated_period_warning)
@@ -25,6 +25,7 @@ from hydrofdi_ros.manoeuvres import command_profile
 from hydrofdi_ros.paper_statistic import PaperStatistic
 from hydrofdi_ros.parameters import ActuatorParameters
 from hydrofdi_ros.plant import PlantParameters
+from hydrofdi_ros.sample_period import PERIOD_SPACINGS
 from hydrofdi_ros.scenario import Scenario, simulate_batch
 from hydrofdi_ros.seen_region import OFFSET_MARGIN, SEEN_MARGIN, SeenRegion, block_range
 from hydrofdi_ros import seen_region, tuned_statistic

@@ -15,13 +15,14 @@ from std_msgs.msg import Bool, Float64
 from hydrofdi_ros import synthetic_bag
 from hydrofdi_ros.bag_reader import read_flight
 from hydrofdi_ros.cdr import JOINT_STATE, TYPESTORE
-from hydrofdi_ros.detector import PERIOD_SPACINGS, derived_period, make_detector, run_detector
+from hydrofdi_ros.detector import make_detector, run_detector
 from hydrofdi_ros.fault_model import simulate_fault_model
 from hydrofdi_ros.nodes.common import (LATCHED_QOS, SIGNAL_QOS, joint_state, ns_to_stamp,
                                        sec_to_ns)
 from hydrofdi_ros.offline import run_flight
 from hydrofdi_ros.parameters import ActuatorParameters
 from hydrofdi_ros.params_file import ToolParameters
+from hydrofdi_ros.sample_period import PERIOD_SPACINGS, derived_period
 from hydrofdi_ros.scenario import Scenario, simulate
 
 from conftest import spin_until
@@ -432,8 +433,10 @@ def test_bad_input_is_counted_reported_and_harmless(start_node, probe, nominal_f
     for index, k in enumerate((0, 5, 8)):
         feeder.send(index, joint_state(flight['stamp'][k], ACTUATOR_ID, 0.0))
     feeder.send_samples(flight, range(60, 62))
-    status = wait_status(probe, feeder, lambda s: counters(s)['out-of-order stamps'] == '4')
-    assert counters(status)['restarts'] == '0' and counters(status)['samples'] == '60'
+    # (A status may come between the stamps told out of order and the last samples paired.)
+    status = wait_status(probe, feeder, lambda s: counters(s)['out-of-order stamps'] == '4'
+                         and counters(s)['samples'] == '60')
+    assert counters(status)['restarts'] == '0'
 
     # The clock jumps back (a bag restarted): the detector restarts.
     feeder.send_samples(flight, range(0, 30))

@@ -15,14 +15,15 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 
 from hydrofdi_ros.campaign import run_campaign
 from hydrofdi_ros.cli import main, plant_overrides
-from hydrofdi_ros.detector import (PERIOD_SPACINGS, PRESETS, WARMING_UP, default_threshold,
-                                   make_detector, run_detector)
+from hydrofdi_ros.detector import (PRESETS, WARMING_UP, default_threshold, make_detector,
+                                   run_detector)
 from hydrofdi_ros.fault_model import simulate_fault_model
 from hydrofdi_ros.flight_conditions import random_scenarios
 from hydrofdi_ros.bag_reader import BagError, read_flight
 from hydrofdi_ros.offline import (calibrate_bags, evaluate_bag,
                                   fault_model_positions, run_flight, sample_period_of)
 from hydrofdi_ros.parameters import ActuatorParameters, ParameterError
+from hydrofdi_ros.sample_period import PERIOD_SPACINGS
 from hydrofdi_ros.params_file import ToolParameters, load_tool_parameters
 from hydrofdi_ros.plant import PlantParameters
 from hydrofdi_ros.plots import detectability_map
