@@ -419,7 +419,7 @@ class StreamingDetector:
             for name, table in built_in.items()})
         self.threshold, self.confirmation_time = c.threshold, c.confirmation_time
         self._stat = STATISTICS[c.preset](self.actuator, c, ts)
-        self._watch = PeriodWatch(ts, self._period_spacings)
+        self._watch = PeriodWatch(ts, self._period_spacings, DEFAULT_THRESHOLDS[c.preset])
         shape = np.shape(x)
         self._xm_prev: np.ndarray | None = None
         self._since_motion = np.full(shape, _NEVER)[()]
@@ -541,8 +541,7 @@ class StreamingDetector:
         if self._t_prev is not None:
             spacing = t - self._t_prev
             gap = spacing > GAP_FACTOR * self._period
-            change = self._watch.take(self._t_prev, spacing,
-                                      DEFAULT_THRESHOLDS[self.config.preset])
+            change = self._watch.take(self._t_prev, spacing)
             if change is not None:
                 # Start again on the stamps' period, the flag kept: this sample is the first.
                 latched = self._latched

@@ -173,12 +173,15 @@ class PeriodWatch:
     The latest stamp spacings against a sample period: a new period, and the jitter.
 
     ``period`` (s) is the one in use, derived from ``spacings`` spacings (inf for
-    a period set, exact), which its own error is counted from.
+    a period set, exact), which its own error is counted from; a new one snaps to
+    the ``tabulated`` periods as :func:`derived_period` does.
     """
 
-    def __init__(self, period: float, spacings: float = math.inf) -> None:
+    def __init__(self, period: float, spacings: float = math.inf,
+                 tabulated: Iterable[float] = TABULATED_PERIODS) -> None:
         self.period = period
         self._spacings_behind = spacings
+        self._tabulated = tuple(tabulated)
         # The latest spacings, the stamps they start at, and spacings since the last check.
         self._window: deque[float] = deque()
         self._window_stamps: deque[float] = deque()
@@ -200,8 +203,7 @@ class PeriodWatch:
             return None
         return math.sqrt(max(self._squares / n - (self._offsets / n) ** 2, 0.0) / 2)
 
-    def take(self, start: float, spacing: float,
-             tabulated: Iterable[float] = TABULATED_PERIODS) -> NewPeriod | None:
+    def take(self, start: float, spacing: float) -> NewPeriod | None:
         """
         Take the spacing (s) after stamp ``start`` (s); return a new period the stamps are at.
 
@@ -221,10 +223,10 @@ class PeriodWatch:
                 self._squares += offset * offset
                 self._spacings += 1
         if len(self._window) == PERIOD_WINDOW and self._unchecked >= PERIOD_CHECK:
-            return self._new_period(tabulated)
+            return self._new_period()
         return None
 
-    def _new_period(self, tabulated: Iterable[float]) -> NewPeriod | None:
+    def _new_period(self) -> NewPeriod | None:
         """
         Return the window's sample period if it is a new one, else None.
 
@@ -251,7 +253,7 @@ class PeriodWatch:
             return None
         old = np.flatnonzero(abs(window - self.period) <= PERIOD_CHANGE * self.period)
         first = min(int(old[-1]) + 1 if old.size else 0, window.size - PERIOD_SPACINGS)
-        period = derived_period(window[first:], tabulated)
+        period = derived_period(window[first:], self._tabulated)
         # None either when the latest spacings are back at the old rate (a change told
         # too late: every tenth sample lost for 29 spacings, then none).
         if not period > 0.0 or abs(period - self.period) <= PERIOD_CHANGE * self.period:
