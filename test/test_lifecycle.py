@@ -6,8 +6,12 @@ import time
 
 import pytest
 import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.context import Context
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
+
+from hydrofdi_ros.nodes.common import command_line_parameters, command_line_value
 
 NODES = ('plant_simulator', 'fault_model', 'detector')
 #: Keeps the plant simulator up (a short flight, then it stays).
@@ -49,6 +53,49 @@ def test_bad_values_of_valid_types_stop_the_node_naming_the_parameter(
     assert process.wait(60) == 2
     assert named in process.output()
     assert 'Traceback' not in process.output()
+
+
+@pytest.mark.parametrize('name, args, named', [
+    ('plant_simulator', ('-p', 'sample_period:=abc'),
+     "sample_period must be a number in [0.001, 1], got 'abc'"),
+    ('plant_simulator', ('-p', 'seed:=1.5'), 'seed must be an integer in'),
+    ('detector', ('-p', 'use_dynamic_pressure:=maybe'),
+     "use_dynamic_pressure must be true or false, got 'maybe'"),
+], ids=['text for a number', 'number for an integer', 'text for a boolean'])
+def test_a_wrong_typed_value_over_a_parameter_file_stops_the_node(start_node, name, args,
+                                                                  named):
+    """
+    -p of another type than the parameter file's (which the nodes are started with).
+
+    rcl drops such a -p silently, and the node ran on the file's value with exit code 0.
+    """
+    process = start_node(name, *args)
+    assert process.wait(60) == 2
+    assert named in process.output()
+    assert 'Traceback' not in process.output()
+
+
+def test_command_line_values_are_read_as_rcl_reads_them():
+    """The nodes' reading of -p texts (command_line_value) against rcl's own, in this process."""
+    texts = ['abc', '1.5', '10', '-3', '0x10', '010', '1e-3', '.5', 'inf', 'true', 'On', 'no',
+             'N', "'5'", '"x y"', '/tmp/bag', 'roll']
+    argv = ['node', '--ros-args', '-r', '__ns:=/left',
+            *[a for k, text in enumerate(texts) for a in ('-p', f'p{k}:={text}')],
+            '-p', 'reader:mine:=1', '-p', 'other:theirs:=2', '--', '-p', 'after:=3']
+    context = Context()
+    rclpy.init(args=argv, context=context)
+    try:
+        node = rclpy.create_node('reader', context=context)
+        given = command_line_parameters(node, argv)
+        assert given == {**{f'p{k}': text for k, text in enumerate(texts)}, 'mine': '1'}
+        for k, text in enumerate(texts):
+            value = node.declare_parameter(f'p{k}', None, ParameterDescriptor(
+                dynamic_typing=True)).value
+            ours = command_line_value(text)
+            assert (type(ours), ours) == (type(value), value), text
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=context)
 
 
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])

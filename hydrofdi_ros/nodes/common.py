@@ -2,9 +2,11 @@
 from __future__ import annotations
 
 import math
+import re
 import signal
+import sys
 from dataclasses import dataclass
-from typing import Any, Callable, Mapping
+from typing import Any, Callable, Mapping, Sequence
 
 import rclpy
 from builtin_interfaces.msg import Time
@@ -149,6 +151,58 @@ def check_value(name: str, value: Any, spec: ParameterSpec, default: Any) -> Any
     return check_range(name, value, spec)
 
 
+#: How rcl reads a ``-p name:=value`` (rcl_yaml_param_parser): booleans, then integers
+#: (strtoll, base 0), then doubles (strtod), else a string; quoted, always a string.
+_TRUE = {'y', 'Y', 'yes', 'Yes', 'YES', 'true', 'True', 'TRUE', 'on', 'On', 'ON'}
+_FALSE = {'n', 'N', 'no', 'No', 'NO', 'false', 'False', 'FALSE', 'off', 'Off', 'OFF'}
+_OCTAL = re.compile(r'[+-]?0[0-7]+')
+
+
+def command_line_value(text: str) -> Any:
+    """Return the value rcl makes of ``text`` in ``-p name:=text`` (not a list)."""
+    if len(text) > 1 and text[0] == text[-1] and text[0] in '\'"':
+        return text[1:-1]
+    if text in _TRUE or text in _FALSE:
+        return text in _TRUE
+    try:
+        return int(text, 8) if _OCTAL.fullmatch(text) else int(text, 0)
+    except ValueError:
+        pass
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+def command_line_parameters(node: Node, argv: Sequence[str] | None = None) -> dict[str, str]:
+    """
+    Return the ``-p name:=value`` texts of the command line (``sys.argv``) for ``node``.
+
+    rcl drops a ``-p`` whose type ranks below that of the same parameter in a
+    ``--params-file`` given with it (bool, integer, double, string: ``-p
+    sample_period:=abc`` over a file's 0.1 leaves 0.1, silently), so the nodes read
+    them again here. Node-specific ones (``-p node:name:=value``) count for this node only.
+    """
+    argv = sys.argv if argv is None else argv
+    names = {node.get_name(), node.get_fully_qualified_name(),
+             node.get_fully_qualified_name().lstrip('/')}
+    found: dict[str, str] = {}
+    in_ros_args = False
+    tokens = iter(argv)
+    for token in tokens:
+        if token == '--ros-args':
+            in_ros_args = True
+        elif token == '--':
+            in_ros_args = False
+        elif in_ros_args and token in ('-p', '--param'):
+            rule = next(tokens, '')
+            name, separator, value = rule.partition(':=')
+            owner, _, name = name.rpartition(':')
+            if separator and (not owner or owner in names):
+                found[name] = value
+    return found
+
+
 def declare_topics(node: Node, default: list[str], description: str,
                    every: bool = False) -> list[str]:
     """
@@ -190,12 +244,16 @@ def declare_parameters(node: Node, specs: Mapping[str, ParameterSpec],
     read-only: they are read at start-up only).
     """
     values: dict[str, Any] = {}
+    given = command_line_parameters(node)
     for name, spec in specs.items():
         default = defaults[name]
         # Read the override with any type (so that 15 may stand for 15.0), check
-        # it, then declare the parameter for good with its type and range.
+        # it, then declare the parameter for good with its type and range. A -p on the
+        # command line wins, as rcl means it to, even where rcl dropped it.
         value = node.declare_parameter(
             name, default, ParameterDescriptor(dynamic_typing=True)).value
+        if name in given and not given[name].startswith('['):
+            value = command_line_value(given[name])
         if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
             value = float(value)
         values[name] = check_value(name, value, spec, default)
