@@ -5,6 +5,10 @@
 # offline with the same detector and plotted (the paper's Figs. 2 and 3).
 #   scripts/demo.sh [BAG_DIR]      (default: runs/demo-<date>-<time>)
 set -euo pipefail
+case ${1:-} in
+  -h|--help) sed -n '2,6p' "$0"; exit 0 ;;
+  -*) echo "demo: unknown option $1 (scripts/demo.sh [BAG_DIR])" >&2; exit 2 ;;
+esac
 source "$(dirname "$0")/env.sh"
 bag=${1:-$root/runs/demo-$(date +%Y%m%d-%H%M%S)}
 export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-$((RANDOM % 100 + 100))}

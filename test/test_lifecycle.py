@@ -41,15 +41,16 @@ def test_bad_parameter_file_stops_the_node_naming_the_parameter(start_node, tmp_
     ('recorder', ('-p', 'topics:=[actuator/position, "bad name"]'),
      "topics: 'bad name' is not a valid topic name"),
     ('recorder', ('-p', "topics:=['']"), "topics: '' is not a valid topic name"),
+    ('recorder', ('-p', 'output:=.'), 'output: '),
     ('bag_player', ('-p', 'topics:=[1abc]', '-p', 'bag:=absent'),
      "topics: '1abc' is not a valid topic name"),
 ], ids=['short flight', 'topics not a list', 'bad topic name', 'no topic name',
-        'bad topic to play'])
+        'an existing output', 'bad topic to play'])
 def test_bad_values_of_valid_types_stop_the_node_naming_the_parameter(
         start_node, tmp_path, name, args, named):
     """In range one by one, not together (a flight of one sample); topics that are no names."""
     output = ('-p', f'output:={tmp_path / "bag"}') if name == 'recorder' else ()
-    process = start_node(name, *output, *args)
+    process = start_node(name, *output, *args)     # a later -p output wins
     assert process.wait(60) == 2
     assert named in process.output()
     assert 'Traceback' not in process.output()

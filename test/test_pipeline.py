@@ -2,6 +2,9 @@
 from __future__ import annotations
 
 import re
+import signal
+import subprocess
+from pathlib import Path
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from sensor_msgs.msg import JointState
@@ -14,6 +17,7 @@ from hydrofdi_ros.nodes.status import matched_counts, topic_ends, unmatched_link
 from conftest import spin_until
 from test_detector_node import counters
 
+PIPELINE = Path(__file__).resolve().parents[1] / 'scripts' / 'pipeline.sh'
 DURATION = 35.0
 SAMPLE_PERIOD = 0.1
 N_SAMPLES = int(round(DURATION / SAMPLE_PERIOD))
@@ -138,3 +142,27 @@ def test_a_recorder_does_not_stand_in_for_the_detector():
     assert pipeline_present(ends, detectors=[detector])
     ends['actuator/command'][1].remove(model)                  # x_M from no command
     assert not pipeline_present(ends, detectors=[detector])
+
+
+def test_the_pipeline_script_says_which_node_failed_and_stops():
+    """A node that stops at start-up (a bad preset): the script says so, with its error."""
+    run = subprocess.run(['bash', str(PIPELINE), '--preset', 'bogus', '--no-record'],
+                         capture_output=True, text=True, timeout=120)
+    assert run.returncode == 1, run
+    assert 'pipeline: detector stopped (exit code 2) before the flight was over' in run.stderr
+    assert "invalid parameter: preset = 'bogus'" in run.stderr
+
+
+def test_sigterm_to_the_pipeline_script_stops_every_node(probe):
+    """The plant simulator too (it ran in the foreground, and outlived a SIGTERM)."""
+    script = subprocess.Popen(['bash', str(PIPELINE), '--no-record', '--time-scale', '1'],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    nodes = {'plant_simulator', 'fault_model', 'detector'}
+    try:
+        assert spin_until(probe, lambda: nodes <= set(probe.get_node_names()), 60)
+        script.send_signal(signal.SIGTERM)
+        assert script.wait(60) == 143
+    finally:
+        script.kill()
+    assert spin_until(probe, lambda: not nodes & set(probe.get_node_names()), 30), (
+        probe.get_node_names())

@@ -88,10 +88,10 @@ class Recorder(Node):
         params = declare_parameters(self, SPECS, DEFAULTS)
         self.topics = declare_topics(self, DEFAULT_TOPICS, 'topics to record')
         output = params['output'] or time.strftime('rosbag2_%Y_%m_%d-%H_%M_%S')
-        self.writer = SplitWriter(output, split_duration=params['split_duration'])
         try:
+            self.writer = SplitWriter(output, split_duration=params['split_duration'])
             self.writer.open()
-        except WriterError as error:
+        except WriterError as error:     # an existing bag, a path that cannot be made
             raise ParameterError(f'output: {error}') from None
         self.counts: dict[str, int] = {}
         self.early: list[tuple[Connection, bytes]] = []
