@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import time
 from dataclasses import fields, replace
@@ -106,7 +107,10 @@ def _campaign(args: argparse.Namespace) -> int:
     if args.seed is None:
         args.seed = 0 if args.grid == 'paper' else RANDOM_SET_SEED
     if args.grid == 'paper':
-        conditions = paper_grid(sample_period=args.sample_period, seed=args.seed)
+        conditions = paper_grid(sample_period=args.sample_period or 0.1, seed=args.seed)
+    elif args.sample_period is not None:
+        raise ParameterError('--sample-period is for the paper grid: the random set flies'
+                             ' 0.1 s and 0.01 s')
     else:
         conditions = random_scenarios(args.n, seed=args.seed)
     scenarios = with_twins(conditions)
@@ -303,6 +307,24 @@ def _add_bag_options(parser: argparse.ArgumentParser, preset: bool = True) -> No
                             help='detector preset (default: the file\'s, else tuned)')
 
 
+def _output(text: str) -> str:
+    """An output file's path: its folder must exist and be writable (checked before the work)."""
+    folder = Path(text).expanduser().resolve().parent
+    if not folder.is_dir():
+        raise argparse.ArgumentTypeError(f'cannot write {text}: no folder {folder}')
+    if not os.access(folder, os.W_OK):
+        raise argparse.ArgumentTypeError(f'cannot write {text}: {folder} is not writable')
+    return text
+
+
+def _count(text: str) -> int:
+    """A number of flights: at least 1."""
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f'must be at least 1, got {value}')
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog='hydrofdi', description=__doc__.split('\n')[0])
     sub = parser.add_subparsers(dest='command', required=True)
@@ -311,12 +333,14 @@ def build_parser() -> argparse.ArgumentParser:
                       help='the detector reported first (all run side by side); paper: 0.1 s grid')
     camp.add_argument('--grid', choices=GRIDS, default=None,
                       help='the flights (default: paper for --preset paper, random for tuned)')
-    camp.add_argument('--n', type=int, default=300, help='conditions of a random set')
+    camp.add_argument('--n', type=_count, default=300, help='conditions of a random set')
     camp.add_argument('--seed', type=int, default=None,
                       help=f'of the flights (default: 0 for the grid, {RANDOM_SET_SEED} random)')
-    camp.add_argument('--sample-period', type=float, default=0.1, help='of the paper grid, s')
-    camp.add_argument('--json', help='write the results here')
-    camp.add_argument('--png', help='write the detectability map (PNG) here')
+    camp.add_argument('--sample-period', type=float, default=None,
+                      help='of the paper grid, s (default 0.1; the random set flies both'
+                      ' 0.1 and 0.01 s)')
+    camp.add_argument('--json', type=_output, help='write the results here')
+    camp.add_argument('--png', type=_output, help='write the detectability map (PNG) here')
     camp.add_argument('--plant', action='append', default=[], metavar='NAME=VALUE',
                       help='a parameter of the full plant model (PlantParameters, SI units), to'
                       ' test on a plant the detector was not tuned to; repeatable')
@@ -332,7 +356,7 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument('bags', nargs='+', metavar='BAG',
                     help='a bag (directory or .mcap file) or a folder of bags')
     _add_bag_options(ev)
-    ev.add_argument('--json', help='write the results here')
+    ev.add_argument('--json', type=_output, help='write the results here')
     ev.set_defaults(func=_evaluate)
 
     cal = sub.add_parser('calibrate', help='thresholds from nominal bags (or simulated nominal'
@@ -347,10 +371,10 @@ def build_parser() -> argparse.ArgumentParser:
                      help='a parameter of the full plant model (PlantParameters, SI units);'
                      ' repeatable')
     sim.add_argument('--sample-period', type=float, default=0.1, help='s (default 0.1)')
-    sim.add_argument('--n', type=int, default=60, help='nominal flights (default 60)')
+    sim.add_argument('--n', type=_count, default=60, help='nominal flights (default 60)')
     sim.add_argument('--seed', type=int, default=9001, help='seed of the flights (default 9001,'
                      ' which the campaigns do not use)')
-    cal.add_argument('--out', required=True, help='the parameter file to write')
+    cal.add_argument('--out', type=_output, required=True, help='the parameter file to write')
     cal.set_defaults(func=_calibrate)
 
     plot = sub.add_parser('plot', help="the paper's Fig. 2 and Fig. 3 of a bag or a simulation")
@@ -358,7 +382,7 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument('--scenario', action='store_true',
                       help='simulate a flight (and its nominal twin) instead')
     _add_bag_options(plot)
-    plot.add_argument('--out', required=True, help='the PNG to write')
+    plot.add_argument('--out', type=_output, required=True, help='the PNG to write')
     scen = plot.add_argument_group('scenario (with --scenario; defaults of scenario.py)')
     for name, f in SCENARIO_FIELDS.items():
         scen.add_argument('--' + name.replace('_', '-'), type=type(f.default), dest=name)
@@ -373,6 +397,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ParameterError, BagError) as exc:
         _error(exc)
         return 2
+    except OSError as exc:          # an output that could not be written after all
+        _error(f'{exc.strerror}: {exc.filename}' if exc.filename else exc)
+        return 1
 
 
 if __name__ == '__main__':

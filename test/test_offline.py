@@ -420,6 +420,29 @@ def test_missing_command_is_one_line_exit_2(tmp_path: Path, capsys: pytest.Captu
     assert len(err) == 1 and err[0].startswith('hydrofdi: ') and 'actuator/command' in err[0]
 
 
+@pytest.mark.parametrize('args, said', [
+    (('evaluate', 'BAG', '--json', 'NOWHERE/x.json'), 'argument --json: cannot write'),
+    (('plot', 'BAG', '--out', 'NOWHERE/x.png'), 'argument --out: cannot write'),
+    (('calibrate', 'BAG', '--out', 'NOWHERE/c.yaml'), 'argument --out: cannot write'),
+    (('campaign', '--n', '0'), 'argument --n: must be at least 1, got 0'),
+], ids=['evaluate', 'plot', 'calibrate', 'no flights'])
+def test_an_output_that_cannot_be_written_is_refused_before_the_work(
+        bags: Path, tmp_path: Path, capsys: pytest.CaptureFixture, args, said) -> None:
+    """An output in a folder that does not exist: refused up front, not a traceback after."""
+    nowhere = tmp_path / 'absent'
+    args = [str(bags / 'nominal') if a == 'BAG' else a.replace('NOWHERE', str(nowhere))
+            for a in args]
+    with pytest.raises(SystemExit) as stop:
+        run_cli(*args)
+    assert stop.value.code == 2 and said in capsys.readouterr().err
+
+
+def test_the_sample_period_of_a_random_set_is_refused(capsys: pytest.CaptureFixture) -> None:
+    """--sample-period is the paper grid's: with the random set it was silently ignored."""
+    assert run_cli('campaign', '--grid', 'random', '--n', '1', '--sample-period', '0.01') == 2
+    assert '--sample-period is for the paper grid' in capsys.readouterr().err
+
+
 def test_a_bad_bag_among_several(bags: Path, tmp_path: Path,
                                  capsys: pytest.CaptureFixture) -> None:
     bad = position_only_bag(tmp_path / 'no_command')
