@@ -96,6 +96,9 @@ class FlightRecord:
     dynamic_pressure: np.ndarray | None = None
     """Pa, per paired sample: the latest air data stamped at or before it; None unless read
     (``read_flight``'s ``air_data``)."""
+    fed_t: np.ndarray | None = None
+    """Per paired sample, the log time (s from ``start_ns``) the detector node could feed it
+    at: that of the message that completed it, which its online decision is logged after."""
 
 
 def split_topic(topic: str) -> tuple[str, str] | None:
@@ -221,27 +224,99 @@ def _samples(bag: RawBag, name: str, topic: RawTopic, warnings: list[str],
 #: for receipt latency (one clock); beyond it the samples are moved onto the log times' clock
 #: (a rig's from 0 and a recorder's epoch, machines whose clocks are not synchronised).
 CLOCK_TOLERANCE_NS = 100_000_000
+#: Share of the samples that must be logged within CLOCK_TOLERANCE_NS of their stamps for
+#: the two to be one clock, and how late (ns) the others may be logged before it is warned
+#: about: a recorder on simulated time at 20x logs them up to 0.2 s off, before or after
+#: (its clock a /clock message behind); one that falls behind, seconds late.
+ONE_CLOCK_SHARE = 0.01
+LATE_LOG_NS = 1_000_000_000
+#: Relative difference of the rates of the two clocks beyond which the log times are mapped
+#: onto the stamps' by a line (a bag played faster than it was recorded, logged on a wall
+#: clock); crystals differ by 1e-5.
+CLOCK_RATE_TOLERANCE = 1e-3
 
 
-def _clock_shift(bag: RawBag, name: str, stamps: np.ndarray, log: np.ndarray,
-                 warnings: list[str]) -> int:
+@dataclass(frozen=True)
+class _Clocks:
+    """How the samples' stamps and the log times map onto each other (both ns)."""
+
+    shift: int
+    """Added to the stamps to put them on the log times' clock (0: one clock; at another
+    rate, the first sample at its log time)."""
+    rate: float = 1.0
+    """Log time per stamp time."""
+    log_at_stamp_zero: int = 0
+    """Where a line of that rate puts stamp 0 on the log clock (a rate other than 1)."""
+
+    def stamp_time(self, log: int) -> int:
+        """Return the time on the stamps' clock, shifted, of a message logged at ``log``."""
+        if self.rate == 1.0:
+            return log
+        return round((log - self.log_at_stamp_zero) / self.rate) + self.shift
+
+
+def _clocks(bag: RawBag, name: str, stamps: np.ndarray, log: np.ndarray,
+            warnings: list[str]) -> _Clocks:
     """
-    Offset (ns) that puts the samples' stamps on the log times' clock: 0 for one clock.
+    How the ``stamps`` and ``log`` times of the fed position samples map (:class:`_Clocks`).
 
-    The unstamped topics (ground truth, decisions) are placed by their log times. A
-    median of log time - stamp within CLOCK_TOLERANCE_NS is receipt latency, which the
-    ground truth had too; beyond it, the stamps run on another clock, and the median maps
-    them (which assumes the truth was logged as late as the samples: warned about).
+    The unstamped topics (ground truth, decisions) are placed by their log times. One
+    clock, when the median log time - stamp, or ONE_CLOCK_SHARE of them, are within
+    CLOCK_TOLERANCE_NS (receipt latency): a recorder that falls behind (a run faster
+    than real time) logs the other samples off their stamps, by a varying amount
+    (warned about beyond LATE_LOG_NS: the truth may be as far off). Else the stamps run
+    on another clock, and the median of log time - stamp maps them (which assumes the
+    truth was logged as late as the samples: warned about), or, at another rate (beyond
+    CLOCK_RATE_TOLERANCE), the line through them maps the log times back onto the
+    stamps' clock; log times that stray from the line by more than LATE_LOG_NS follow no
+    clock of the stamps' (warned about, and taken for one clock).
     """
-    # The median in integers: as floats, epoch nanoseconds lose 256 ns.
-    offset = int(np.sort(log - stamps)[len(stamps) // 2]) if len(stamps) else 0
-    if abs(offset) <= CLOCK_TOLERANCE_NS:
-        return 0
-    warnings.append(f'{bag.path}: the {name} stamps and log times differ by {offset / 1e9:.6g}'
-                    ' s (two clocks, or samples logged late); the samples are placed on the'
-                    ' log times\' clock, with the ground truth and the decisions: detection'
-                    ' times hold if the truth was logged as late as the samples')
-    return offset
+    if not len(stamps):
+        return _Clocks(0)
+    # In integers: as floats, epoch nanoseconds lose 256 ns.
+    order = np.argsort(stamps, kind='stable')
+    stamps, log = stamps[order], log[order]
+    late = log - stamps
+    median = int(np.sort(late)[len(late) // 2])
+    near = np.count_nonzero(np.abs(late) <= CLOCK_TOLERANCE_NS)
+    if abs(median) <= CLOCK_TOLERANCE_NS or near >= ONE_CLOCK_SHARE * len(late):
+        _unreliable(bag, name, late, warnings)
+        return _Clocks(0)
+    # The slope between the stamps a half flight apart, robust to strays.
+    half = len(stamps) // 2
+    rate = (float(np.median((log[half:2 * half] - log[:half])
+                            / (stamps[half:2 * half] - stamps[:half])))
+            if half and np.all(stamps[half:2 * half] > stamps[:half]) else 1.0)
+    rate = 1.0 if abs(rate - 1.0) <= CLOCK_RATE_TOLERANCE else rate
+    zero = int(np.median(log - rate * stamps))
+    if np.max(np.abs(log - zero - rate * stamps)) > LATE_LOG_NS:
+        _unreliable(bag, name, late, warnings)
+        return _Clocks(0)
+    if rate == 1.0:
+        warnings.append(f'{bag.path}: the {name} stamps and log times differ by'
+                        f' {median / 1e9:.6g} s (two clocks, or samples logged late); the'
+                        ' samples are placed on the log times\' clock, with the ground truth'
+                        ' and the decisions: detection times hold if the truth was logged as'
+                        ' late as the samples')
+        return _Clocks(median)
+    warnings.append(f'{bag.path}: the {name} stamps run {1 / rate:.4g} times as fast as the log'
+                    ' times (a bag played at another rate than it was recorded, logged on'
+                    ' another clock?); the ground truth is placed on the stamps\' clock by'
+                    ' the line through them: detection times hold if the truth was logged'
+                    ' as late as the samples')
+    # Times are said from the first sample's log time on, as on one clock.
+    return _Clocks(int(log[0] - stamps[0]), rate, zero)
+
+
+def _unreliable(bag: RawBag, name: str, late: np.ndarray, warnings: list[str]) -> None:
+    """Warn when samples were logged more than LATE_LOG_NS off their stamps (``late``, ns)."""
+    first, last = int(late.min()), int(late.max())
+    if max(-first, last) > LATE_LOG_NS:
+        warnings.append(f'{bag.path}: the {name} samples were logged {first / 1e9:+.3g} to'
+                        f' {last / 1e9:+.3g} s off their stamps (a recorder that fell behind'
+                        ' a run faster than real time, or log times on no clock of the'
+                        ' stamps\'): the ground truth, placed by its log time, may be as far'
+                        ' off, and with it the detection time or a false alarm')
 
 
 def _events(bag: RawBag, name: str, topic: RawTopic) -> tuple[np.ndarray, np.ndarray]:
@@ -412,6 +487,8 @@ class _Paired:
     """Per input: of those, stamps equal to one before."""
     no_air_data: tuple[int, int]
     """Samples complete but for the air data: dropped in the bag, and waiting at its end."""
+    fed_log: np.ndarray
+    """Per sample, the log time (ns) of the message that made the node feed it."""
 
 
 def _pair(bag: RawBag, names: dict[str, str], signals: Sequence[_Signal | None],
@@ -434,6 +511,7 @@ def _pair(bag: RawBag, names: dict[str, str], signals: Sequence[_Signal | None],
                            names.get(AIR_DATA, AIR_DATA), queue_limit, air)
     counts = pairing.counts
     fed: list[PairedSample] = []
+    fed_log: list[int] = []
     rejected, duplicates = np.zeros(4, int), np.zeros(4, int)
     for kind, stamp, value, log in zip(kinds[order].tolist(), stamps[order].tolist(),
                                        values[order].tolist(), logs[order].tolist()):
@@ -450,13 +528,16 @@ def _pair(bag: RawBag, names: dict[str, str], signals: Sequence[_Signal | None],
                            ' again, or the recorder\'s clock stepped back); the detector node'
                            ' restarts there: split the bag')
         fed.extend(step.samples)
+        fed_log.extend([log] * len(step.samples))
     dropped = counts.no_air_data
-    fed.extend(pairing.finish().samples)
+    last = fed_log[-1] if fed_log else 0
+    fed.extend(rest := pairing.finish().samples)
+    fed_log.extend([int(logs.max(initial=last))] * len(rest))
     stamp, x, u, _, q, gap = list(zip(*fed)) or [()] * len(PairedSample._fields)
     return _Paired(np.array(stamp, dtype=np.int64), np.array(x, dtype=float),
                    np.array(u, dtype=float), np.array(q, dtype=float) if air else None,
                    np.array(gap, dtype=int), rejected, duplicates,
-                   (dropped, counts.no_air_data - dropped))
+                   (dropped, counts.no_air_data - dropped), np.array(fed_log, dtype=np.int64))
 
 
 def _has_messages(raw: dict[str, RawTopic], name: str) -> bool:
@@ -538,7 +619,6 @@ def read_flight(bag_path: Path | str, namespace: str | None = None,
         raise BagError(f'{bag.path}: the bag has no topic {where} (use_dynamic_pressure is set)')
     pos_stamps, pos, pos_log = _samples(bag, names[POSITION], topics[POSITION], warnings,
                                         joint)
-    shift = _clock_shift(bag, names[POSITION], pos_stamps, pos_log, warnings)
     cmd_stamps, cmd, cmd_log = _samples(bag, names[COMMAND], topics[COMMAND], warnings, joint)
     # In arrival order: the refusal of two runs of stamps, then the commands the Fault Model
     # node integrates (its CommandStamps rule: _integrated).
@@ -622,12 +702,16 @@ def read_flight(bag_path: Path | str, namespace: str | None = None,
             warnings.append(f'{bag.path}: {count} {names[rel]} samples unpaired'
                             + (near if rel == POSITION else ''))
     start = bag.start_ns
+    fed_positions = np.isin(pos_stamps, stamps)
+    clocks = _clocks(bag, names[POSITION], pos_stamps[fed_positions], pos_log[fed_positions],
+                     warnings)
+    shift = clocks.shift
     truth_time = None
     if topics[DISCONNECTED] is not None:
         log, value = _events(bag, names[DISCONNECTED], topics[DISCONNECTED])
         if value.any():
             first = int(np.argmax(value))
-            truth_time = (int(log[first]) - start) / 1e9
+            truth_time = (clocks.stamp_time(int(log[first])) - start) / 1e9
             if not value[first:].all():
                 again = first + int(np.argmin(value[first:]))
                 warnings.append(f'{bag.path}: the ground truth {names[DISCONNECTED]} turns'
@@ -653,4 +737,5 @@ def read_flight(bag_path: Path | str, namespace: str | None = None,
         fault_model_position=model, ground_truth_time=truth_time,
         has_ground_truth=topics[DISCONNECTED] is not None,
         online_fault_t=fault_t, online_fault=fault, unpaired=unpaired, warnings=warnings,
-        online_topic=online, dynamic_pressure=paired.dynamic_pressure)
+        online_topic=online, dynamic_pressure=paired.dynamic_pressure,
+        fed_t=(paired.fed_log - start) / 1e9)

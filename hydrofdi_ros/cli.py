@@ -308,7 +308,7 @@ def _add_bag_options(parser: argparse.ArgumentParser, preset: bool = True) -> No
 
 
 def _output(text: str) -> str:
-    """An output file's path: its folder must exist and be writable (checked before the work)."""
+    """Check an output file's path: its folder must exist and be writable (before the work)."""
     folder = Path(text).expanduser().resolve().parent
     if not folder.is_dir():
         raise argparse.ArgumentTypeError(f'cannot write {text}: no folder {folder}')
@@ -318,7 +318,7 @@ def _output(text: str) -> str:
 
 
 def _count(text: str) -> int:
-    """A number of flights: at least 1."""
+    """Read a number of flights: at least 1."""
     value = int(text)
     if value < 1:
         raise argparse.ArgumentTypeError(f'must be at least 1, got {value}')

@@ -195,8 +195,10 @@ def online_agreement(flight: FlightRecord, fault: np.ndarray) -> OnlineAgreement
 
     Those of ``flight.online_topic`` (``detector/decisions``, else ``detector/fault``):
     one message per fed sample, in log order. ``detector/decisions`` is keep-all but
-    volatile: a recorder that subscribed late lost only the first ones, so fewer
-    messages than fed samples are matched to the last fed samples.
+    volatile: fewer messages than fed samples are a run of them, its first ones lost
+    by a recorder that subscribed late, its last ones by a recorder stopped or killed
+    (a bag cut short keeps samples whose decisions came after its end). The run starts
+    at the latest sample fed (``flight.fed_t``) by the first decision's log time.
     """
     if flight.online_fault is None:
         return None
@@ -204,8 +206,11 @@ def online_agreement(flight: FlightRecord, fault: np.ndarray) -> OnlineAgreement
            else np.flatnonzero(np.isfinite(flight.fault_model_position)))
     fed_count = len(fed)
     n = min(fed_count, len(flight.online_fault))
-    # The decisions topic lost only its first messages, if any; detector/fault any of them.
-    fed = fed[fed_count - n:] if flight.online_topic == DECISIONS else fed[:n]
+    first = 0       # detector/fault: any of them lost, matched from the first
+    if flight.online_topic == DECISIONS and 0 < n < fed_count:
+        before = int(np.searchsorted(flight.fed_t[fed], flight.online_fault_t[0], 'right'))
+        first = min(max(before - 1, 0), fed_count - n)
+    fed = fed[first:first + n]
     same = flight.online_fault[:n] == fault[fed]
     differ = np.flatnonzero(~same)
     return OnlineAgreement(

@@ -5,8 +5,8 @@
 #                       [--time-scale X] [--preset P] [--namespace NS]
 #                       [--record DIR | --no-record] [-- extra ROS args for the plant simulator]
 # --time-scale 20 (the default) runs 20x faster than real time (0: as fast as
-# possible; the log times of a recorded bag then run ahead of the stamps, by a
-# varying amount). Every run is recorded by the bag recorder into a new bag
+# possible, with --no-record only: the recorder's log times fall off the stamps).
+# Every run is recorded by the bag recorder into a new bag
 # directory, runs/<date>-<time>-seed<N> by default (--record DIR names it and
 # must not exist; --no-record skips it), the nodes' logs beside it in DIR.logs.
 set -euo pipefail
@@ -31,6 +31,12 @@ while [ $# -gt 0 ]; do
 done
 common=(-p use_sim_time:=true)
 if [ -n "$namespace" ]; then common+=(-r "__ns:=$namespace"); fi
+scale=$(printf '%s\n' "${plant_args[@]}" | sed -n 's/^time_scale:=//p' | tail -1)
+if [ "$no_record" = 0 ] && awk "BEGIN { exit !(${scale:-20} + 0 == 0) }"; then
+  echo "pipeline: --time-scale 0 outruns the recorder's clock (its log times, by which the" \
+       "ground truth is placed, fall tens of seconds off the stamps): record at a finite" \
+       "time scale (20 by default), or pass --no-record" >&2; exit 2
+fi
 if [ "$no_record" = 0 ]; then
   record=${record:-$root/runs/$(date +%Y%m%d-%H%M%S)-seed$seed}
   if [ -e "$record" ]; then echo "pipeline: $record exists already: name a new bag" >&2; exit 2; fi

@@ -8,6 +8,7 @@ import signal
 import subprocess
 import sys
 import time
+from typing import Callable
 from pathlib import Path
 
 import numpy as np
@@ -581,6 +582,46 @@ def test_a_recorder_clock_ahead_of_the_rig(tmp_path: Path, offset: float) -> Non
     assert warned == other_clock, result.warnings
 
 
+def test_samples_logged_late_by_a_recorder_that_fell_behind(tmp_path: Path) -> None:
+    """
+    One clock, the samples logged up to 5 s late (a run faster than real time), the truth not.
+
+    The median offset (2.5 s) was taken for a second clock and moved the samples by it:
+    the fault was detected 4.4 s after it instead of 1.9 s.
+    """
+    source = Path(__file__).parents[1] / 'bags' / 'faulty_roll'
+    start = evaluate_bag(source, ToolParameters()).flight.start_ns
+
+    def late(topic: str, log_ns: int) -> int:
+        into = (log_ns - start) / 60e9          # the backlog grows, then clears at the end
+        return log_ns if topic == '/plant/disconnected' else log_ns + round(
+            5e9 * min(into, 1.0 - into) * 2)
+
+    result = evaluate_bag(rewrite_with_rosbags(source, tmp_path / 'late', log_time=late),
+                          ToolParameters())
+    assert result.score.detection_time == pytest.approx(1.9)
+    assert any('to +5.13 s off their stamps (a recorder that fell behind' in w
+               for w in result.warnings), result.warnings
+
+
+def test_a_bag_played_ten_times_as_fast_and_logged_on_a_wall_clock(tmp_path: Path) -> None:
+    """
+    The stamps a replay's (original), the log times a wall clock's, 10 s of them a minute.
+
+    Moved by the median offset, the truth was 27 s off the samples: a false alarm.
+    """
+    source = Path(__file__).parents[1] / 'bags' / 'faulty_roll'
+    expected = evaluate_bag(source, ToolParameters())
+    start, wall = expected.flight.start_ns, 1_734_000_000 * 10**9
+    result = evaluate_bag(rewrite_with_rosbags(
+        source, tmp_path / 'fast', log_time=lambda _, log_ns: wall + (log_ns - start) // 10),
+        ToolParameters())
+    assert result.score.detection_time == pytest.approx(expected.score.detection_time, abs=1e-3)
+    assert np.array_equal(result.run.outputs['fault'], expected.run.outputs['fault'])
+    assert any('stamps run 10 times as fast as the log times' in w
+               for w in result.warnings), result.warnings
+
+
 def test_decisions_recorded_twice_are_said_to_make_the_agreement_meaningless(
         tmp_path: Path) -> None:
     """Not one recorded decision per fed sample: the agreement figure is warned about."""
@@ -694,13 +735,15 @@ TIED = ('/actuator/command', '/air_data/dynamic_pressure')
 def rewrite_with_rosbags(source: Path, target: Path, storage: StoragePlugin = StoragePlugin.MCAP,
                          compression: CompressionMode = CompressionMode.NONE,
                          joints: tuple[str, ...] = (), log_offset_ns: int = 0,
-                         reverse_ties: bool = False, twice: str = '') -> Path:
+                         reverse_ties: bool = False, twice: str = '',
+                         log_time: Callable[[str, int], int] | None = None) -> Path:
     """
     Copy the bag ``source`` with the rosbags writer in another storage or compression.
 
     With ``joints`` (the actuator's name among others), each position and command
     carries every joint, as a joint state broadcaster publishes them; every log time
-    is moved by ``log_offset_ns`` (a recorder whose clock is off the rig's); with
+    is moved by ``log_offset_ns`` (a recorder whose clock is off the rig's), or made
+    ``log_time(topic, log_ns)``; with
     ``reverse_ties``, commands and air data of one log time are stored in the reverse order; the
     messages of the topic ``twice`` are recorded twice.
     """
@@ -724,7 +767,8 @@ def rewrite_with_rosbags(source: Path, target: Path, storage: StoragePlugin = St
                 msg.name, msg.velocity, msg.effort = list(joints), others, -others
                 data = TYPESTORE.serialize_cdr(msg, JOINT_STATE)
             for _ in range(2 if connection.topic == twice else 1):
-                writer.write(out[connection.id], log_ns + log_offset_ns, data)
+                writer.write(out[connection.id], log_time(connection.topic, log_ns)
+                             if log_time else log_ns + log_offset_ns, data)
     return target
 
 

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -208,6 +209,24 @@ def test_decisions_of_a_late_recorder_are_matched_to_the_last_samples(tmp_path: 
     agree = evaluate_bag(bag, ToolParameters()).online
     assert agree.topic == 'detector/decisions'
     assert (agree.compared, agree.messages, agree.fed_samples) == (5500, 5500, 6000)
+    assert agree.fraction == 1.0 and agree.first_disagreement_time is None
+
+
+def test_decisions_of_a_bag_cut_short_are_matched_to_their_samples(tmp_path: Path) -> None:
+    """
+    A recording cut short (a killed recorder) keeps samples whose decisions came after it.
+
+    The run of decisions starts at the sample fed by the first one's log time: matched to
+    the last samples (as after a late subscription), they were 3 samples off, 98.96 % of
+    288 where every decision agrees.
+    """
+    source = Path(__file__).parents[1] / 'bags' / 'faulty_roll' / 'faulty_roll_0.mcap'
+    (tmp_path / 'cut').mkdir()
+    cut = Path(shutil.copy(source, tmp_path / 'cut' / 'flight.mcap'))
+    with open(cut, 'r+b') as file:
+        file.truncate(cut.stat().st_size // 2)
+    agree = evaluate_bag(cut, ToolParameters()).online
+    assert agree.topic == 'detector/decisions' and agree.compared < agree.fed_samples
     assert agree.fraction == 1.0 and agree.first_disagreement_time is None
 
 
@@ -583,7 +602,9 @@ def test_calibrate_simulated_is_the_built_in_calibration_on_a_plant(
                                                     ' built-in level now holds on P12')
     # Bags or --simulate, one of them; --plant only with --simulate.
     assert run_cli('calibrate', '--out', tmp_path / 'none.yaml') == 2
-    assert run_cli('calibrate', '--simulate', '--n', '0', '--out', tmp_path / 'none.yaml') == 2
+    with pytest.raises(SystemExit) as stop:
+        run_cli('calibrate', '--simulate', '--n', '0', '--out', tmp_path / 'none.yaml')
+    assert stop.value.code == 2
     assert not (tmp_path / 'none.yaml').exists()
 
 
