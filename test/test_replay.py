@@ -47,3 +47,17 @@ def test_replayed_bag_gives_the_recorded_decisions(start_node, probe):
     replayed = np.array(flags[:len(recorded.online_fault)])
     assert np.array_equal(replayed, recorded.online_fault), (
         f'first difference at sample {np.argmax(replayed != recorded.online_fault)}')
+
+
+def test_playing_a_topic_a_live_node_publishes_is_warned_about(start_node, probe):
+    """The whole bag into a live Fault Model: its x_M and the recorded one both go out."""
+    ns = ('-r', '__ns:=/twice')
+    fault_model = start_node('fault_model', *ns)
+    assert spin_until(probe, lambda: probe.count_publishers('/twice/fault_model/position') >= 1,
+                      30)
+    player = start_node('bag_player', '-p', f'bag:={BAG}', '-p', 'namespace:=/twice',
+                        '-p', 'topics:=[fault_model/position]', '-p', 'rate:=0.0',
+                        '-p', 'wait_timeout:=3.0', '-p', 'start_delay:=0.0', params_files=())
+    assert player.wait(120) == 0, player.output()
+    assert fault_model.stop() == 0
+    assert 'other publishers on: /twice/fault_model/position' in player.output()

@@ -125,6 +125,15 @@ class BagPlayer(FinishingNode):
         alone = [p.topic_name for p in self.outputs if not p.get_subscription_count()]
         if alone:
             self.get_logger().info(f'playing without subscribers on: {", ".join(alone)}')
+        # A live node publishes it too (the Fault Model's x_M, the detector's outputs): its
+        # subscribers get both (the detector counts the recorded x_M as duplicates).
+        shared = [p.topic_name for p in self.outputs
+                  if self.count_publishers(p.topic_name) > 1]
+        if shared:
+            self.get_logger().warning(
+                f'other publishers on: {", ".join(shared)}; into live nodes, play their'
+                ' inputs only (-p "topics:=[actuator/position, actuator/command,'
+                ' plant/disconnected, air_data/dynamic_pressure]")')
         self.stopping.wait(self.params['start_delay'])
 
     def _play(self) -> None:
