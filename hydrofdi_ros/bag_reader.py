@@ -42,6 +42,7 @@ FAULT_MODEL = 'fault_model/position'
 DISCONNECTED = 'plant/disconnected'
 FAULT = 'detector/fault'
 DECISIONS = 'detector/decisions'
+STATISTIC = 'detector/statistic'
 AIR_DATA = 'air_data/dynamic_pressure'
 
 CONTRACT_TOPICS: dict[str, str] = {
@@ -52,11 +53,12 @@ CONTRACT_TOPICS: dict[str, str] = {
     'detector/residual': 'std_msgs/msg/Float64',
     FAULT: BOOL,
     DECISIONS: BOOL,
+    STATISTIC: 'std_msgs/msg/Float64',
     DISCONNECTED: BOOL,
     AIR_DATA: FLUID_PRESSURE,
 }
-"""The namespaced topics of INTERFACE.md, and its extensions ``detector/decisions`` and
-``air_data/dynamic_pressure`` (relative name -> type)."""
+"""The namespaced topics of INTERFACE.md, and its extensions ``detector/decisions``,
+``detector/statistic`` and ``air_data/dynamic_pressure`` (relative name -> type)."""
 OPTIONAL_TOPICS = frozenset({AIR_DATA})
 """Contract topics a setup may well lack (an actuator rig without air data)."""
 

@@ -74,6 +74,7 @@ from .sample_period import (GAP_FACTOR, PERIOD_SPACINGS, NewPeriod, PeriodWatch,
                             jitter_warning, nearest)
 from .statistic import DecisionStatistic
 from .tuned_statistic import TunedStatistic
+from .window import SlidingVariance
 
 STATE_NAMES = ('warming_up', 'idle', 'monitoring', 'fault')
 #: A missing sample is reported to the statistic only within this many such
@@ -320,11 +321,14 @@ def detector_defaults(preset: str = 'tuned') -> dict[str, Any]:
 class DetectorOutput(NamedTuple):
     """One sample's outputs (arrays of the batch shape, numpy scalars for a single actuator)."""
 
-    energy_difference: np.ndarray
-    residual: np.ndarray
+    energy_difference: np.ndarray  #: ΔE_S (eq. 26), J
+    residual: np.ndarray  #: the preset's decision statistic (eq. 27's r for ``paper``)
     fault: np.ndarray
     state: np.ndarray  #: index into STATE_NAMES
     level: np.ndarray  #: the level the residual is compared with (NaN while warming up)
+    #: r = Var(|ΔE_S|) over the last ``window`` (eq. 27) of every preset's ΔE_S, reset as
+    #: the paper's where motion restarts: INTERFACE.md's ``detector/residual``
+    energy_variance: np.ndarray
 
 
 #: The state code at index 4·latched + 2·ready + active.
@@ -419,6 +423,7 @@ class StreamingDetector:
             for name, table in built_in.items()})
         self.threshold, self.confirmation_time = c.threshold, c.confirmation_time
         self._stat = STATISTICS[c.preset](self.actuator, c, ts)
+        self._energy_variance = SlidingVariance(max(1, int(round(c.window / ts))))
         self._watch = PeriodWatch(ts, self._period_spacings, DEFAULT_THRESHOLDS[c.preset])
         shape = np.shape(x)
         self._xm_prev: np.ndarray | None = None
@@ -493,7 +498,8 @@ class StreamingDetector:
     def _idle_output(self, x: np.ndarray) -> DetectorOutput:
         zero = np.zeros(np.shape(x))
         return DetectorOutput(zero, zero, np.zeros(np.shape(x), dtype=bool),
-                              np.full(np.shape(x), WARMING_UP), np.full(np.shape(x), np.nan))
+                              np.full(np.shape(x), WARMING_UP), np.full(np.shape(x), np.nan),
+                              zero)
 
     def _settling_time(self, u: np.ndarray, x_m: np.ndarray, spacing: float) -> float:
         """
@@ -589,6 +595,8 @@ class StreamingDetector:
         if settling:
             self._on_settle()
         out = self._stat.update(x, u, x_m, restart)
+        self._energy_variance.reset(restart)
+        variance = self._energy_variance.update(np.abs(out.energy_difference))
         # A settling sample neither counts towards the confirmation nor breaks it.
         if not settling:
             self._count = (self._count + out.counts) * (active & out.ready & out.alarm)
@@ -597,7 +605,7 @@ class StreamingDetector:
         ready = out.ready & (not settling)
         state = _STATE_CODES[_FOUR * self._latched + _TWO * ready + active]
         self._last = DetectorOutput(out.energy_difference, out.residual, self._latched, state,
-                                    out.level)
+                                    out.level, variance)
         return self._last
 
 

@@ -18,7 +18,7 @@ from .energy import input_power
 from .parameters import ActuatorParameters
 from .prefilter import MovingAverage
 from .statistic import StatisticOutput
-from .window import SlidingSum
+from .window import SlidingSum, SlidingVariance
 
 
 class PaperStatistic:
@@ -31,20 +31,15 @@ class PaperStatistic:
         n = max(1, int(round(config.window / sample_period)))
         self._filters = [MovingAverage(config.prefilter_order) for _ in range(3)]
         self._energy = SlidingSum(n)
-        self._abs = SlidingSum(n)
-        self._abs2 = SlidingSum(n)
+        self._variance = SlidingVariance(n)
 
     def update(self, x: np.ndarray, u: np.ndarray, x_m: np.ndarray,
                restart: np.ndarray) -> StatisticOutput:
         xf, uf, xmf = (f.update(v) for f, v in zip(self._filters, (x, u, x_m)))
-        for w in (self._energy, self._abs, self._abs2):
+        for w in (self._energy, self._variance):
             w.reset(restart)
         power = input_power(self.actuator, uf - xf) - input_power(self.actuator, uf - xmf)
         de, _ = self._energy.update(power * self.period)
-        a = np.abs(de)
-        s1, n = self._abs.update(a)
-        s2, _ = self._abs2.update(a * a)
-        mean = s1 / n
-        r = np.maximum(s2 / n - mean * mean, 0.0)
-        ready = self._filters[0].full & self._energy.full & self._abs.full
+        r = self._variance.update(np.abs(de))
+        ready = self._filters[0].full & self._energy.full & self._variance.full
         return StatisticOutput(de, r, r < self.threshold, ready, r * 0.0 + self.threshold)

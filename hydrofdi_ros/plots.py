@@ -123,7 +123,7 @@ def _fig3(axes: Sequence[plt.Axes], traces: Sequence[Trace], threshold: float | 
             ax_d.annotate(text, (alarm, FLAG_STEP * k + 1.0), xytext=(4, -12),
                           textcoords='offset points', color=tr.colour, fontsize=9)
     ax_e.set_ylabel('$\\Delta E_S$ (J)')
-    ax_r.set_ylabel(f'r ({preset})')
+    ax_r.set_ylabel('S, the CUSUM (tuned)' if preset == 'tuned' else f'r ({preset})')
     if threshold is not None:
         ax_r.axhline(threshold, color='black', ls='--', lw=1.0, label=f'threshold {threshold:.3g}')
     if preset != 'tuned':

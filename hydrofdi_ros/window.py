@@ -51,3 +51,28 @@ class SlidingSum:
     def full(self) -> np.ndarray:
         """Where the window holds ``length`` values since its last reset."""
         return np.asarray(self.count) == self.length
+
+
+class SlidingVariance:
+    """Variance of the last ``length`` values: mean of the squares less the squared mean."""
+
+    def __init__(self, length: int) -> None:
+        self._sums = SlidingSum(length), SlidingSum(length)
+
+    def reset(self, mask: np.ndarray | None = None) -> None:
+        """Empty the window, everywhere or where ``mask`` is true."""
+        for window in self._sums:
+            window.reset(mask)
+
+    def update(self, value: np.ndarray) -> np.ndarray:
+        """Add a value; return the variance of the values in the window since reset."""
+        value = np.asarray(value, dtype=float)[()]
+        s1, n = self._sums[0].update(value)
+        s2, _ = self._sums[1].update(value * value)
+        mean = s1 / n
+        return np.maximum(s2 / n - mean * mean, 0.0)
+
+    @property
+    def full(self) -> np.ndarray:
+        """Where the window holds ``length`` values since its last reset."""
+        return self._sums[0].full

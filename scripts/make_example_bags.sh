@@ -8,4 +8,5 @@ export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-$((RANDOM % 100 + 100))}
 rm -rf "$root/bags/faulty_roll" "$root/bags/nominal_roll"
 bash "$root/scripts/pipeline.sh" --fault-time 22 --seed 0 --record "$root/bags/faulty_roll"
 bash "$root/scripts/pipeline.sh" --fault-time -1 --seed 0 --record "$root/bags/nominal_roll"
+rm -rf "$root/bags/faulty_roll.logs" "$root/bags/nominal_roll.logs"   # the nodes' logs
 du -sh "$root/bags/faulty_roll" "$root/bags/nominal_roll"

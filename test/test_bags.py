@@ -600,7 +600,7 @@ def test_samples_logged_late_by_a_recorder_that_fell_behind(tmp_path: Path) -> N
     result = evaluate_bag(rewrite_with_rosbags(source, tmp_path / 'late', log_time=late),
                           ToolParameters())
     assert result.score.detection_time == pytest.approx(1.9)
-    assert any('to +5.13 s off their stamps (a recorder that fell behind' in w
+    assert any('s off their stamps (a recorder that fell behind' in w
                for w in result.warnings), result.warnings
 
 

@@ -60,6 +60,7 @@ class Feeder:
         self.pubs = [probe.create_publisher(JointState, topic, SIGNAL_QOS) for topic in INPUTS]
         self.energy: list[float] = []
         self.residual: list[float] = []
+        self.statistic: list[float] = []
         self.fault: list[bool] = []
         self.decisions: list[bool] = []
         self.status: list[DiagnosticStatus] = []
@@ -68,6 +69,8 @@ class Feeder:
                                       lambda m: self.energy.append(m.data), SIGNAL_QOS),
             probe.create_subscription(Float64, 'detector/residual',
                                       lambda m: self.residual.append(m.data), SIGNAL_QOS),
+            probe.create_subscription(Float64, 'detector/statistic',
+                                      lambda m: self.statistic.append(m.data), SIGNAL_QOS),
             probe.create_subscription(Bool, 'detector/fault',
                                       lambda m: self.fault.append(m.data), SIGNAL_QOS),
             probe.create_subscription(Bool, 'detector/decisions',
@@ -104,6 +107,7 @@ class Feeder:
             if k % 20 == 0:
                 rclpy.spin_once(self.probe, timeout_sec=0.0)
         assert spin_until(self.probe, lambda: min(len(self.energy), len(self.residual),
+                                                  len(self.statistic),
                                                   len(self.decisions)) >= expected, 20), (
             len(self.energy), expected)
 
@@ -131,7 +135,8 @@ def test_outputs_equal_run_detector_sample_for_sample(start_node, probe, flight)
     expected = run_detector(make_detector(ActuatorParameters(), preset='tuned'),
                             flight['t'], flight['x'], flight['u'], flight['x_m'])
     np.testing.assert_array_equal(feeder.energy, expected['energy_difference'])
-    np.testing.assert_array_equal(feeder.residual, expected['residual'])
+    np.testing.assert_array_equal(feeder.residual, expected['energy_variance'])
+    np.testing.assert_array_equal(feeder.statistic, expected['residual'])
     # Every decision, one message per fed sample, in order.
     np.testing.assert_array_equal(feeder.decisions, expected['fault'])
     # The latched state ends on the last decision (it may skip some on the way).
@@ -167,8 +172,8 @@ def test_a_lost_position_settles_nothing_and_a_lost_command_does(start_node, pro
                 feeder.send(index, joint_state(flight['stamp'][k], ACTUATOR_ID, flight[key][k]))
         if k % 20 == 0:
             rclpy.spin_once(probe, timeout_sec=0.0)
-    assert spin_until(probe, lambda: min(len(feeder.residual), len(feeder.decisions)) >= n - 2,
-                      30), (len(feeder.residual), len(feeder.decisions))
+    assert spin_until(probe, lambda: min(len(feeder.statistic), len(feeder.decisions)) >= n - 2,
+                      30), (len(feeder.statistic), len(feeder.decisions))
     keep = np.ones(n, bool)
     keep[[lost_position, lost_command]] = False
     taken = np.zeros(n, int)
@@ -180,7 +185,8 @@ def test_a_lost_position_settles_nothing_and_a_lost_command_does(start_node, pro
                                       flight['u'][keep], flight['x_m'][keep],
                                       commands_in_gap=taken[keep] if told == 'taken' else None)
         expected[told]['settling'] = det.settling_samples
-    np.testing.assert_array_equal(feeder.residual, expected['taken']['residual'])
+    np.testing.assert_array_equal(feeder.residual, expected['taken']['energy_variance'])
+    np.testing.assert_array_equal(feeder.statistic, expected['taken']['residual'])
     np.testing.assert_array_equal(feeder.decisions, expected['taken']['fault'])
     # Only the lost command settled: not told, the lost position settles too.
     settled = expected['taken']['settling']
@@ -266,7 +272,8 @@ def test_a_rig_out_of_order_gets_the_same_decisions_offline(start_node, probe, f
     assert len(record.t) == n - 3 == len(feeder.decisions)      # 40, 120 and 160 dropped
     np.testing.assert_array_equal(feeder.decisions, run.outputs['fault'])
     np.testing.assert_array_equal(feeder.energy, run.outputs['energy_difference'])
-    np.testing.assert_array_equal(feeder.residual, run.outputs['residual'])
+    np.testing.assert_array_equal(feeder.residual, run.outputs['energy_variance'])
+    np.testing.assert_array_equal(feeder.statistic, run.outputs['residual'])
     assert run.outputs['fault'].any()
     status = wait_status(probe, feeder, lambda s: counters(s)['samples'] == str(n - 3))
     assert counters(status)['duplicate stamps'] == '1'
@@ -510,14 +517,15 @@ def test_air_data_goes_with_each_sample(start_node, probe, flight):
             feeder.send(index, joint_state(flight['stamp'][k], ACTUATOR_ID, flight[key][k]))
         if k % 20 == 0:
             rclpy.spin_once(probe, timeout_sec=0.0)
-    assert spin_until(probe, lambda: min(len(feeder.residual), len(feeder.decisions)) >= n - 3,
-                      30), (len(feeder.residual), len(feeder.decisions))
+    assert spin_until(probe, lambda: min(len(feeder.statistic), len(feeder.decisions)) >= n - 3,
+                      30), (len(feeder.statistic), len(feeder.decisions))
     held = np.maximum.accumulate(np.where(np.isnan(given), -1, np.arange(n)))
     q = given[held[3:]]
     expected = run_detector(make_detector(ActuatorParameters(), use_dynamic_pressure=True),
                             flight['t'][3:], flight['x'][3:], flight['u'][3:],
                             flight['x_m'][3:], q)
-    np.testing.assert_array_equal(feeder.residual, expected['residual'])
+    np.testing.assert_array_equal(feeder.residual, expected['energy_variance'])
+    np.testing.assert_array_equal(feeder.statistic, expected['residual'])
     np.testing.assert_array_equal(feeder.decisions, expected['fault'])
     assert expected['fault'].any()
     status = wait_status(probe, feeder, lambda s: counters(s)['bad messages'] == '2'

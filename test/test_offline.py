@@ -217,17 +217,23 @@ def test_decisions_of_a_bag_cut_short_are_matched_to_their_samples(tmp_path: Pat
     A recording cut short (a killed recorder) keeps samples whose decisions came after it.
 
     The run of decisions starts at the sample fed by the first one's log time: matched to
-    the last samples (as after a late subscription), they were 3 samples off, 98.96 % of
-    288 where every decision agrees.
+    the last samples (as after a late subscription), they were as many samples off as
+    decisions were lost (98.96 % of 288 where every decision agrees, on the example bag
+    as recorded before detector/statistic).
     """
     source = Path(__file__).parents[1] / 'bags' / 'faulty_roll' / 'faulty_roll_0.mcap'
-    (tmp_path / 'cut').mkdir()
-    cut = Path(shutil.copy(source, tmp_path / 'cut' / 'flight.mcap'))
-    with open(cut, 'r+b') as file:
-        file.truncate(cut.stat().st_size // 2)
-    agree = evaluate_bag(cut, ToolParameters()).online
-    assert agree.topic == 'detector/decisions' and agree.compared < agree.fed_samples
-    assert agree.fraction == 1.0 and agree.first_disagreement_time is None
+    size = source.stat().st_size
+    cut_short = 0
+    for k, share in enumerate(np.linspace(0.2, 0.9, 29)):
+        (tmp_path / f'cut{k}').mkdir()
+        cut = Path(shutil.copy(source, tmp_path / f'cut{k}' / 'flight.mcap'))
+        with open(cut, 'r+b') as file:
+            file.truncate(int(share * size))
+        agree = evaluate_bag(cut, ToolParameters()).online
+        assert agree.topic == 'detector/decisions'
+        assert agree.fraction == 1.0 and agree.first_disagreement_time is None
+        cut_short += agree.compared < agree.fed_samples
+    assert cut_short      # some cuts keep samples without their decisions
 
 
 def test_position_and_command_only_at_0_1_s(tmp_path: Path) -> None:

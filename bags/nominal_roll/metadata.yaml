@@ -7,11 +7,11 @@ rosbag2_bagfile_information:
   files:
   - duration:
       nanoseconds: 59800000000
-    message_count: 5474
+    message_count: 6074
     path: nominal_roll_0.mcap
     starting_time:
       nanoseconds_since_epoch: 100000000
-  message_count: 5474
+  message_count: 6074
   relative_file_paths:
   - nominal_roll_0.mcap
   ros_distro: rosbags
@@ -180,6 +180,29 @@ rosbag2_bagfile_information:
       type: std_msgs/msg/Bool
       type_description_hash: 
         RIHS01_feb91e995ff9ebd09c0cb3d2aed18b11077585839fb5db80193b62d74528f6c9
+  - message_count: 600
+    topic_metadata:
+      name: /detector/statistic
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 0
+          sec: 0
+        depth: 10
+        durability: volatile
+        history: keep_all
+        lifespan:
+          nsec: 0
+          sec: 0
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 0
+          sec: 0
+        reliability: reliable
+      serialization_format: cdr
+      type: std_msgs/msg/Float64
+      type_description_hash: 
+        RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a
   - message_count: 1
     topic_metadata:
       name: /plant/disconnected

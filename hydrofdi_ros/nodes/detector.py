@@ -5,7 +5,10 @@ Inputs (stamped JointState): ``actuator/position`` (x), ``actuator/command``
 (u), ``fault_model/position`` (x_M). Samples are paired by exact stamp
 (:class:`hydrofdi_ros.pairing.StampPairing`) and fed to
 :class:`hydrofdi_ros.detector.StreamingDetector` in stamp order; each fed
-sample gives ``detector/energy_difference``, ``detector/residual``,
+sample gives ``detector/energy_difference`` (ΔE_S, eq. 26),
+``detector/residual`` (r = Var(|ΔE_S|), eq. 27, whatever the preset),
+``detector/statistic`` (the preset's decision statistic, which the level is
+compared with: the tuned CUSUM S; an extension of INTERFACE.md v1),
 ``detector/fault`` and ``detector/decisions``. ``/diagnostics`` carries one
 status for this actuator at about 1 Hz and whenever its level or message
 changes, with the counters below and the inputs' matched publishers
@@ -59,7 +62,7 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Bool, Float64
 
-from ..bag_reader import AIR_DATA, DECISIONS
+from ..bag_reader import AIR_DATA, DECISIONS, STATISTIC
 from ..detector import (DETECTOR_PARAMETER_SPECS, PRESETS, STATE_NAMES, DetectorOutput,
                         PeriodError, detector_defaults, make_detector, period_change_warning,
                         stamp_jitter_warning, untabulated_period_warning)
@@ -132,6 +135,7 @@ class DetectorNode(Node):
         self._energy_pub = self.create_publisher(Float64, 'detector/energy_difference',
                                                  SIGNAL_QOS)
         self._residual_pub = self.create_publisher(Float64, 'detector/residual', SIGNAL_QOS)
+        self._statistic_pub = self.create_publisher(Float64, STATISTIC, SIGNAL_QOS)
         self._fault_pub = self.create_publisher(Bool, 'detector/fault', LATCHED_QOS)
         namespace = self.get_namespace().strip('/')
         self._status = StatusReporter(self, f'hydrofdi_ros: {namespace or self._actuator_id}',
@@ -267,7 +271,8 @@ class DetectorNode(Node):
         self._fault_pub.publish(decision)
         self._decisions_pub.publish(decision)
         self._energy_pub.publish(Float64(data=float(out.energy_difference)))
-        self._residual_pub.publish(Float64(data=float(out.residual)))
+        self._residual_pub.publish(Float64(data=float(out.energy_variance)))
+        self._statistic_pub.publish(Float64(data=float(out.residual)))
         self._status.changed()
 
     def _check_timing(self) -> None:
@@ -317,7 +322,9 @@ class DetectorNode(Node):
         out, c, p = self._output, self._counters, self._pairing.counts
         return {
             'ΔE_S': f'{out.energy_difference:.6g}' if out else 'n/a',
-            'r': f'{out.residual:.6g}' if out else 'n/a',
+            'r': f'{out.energy_variance:.6g}' if out else 'n/a',
+            'statistic': f'{out.residual:.6g}' if out else 'n/a',
+            'level': f'{out.level:.6g}' if out else 'n/a',
             'd': str(bool(out.fault)).lower() if out else 'n/a',
             'detector state': STATE_NAMES[int(out.state)] if out else 'waiting for input',
             'samples': str(c.samples),
