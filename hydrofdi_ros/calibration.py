@@ -94,6 +94,10 @@ def calibrate_threshold(flights: Sequence[Flight], actuator: ActuatorParameters,
     return REMARK2_MARGIN * float(np.median(monitored))
 
 
+#: Relative excess of a calibrated tuned level over the built-in one that is no warning.
+BUILT_IN_SLACK = 0.01
+
+
 def built_in_level_warning(threshold: float, sample_period: float) -> str | None:
     """
     Say when a calibrated tuned ``threshold`` shows the built-in level unsafe, else None.
@@ -105,7 +109,9 @@ def built_in_level_warning(threshold: float, sample_period: float) -> str | None
     itself, the raw alarm would rise on a connected surface).
     """
     built_in = default_threshold('tuned', sample_period)
-    if threshold <= max(arl_floor(sample_period), built_in):
+    # Within BUILT_IN_SLACK of it: the built-in level is the calibration's, rounded (22.0 for
+    # a calibration of 22.004 at 0.01 s, the Wald floor there).
+    if threshold <= max(arl_floor(sample_period), built_in * (1.0 + BUILT_IN_SLACK)):
         return None
     peak = threshold / TUNED_MARGIN
     ratio = peak / built_in

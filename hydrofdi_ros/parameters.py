@@ -57,14 +57,18 @@ ACTUATOR_PARAMETER_SPECS: dict[str, ParameterSpec] = {
 
 def check_range(name: str, value: float, spec: ParameterSpec) -> float:
     """Return ``value`` as float, or raise :class:`ParameterError` naming ``name``."""
+    given = value
     try:
         value = float(value)
     except (TypeError, ValueError):
         raise ParameterError(f'{name} must be a number, got {value!r}') from None
     if not math.isfinite(value) or not spec.minimum <= value <= spec.maximum:
-        raise ParameterError(
-            f'{name} = {value!r} is out of range [{spec.minimum:g}, {spec.maximum:g}]'
-            f' ({spec.description})')
+        # An integer (a seed, a count) is said as one, its range too.
+        integer = isinstance(given, int) and not isinstance(given, bool)
+        low, high = ((f'{int(spec.minimum)}', f'{int(spec.maximum)}') if integer
+                     else (f'{spec.minimum:g}', f'{spec.maximum:g}'))
+        raise ParameterError(f'{name} = {given if integer else value!r} is out of range'
+                             f' [{low}, {high}] ({spec.description})')
     return value
 
 

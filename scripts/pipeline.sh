@@ -96,6 +96,7 @@ stop; trap - EXIT TERM INT
 echo "pipeline summary (logs in $logs)"
 grep -ho 'plant_simulator\]: .*' "$logs/plant_simulator.log" | sed 's/^/  /' || true
 grep -ho 'detector[.a-z]*\]: .*' "$logs/detector.log" | sed 's/^/  /' || true
+grep -q 'fault flag up' "$logs/detector.log" || echo "  detector: the fault flag never rose"
 if [ "$no_record" = 0 ]; then
   grep -ho 'recorder[.a-z]*\]: .*' "$logs/recorder.log" | sed 's/^/  /' || true
   echo "  bag: $record"

@@ -462,8 +462,9 @@ def test_calibrate_tuned_threshold_above_nominal_maximum(flights):
 
 def test_built_in_level_warning_when_a_plant_needs_more():
     built_in = default_threshold('tuned', 0.01)
-    # At or below the built-in level (the Wald floor included): nothing to say.
-    for threshold in (arl_floor(0.01), built_in):
+    # At or below the built-in level (the Wald floor included), or a rounding above it
+    # (22.004 against 22.0, which said the built-in level was not safe): nothing to say.
+    for threshold in (arl_floor(0.01), built_in, arl_floor(0.01) + 1e-3, 1.009 * built_in):
         assert built_in_level_warning(threshold, 0.01) is None
     # A peak between half the level and the level: less margin than the built-in keeps.
     text = built_in_level_warning(1.5 * built_in, 0.01)

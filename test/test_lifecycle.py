@@ -59,10 +59,12 @@ def test_bad_values_of_valid_types_stop_the_node_naming_the_parameter(
 @pytest.mark.parametrize('name, args, named', [
     ('plant_simulator', ('-p', 'sample_period:=abc'),
      "sample_period must be a number in [0.001, 1], got 'abc'"),
-    ('plant_simulator', ('-p', 'seed:=1.5'), 'seed must be an integer in'),
+    ('plant_simulator', ('-p', 'seed:=1.5'),
+     'seed must be an integer in [0, 2147483647], got 1.5'),
     ('detector', ('-p', 'use_dynamic_pressure:=maybe'),
      "use_dynamic_pressure must be true or false, got 'maybe'"),
-], ids=['text for a number', 'number for an integer', 'text for a boolean'])
+    ('fault_model', ('-p', "actuator_id:=''"), 'actuator_id must not be empty'),
+], ids=['text for a number', 'number for an integer', 'text for a boolean', 'no joint name'])
 def test_a_wrong_typed_value_over_a_parameter_file_stops_the_node(start_node, name, args,
                                                                   named):
     """

@@ -57,7 +57,7 @@ def test_playing_a_topic_a_live_node_publishes_is_warned_about(start_node, probe
                       30)
     player = start_node('bag_player', '-p', f'bag:={BAG}', '-p', 'namespace:=/twice',
                         '-p', 'topics:=[fault_model/position]', '-p', 'rate:=0.0',
-                        '-p', 'wait_timeout:=3.0', '-p', 'start_delay:=0.0', params_files=())
+                        '-p', 'wait_timeout:=3.0', '-p', 'start_delay:=3.0', params_files=())
     assert player.wait(120) == 0, player.output()
     assert fault_model.stop() == 0
     assert 'other publishers on: /twice/fault_model/position' in player.output()

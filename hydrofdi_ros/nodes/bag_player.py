@@ -125,6 +125,7 @@ class BagPlayer(FinishingNode):
         alone = [p.topic_name for p in self.outputs if not p.get_subscription_count()]
         if alone:
             self.get_logger().info(f'playing without subscribers on: {", ".join(alone)}')
+        self.stopping.wait(self.params['start_delay'])
         # A live node publishes it too (the Fault Model's x_M, the detector's outputs): its
         # subscribers get both (the detector counts the recorded x_M as duplicates).
         shared = [p.topic_name for p in self.outputs
@@ -134,7 +135,6 @@ class BagPlayer(FinishingNode):
                 f'other publishers on: {", ".join(shared)}; into live nodes, play their'
                 ' inputs only (-p "topics:=[actuator/position, actuator/command,'
                 ' plant/disconnected, air_data/dynamic_pressure]")')
-        self.stopping.wait(self.params['start_delay'])
 
     def _play(self) -> None:
         self._wait_for_subscribers()

@@ -41,11 +41,14 @@ class ChoiceSpec(ParameterSpec):
     """Spec of a string parameter; ``choices``, when given, are its allowed values."""
 
     choices: tuple[str, ...] = ()
+    #: An empty string is refused.
+    required: bool = False
 
 
 #: ``actuator_id``: the joint name in the JointState messages, shared by the nodes (default
 #: ``measurement.DEFAULT_ACTUATOR_ID``).
-ACTUATOR_ID_SPEC = ChoiceSpec(0, 0, 'joint name of the monitored actuator in JointState.name')
+ACTUATOR_ID_SPEC = ChoiceSpec(0, 0, 'joint name of the monitored actuator in JointState.name',
+                              required=True)
 
 #: Exit code of a node whose parameters are invalid at start-up.
 EXIT_BAD_PARAMETER = 2
@@ -102,7 +105,9 @@ def joint_value(msg: JointState, actuator_id: str, named: bool = True) -> float:
     return value
 
 
-def _range_text(spec: ParameterSpec) -> str:
+def _range_text(spec: ParameterSpec, integer: bool = False) -> str:
+    if integer:
+        return f'[{int(spec.minimum)}, {int(spec.maximum)}]'
     return f'[{spec.minimum:g}, {spec.maximum:g}]'
 
 
@@ -139,11 +144,13 @@ def check_value(name: str, value: Any, spec: ParameterSpec, default: Any) -> Any
         if not isinstance(value, str) or (choices and value not in choices):
             allowed = f' (one of {", ".join(choices)})' if choices else ''
             raise ParameterError(f'{name} = {value!r} is not allowed{allowed}: {spec.description}')
+        if getattr(spec, 'required', False) and not value:
+            raise ParameterError(f'{name} must not be empty: {spec.description}')
         return value
     if isinstance(default, int):
         if isinstance(value, bool) or not isinstance(value, int):
             raise ParameterError(
-                f'{name} must be an integer in {_range_text(spec)}, got {value!r}')
+                f'{name} must be an integer in {_range_text(spec, True)}, got {value!r}')
         check_range(name, value, spec)
         return value
     if isinstance(value, bool) or not isinstance(value, (int, float)):
