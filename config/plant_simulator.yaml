@@ -1,7 +1,7 @@
 # Plant simulator: the scenario flown (hydrofdi_ros/scenario.py) and how it is played.
 /**:  # any node name, so that -p name:=value on the command line wins
   ros__parameters:
-    manoeuvre: roll           # steps | ramps | roll | calm | mixed
+    manoeuvre: roll           # steps | ramps | roll | calm | mixed | resolution (Remark 2)
     load_form: hinge          # hinge | eq6
     amplitude: 0.006          # m, rod command amplitude
     trim: 0.0                 # m
