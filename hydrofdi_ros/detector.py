@@ -423,7 +423,9 @@ class StreamingDetector:
             for name, table in built_in.items()})
         self.threshold, self.confirmation_time = c.threshold, c.confirmation_time
         self._stat = STATISTICS[c.preset](self.actuator, c, ts)
-        self._energy_variance = SlidingVariance(max(1, int(round(c.window / ts))))
+        # The paper's own statistic is eq. 27's r: not computed twice.
+        self._energy_variance = (None if c.preset == 'paper'
+                                 else SlidingVariance(max(1, int(round(c.window / ts)))))
         self._watch = PeriodWatch(ts, self._period_spacings, DEFAULT_THRESHOLDS[c.preset])
         shape = np.shape(x)
         self._xm_prev: np.ndarray | None = None
@@ -595,8 +597,11 @@ class StreamingDetector:
         if settling:
             self._on_settle()
         out = self._stat.update(x, u, x_m, restart)
-        self._energy_variance.reset(restart)
-        variance = self._energy_variance.update(np.abs(out.energy_difference))
+        if self._energy_variance is None:
+            variance = out.residual
+        else:
+            self._energy_variance.reset(restart)
+            variance = self._energy_variance.update(np.abs(out.energy_difference))
         # A settling sample neither counts towards the confirmation nor breaks it.
         if not settling:
             self._count = (self._count + out.counts) * (active & out.ready & out.alarm)
