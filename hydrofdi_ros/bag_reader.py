@@ -232,6 +232,8 @@ CLOCK_TOLERANCE_NS = 100_000_000
 #: (its clock a /clock message behind); one that falls behind, seconds late.
 ONE_CLOCK_SHARE = 0.01
 LATE_LOG_NS = 1_000_000_000
+#: Share of the samples at each end of log time - stamp left out of its spread (strays).
+STRAY_SHARE = 0.01
 #: Relative difference of the rates of the two clocks beyond which the log times are mapped
 #: onto the stamps' by a line (a bag played faster than it was recorded, logged on a wall
 #: clock); crystals differ by 1e-5.
@@ -263,15 +265,15 @@ def _clocks(bag: RawBag, name: str, stamps: np.ndarray, log: np.ndarray,
     How the ``stamps`` and ``log`` times of the fed position samples map (:class:`_Clocks`).
 
     The unstamped topics (ground truth, decisions) are placed by their log times. One
-    clock, when the median log time - stamp, or ONE_CLOCK_SHARE of them, are within
-    CLOCK_TOLERANCE_NS (receipt latency): a recorder that falls behind (a run faster
-    than real time) logs the other samples off their stamps, by a varying amount
-    (warned about beyond LATE_LOG_NS: the truth may be as far off). Else the stamps run
+    clock, when the median log time - stamp is within CLOCK_TOLERANCE_NS (receipt
+    latency), or ONE_CLOCK_SHARE of them are and the rest spread over more than
+    LATE_LOG_NS (a recorder that fell behind a run faster than real time, warned
+    about: the truth may be as far off; a steady offset is a second clock). Else the stamps run
     on another clock, and the median of log time - stamp maps them (which assumes the
     truth was logged as late as the samples: warned about), or, at another rate (beyond
     CLOCK_RATE_TOLERANCE), the line through them maps the log times back onto the
-    stamps' clock; log times that stray from the line by more than LATE_LOG_NS follow no
-    clock of the stamps' (warned about, and taken for one clock).
+    stamps' clock; log times that stray from the line by more than LATE_LOG_NS (but
+    for STRAY_SHARE) follow no clock of the stamps' (warned about; the median maps them).
     """
     if not len(stamps):
         return _Clocks(0)
@@ -279,21 +281,27 @@ def _clocks(bag: RawBag, name: str, stamps: np.ndarray, log: np.ndarray,
     order = np.argsort(stamps, kind='stable')
     stamps, log = stamps[order], log[order]
     late = log - stamps
-    median = int(np.sort(late)[len(late) // 2])
+    ranked = np.sort(late)
+    median = int(ranked[len(ranked) // 2])
+    # The spread of all but STRAY_SHARE at each end: one stray sample moves no decision.
+    low, high = (int(ranked[round(q * (len(ranked) - 1))]) for q in (STRAY_SHARE, 1 - STRAY_SHARE))
     near = np.count_nonzero(np.abs(late) <= CLOCK_TOLERANCE_NS)
-    if abs(median) <= CLOCK_TOLERANCE_NS or near >= ONE_CLOCK_SHARE * len(late):
-        _unreliable(bag, name, late, warnings)
+    fell_behind = near >= ONE_CLOCK_SHARE * len(late) and high - low > LATE_LOG_NS
+    if abs(median) <= CLOCK_TOLERANCE_NS or fell_behind:
+        _unreliable(bag, name, low, high, warnings)
         return _Clocks(0)
     # The slope between the stamps a half flight apart, robust to strays.
     half = len(stamps) // 2
     rate = (float(np.median((log[half:2 * half] - log[:half])
                             / (stamps[half:2 * half] - stamps[:half])))
             if half and np.all(stamps[half:2 * half] > stamps[:half]) else 1.0)
-    rate = 1.0 if abs(rate - 1.0) <= CLOCK_RATE_TOLERANCE else rate
+    rate = 1.0 if not rate > 0.0 or abs(rate - 1.0) <= CLOCK_RATE_TOLERANCE else rate
     zero = int(np.median(log - rate * stamps))
-    if np.max(np.abs(log - zero - rate * stamps)) > LATE_LOG_NS:
-        _unreliable(bag, name, late, warnings)
-        return _Clocks(0)
+    off = np.sort(np.abs(log - zero - rate * stamps))
+    if off[round((1 - STRAY_SHARE) * (len(off) - 1))] > LATE_LOG_NS:
+        # No line holds them: the median, as for two clocks at one rate, said unreliable.
+        _unreliable(bag, name, low, high, warnings)
+        rate = 1.0
     if rate == 1.0:
         warnings.append(f'{bag.path}: the {name} stamps and log times differ by'
                         f' {median / 1e9:.6g} s (two clocks, or samples logged late); the'
@@ -310,12 +318,11 @@ def _clocks(bag: RawBag, name: str, stamps: np.ndarray, log: np.ndarray,
     return _Clocks(int(log[0] - stamps[0]), rate, zero)
 
 
-def _unreliable(bag: RawBag, name: str, late: np.ndarray, warnings: list[str]) -> None:
-    """Warn when samples were logged more than LATE_LOG_NS off their stamps (``late``, ns)."""
-    first, last = int(late.min()), int(late.max())
-    if max(-first, last) > LATE_LOG_NS:
-        warnings.append(f'{bag.path}: the {name} samples were logged {first / 1e9:+.3g} to'
-                        f' {last / 1e9:+.3g} s off their stamps (a recorder that fell behind'
+def _unreliable(bag: RawBag, name: str, low: int, high: int, warnings: list[str]) -> None:
+    """Warn when samples were logged more than LATE_LOG_NS off their stamps (``low``, ``high``)."""
+    if max(-low, high) > LATE_LOG_NS:
+        warnings.append(f'{bag.path}: the {name} samples were logged {low / 1e9:+.3g} to'
+                        f' {high / 1e9:+.3g} s off their stamps (a recorder that fell behind'
                         ' a run faster than real time, or log times on no clock of the'
                         ' stamps\'): the ground truth, placed by its log time, may be as far'
                         ' off, and with it the detection time or a false alarm')

@@ -195,10 +195,10 @@ def online_agreement(flight: FlightRecord, fault: np.ndarray) -> OnlineAgreement
 
     Those of ``flight.online_topic`` (``detector/decisions``, else ``detector/fault``):
     one message per fed sample, in log order. ``detector/decisions`` is keep-all but
-    volatile: fewer messages than fed samples are a run of them, its first ones lost
-    by a recorder that subscribed late, its last ones by a recorder stopped or killed
-    (a bag cut short keeps samples whose decisions came after its end). The run starts
-    at the latest sample fed (``flight.fed_t``) by the first decision's log time.
+    volatile: fewer messages than fed samples lost their first ones (a recorder that
+    subscribed late) or their last ones (a recorder stopped or killed: a bag cut short
+    keeps samples whose decisions came after its end), whichever puts the first
+    decision's log time nearer its sample's feeding (``flight.fed_t``).
     """
     if flight.online_fault is None:
         return None
@@ -208,8 +208,10 @@ def online_agreement(flight: FlightRecord, fault: np.ndarray) -> OnlineAgreement
     n = min(fed_count, len(flight.online_fault))
     first = 0       # detector/fault: any of them lost, matched from the first
     if flight.online_topic == DECISIONS and 0 < n < fed_count:
-        before = int(np.searchsorted(flight.fed_t[fed], flight.online_fault_t[0], 'right'))
-        first = min(max(before - 1, 0), fed_count - n)
+        # Lost first (a late subscriber) or last (cut short): whose sample was fed nearer
+        # the first decision's log time (log times tie on a coarse clock, so no other).
+        first = min((0, fed_count - n), key=lambda k: abs(
+            flight.online_fault_t[0] - flight.fed_t[fed[k]]))
     fed = fed[first:first + n]
     same = flight.online_fault[:n] == fault[fed]
     differ = np.flatnonzero(~same)

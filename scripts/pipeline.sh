@@ -32,13 +32,14 @@ done
 common=(-p use_sim_time:=true)
 if [ -n "$namespace" ]; then common+=(-r "__ns:=$namespace"); fi
 scale=$(printf '%s\n' "${plant_args[@]}" | sed -n 's/^time_scale:=//p' | tail -1)
-if [ "$no_record" = 0 ] && awk "BEGIN { exit !(${scale:-20} + 0 == 0) }"; then
+if [ "$no_record" = 0 ] && [[ ${scale:-20} =~ ^[+-]?(0+\.?0*|\.0+)([eE][+-]?[0-9]+)?$ ]]; then
   echo "pipeline: --time-scale 0 outruns the recorder's clock (its log times, by which the" \
        "ground truth is placed, fall tens of seconds off the stamps): record at a finite" \
        "time scale (20 by default), or pass --no-record" >&2; exit 2
 fi
 if [ "$no_record" = 0 ]; then
   record=${record:-$root/runs/$(date +%Y%m%d-%H%M%S)-seed$seed}
+  record=${record%/}
   if [ -e "$record" ]; then echo "pipeline: $record exists already: name a new bag" >&2; exit 2; fi
   mkdir -p "$(dirname "$record")"
   logs=$record.logs; mkdir -p "$logs"

@@ -81,7 +81,7 @@ def test_a_wrong_typed_value_over_a_parameter_file_stops_the_node(start_node, na
 def test_command_line_values_are_read_as_rcl_reads_them():
     """The nodes' reading of -p texts (command_line_value) against rcl's own, in this process."""
     texts = ['abc', '1.5', '10', '-3', '0x10', '010', '1e-3', '.5', 'inf', 'true', 'On', 'no',
-             'N', "'5'", '"x y"', '/tmp/bag', 'roll']
+             'N', "'5'", '"x y"', '/tmp/bag', 'roll', '1_000', '0b101', ' true']
     argv = ['node', '--ros-args', '-r', '__ns:=/left',
             *[a for k, text in enumerate(texts) for a in ('-p', f'p{k}:={text}')],
             '-p', 'reader:mine:=1', '-p', 'other:theirs:=2', '--', '-p', 'after:=3']
@@ -90,7 +90,10 @@ def test_command_line_values_are_read_as_rcl_reads_them():
     try:
         node = rclpy.create_node('reader', context=context)
         given = command_line_parameters(node, argv)
-        assert given == {**{f'p{k}': text for k, text in enumerate(texts)}, 'mine': '1'}
+        # In a namespace rcl takes no node-prefixed -p (at the root, this node's only).
+        assert given == {f'p{k}': text for k, text in enumerate(texts)}
+        assert node.declare_parameter('mine', None, ParameterDescriptor(
+            dynamic_typing=True)).value is None
         for k, text in enumerate(texts):
             value = node.declare_parameter(f'p{k}', None, ParameterDescriptor(
                 dynamic_typing=True)).value

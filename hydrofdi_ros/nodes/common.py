@@ -163,20 +163,22 @@ def check_value(name: str, value: Any, spec: ParameterSpec, default: Any) -> Any
 _TRUE = {'y', 'Y', 'yes', 'Yes', 'YES', 'true', 'True', 'TRUE', 'on', 'On', 'ON'}
 _FALSE = {'n', 'N', 'no', 'No', 'NO', 'false', 'False', 'FALSE', 'off', 'Off', 'OFF'}
 _OCTAL = re.compile(r'[+-]?0[0-7]+')
+_INTEGER = re.compile(r'[+-]?(0[xX][0-9a-fA-F]+|0|[1-9][0-9]*)')
 
 
 def command_line_value(text: str) -> Any:
     """Return the value rcl makes of ``text`` in ``-p name:=text`` (not a list)."""
+    text = text.strip()
     if len(text) > 1 and text[0] == text[-1] and text[0] in '\'"':
         return text[1:-1]
     if text in _TRUE or text in _FALSE:
         return text in _TRUE
+    if _OCTAL.fullmatch(text):
+        return int(text, 8)
+    if _INTEGER.fullmatch(text):
+        return int(text, 0)
     try:
-        return int(text, 8) if _OCTAL.fullmatch(text) else int(text, 0)
-    except ValueError:
-        pass
-    try:
-        return float(text)
+        return text if '_' in text else float(text)
     except ValueError:
         return text
 
@@ -191,8 +193,10 @@ def command_line_parameters(node: Node, argv: Sequence[str] | None = None) -> di
     them again here. Node-specific ones (``-p node:name:=value``) count for this node only.
     """
     argv = sys.argv if argv is None else argv
-    names = {node.get_name(), node.get_fully_qualified_name(),
-             node.get_fully_qualified_name().lstrip('/')}
+    # rcl matches the fully qualified name (the bare one at the root namespace).
+    full = node.get_fully_qualified_name()
+    names = {full, full.lstrip('/')} | ({node.get_name()} if node.get_namespace() == '/'
+                                        else set())
     found: dict[str, str] = {}
     in_ros_args = False
     tokens = iter(argv)
@@ -259,8 +263,11 @@ def declare_parameters(node: Node, specs: Mapping[str, ParameterSpec],
         # command line wins, as rcl means it to, even where rcl dropped it.
         value = node.declare_parameter(
             name, default, ParameterDescriptor(dynamic_typing=True)).value
-        if name in given and not given[name].startswith('['):
-            value = command_line_value(given[name])
+        if name in given and not given[name].lstrip().startswith('['):
+            # Only where rcl dropped it (its type ranked below the file's): else rcl's.
+            text = command_line_value(given[name])
+            if type(text) is not type(value):
+                value = text
         if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
             value = float(value)
         values[name] = check_value(name, value, spec, default)
