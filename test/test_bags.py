@@ -23,6 +23,7 @@ from mcap.writer import Writer as McapWriter  # noqa: E402
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer  # noqa: E402
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode  # noqa: E402
 
+from hydrofdi_ros import bag_reader  # noqa: E402
 from hydrofdi_ros.bag_reader import COMMAND, BagError, read_flight  # noqa: E402
 from hydrofdi_ros.bag_storage import open_bag  # noqa: E402
 from hydrofdi_ros.bag_writer import SplitWriter  # noqa: E402
@@ -1099,3 +1100,29 @@ def test_player_plays_a_killed_bag(tmp_path: Path, listener) -> None:
     assert 'no metadata.yaml' in player.stdout.read()
     assert received['/actuator/position'] == list(zip(*(a.tolist() for a in recovered)))
     assert 300 < len(recovered[0]) < 700
+
+
+def test_clocks_hold_through_a_stray_equal_log_times_and_a_steady_offset() -> None:
+    """The clock rule on (stamp, log time) arrays alone (bag_reader._clocks)."""
+    class Bag:
+        path = Path('bag')
+    stamps = np.arange(600, dtype=np.int64) * 10**8
+    epoch = 1_734_000_000 * 10**9
+    rng = np.random.default_rng(0)
+    cases = {
+        # One sample logged 1.5 s late on a second clock: it took the bag for one clock.
+        'stray': epoch + stamps + 2_000_000 + np.where(np.arange(600) == 300, 15 * 10**8, 0),
+        # Every log time the same (a writer without a clock): it divided by zero.
+        'equal': np.full(600, epoch),
+        # A steady 0.15 s offset with 0.08 s of jitter: a second clock, moved by its median.
+        'steady': stamps + 150_000_000 + rng.integers(-80_000_000, 80_000_000, 600),
+    }
+    shifts = {}
+    for case, log in cases.items():
+        warnings: list[str] = []
+        clocks = bag_reader._clocks(Bag, 'x', stamps, log, warnings)
+        shifts[case] = (clocks.shift, clocks.rate)
+        assert any('two clocks' in w for w in warnings), (case, warnings)
+    assert shifts['stray'] == (epoch + 2_000_000, 1.0)
+    assert shifts['equal'][1] == 1.0
+    assert abs(shifts['steady'][0] - 150_000_000) < 20_000_000 and shifts['steady'][1] == 1.0
