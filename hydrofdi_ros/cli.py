@@ -45,7 +45,10 @@ RANDOM_SET_SEED = 7
 
 
 class Progress:
-    """A one-line progress bar on stderr (quiet when stderr is not a terminal and CI is set)."""
+    """A one-line progress bar on stderr, drawn again in place (a carriage return) each step."""
+
+    #: A bar is unfinished on stderr's last line: a message must start a line of its own.
+    unfinished = False
 
     def __init__(self, label: str, unit: str = 'runs') -> None:
         self.label, self.unit, self.start = label, unit, time.monotonic()
@@ -60,6 +63,7 @@ class Progress:
                          f' ~{eta:.0f} s left ')
         if done >= total:
             sys.stderr.write('\n')
+        Progress.unfinished = done < total
         sys.stderr.flush()
 
 
@@ -195,6 +199,9 @@ def bag_table(records: Sequence[dict[str, Any]]) -> str:
 
 
 def _error(message: object) -> None:
+    if Progress.unfinished:      # not on the bar's line (it is drawn again below)
+        sys.stderr.write('\n')
+        Progress.unfinished = False
     print(f'hydrofdi: {message}', file=sys.stderr)
 
 

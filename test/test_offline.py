@@ -468,6 +468,16 @@ def test_the_sample_period_of_a_random_set_is_refused(capsys: pytest.CaptureFixt
     assert '--sample-period is for the paper grid' in capsys.readouterr().err
 
 
+def test_a_bad_bag_among_several_is_said_on_a_line_of_its_own(
+        bags: Path, tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    """Not after the progress bar's unfinished line, where it was written before."""
+    bad = position_only_bag(tmp_path / 'zz_no_command')      # after the bar's first step
+    assert run_cli('evaluate', bags / 'nominal', bad) == 1
+    err = capsys.readouterr().err
+    said = [line for line in err.split('\n') if 'hydrofdi: ' in line]
+    assert said and all(line.startswith('hydrofdi: ') for line in said), err
+
+
 def test_a_bad_bag_among_several(bags: Path, tmp_path: Path,
                                  capsys: pytest.CaptureFixture) -> None:
     bad = position_only_bag(tmp_path / 'no_command')
