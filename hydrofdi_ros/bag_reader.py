@@ -539,9 +539,8 @@ def _pair(bag: RawBag, names: dict[str, str], signals: Sequence[_Signal | None],
         fed.extend(step.samples)
         fed_log.extend([log] * len(step.samples))
     dropped = counts.no_air_data
-    last = fed_log[-1] if fed_log else 0
     fed.extend(rest := pairing.finish().samples)
-    fed_log.extend([int(logs.max(initial=last))] * len(rest))
+    fed_log.extend([int(logs.max(initial=0))] * len(rest))     # fed at the bag's end
     stamp, x, u, _, q, gap = list(zip(*fed)) or [()] * len(PairedSample._fields)
     return _Paired(np.array(stamp, dtype=np.int64), np.array(x, dtype=float),
                    np.array(u, dtype=float), np.array(q, dtype=float) if air else None,

@@ -260,11 +260,11 @@ def declare_parameters(node: Node, specs: Mapping[str, ParameterSpec],
         default = defaults[name]
         # Read the override with any type (so that 15 may stand for 15.0), check
         # it, then declare the parameter for good with its type and range. A -p on the
-        # command line wins, as rcl means it to, even where rcl dropped it.
+        # command line wins, as rcl means it to: taken here where rcl dropped it (its
+        # type ranked below the file's, so rcl's value has another type).
         value = node.declare_parameter(
             name, default, ParameterDescriptor(dynamic_typing=True)).value
         if name in given and not given[name].lstrip().startswith('['):
-            # Only where rcl dropped it (its type ranked below the file's): else rcl's.
             text = command_line_value(given[name])
             if type(text) is not type(value):
                 value = text
