@@ -297,7 +297,10 @@ def _plot(args: argparse.Namespace) -> int:
 
 def _tool_parameters(args: argparse.Namespace) -> ToolParameters:
     """Return the parameter file's parameters, with the command line's preset and actuator_id."""
-    flat = load_tool_parameters(args.params).to_flat()
+    loaded = load_tool_parameters(args.params)
+    for warning in loaded.warnings:
+        _error(f'warning: {warning}')
+    flat = loaded.to_flat()
     given = {'preset': getattr(args, 'preset', None), 'actuator_id': args.actuator_id}
     return ToolParameters.from_flat({**flat, **{k: v for k, v in given.items() if v is not None}},
                                     source='the command line')

@@ -13,14 +13,18 @@ Of the flat parameters only the INTERFACE.md actuator parameters
 (:data:`DETECTOR_PARAMETER_SPECS`), ``preset``, ``actuator_id`` (the joint
 in messages of several joints) and ``pairing_queue`` (the detector node's, for
 pairing the bag's samples as it does) are used; any other key is
-ignored, as a node ignores parameters it does not declare. A bad value raises
-:class:`ParameterError` naming the file and the key.
+ignored, as a node ignores parameters it does not declare, but one that is
+not a plant simulator's parameter and is spelt nearly as one the tools use
+(``treshold``) is warned about (:attr:`ToolParameters.warnings`). A bad value
+raises :class:`ParameterError` naming the file and the key.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Iterator, Mapping
+from typing import Any, Iterable, Iterator, Mapping
+
+import difflib
 
 import yaml
 
@@ -31,9 +35,22 @@ from .measurement import DEFAULT_ACTUATOR_ID
 from .pairing import PAIRING_QUEUE, PAIRING_QUEUE_SPEC
 from .parameters import (ACTUATOR_PARAMETER_SPECS, ActuatorParameters, ParameterError,
                          check_range)
+from .plant import PER_FLIGHT_PARAMETER_SPECS, PLANT_PARAMETER_SPECS
+from .scenario import SCENARIO_PARAMETER_SPECS
 
 ROS_PARAMETERS = 'ros__parameters'
 WILDCARD = '/**'
+
+#: The parameters the offline tools use, of all a parameter file may hold.
+TOOL_PARAMETERS = (*ACTUATOR_PARAMETER_SPECS, *DETECTOR_PARAMETER_SPECS, 'preset',
+                   'actuator_id', 'pairing_queue')
+#: Parameters of the plant simulator the tools ignore without a word, though spelt nearly as
+#: theirs (``dynamic_pressure``, ``use_dynamic_pressure``).
+SIMULATOR_PARAMETERS = frozenset({*SCENARIO_PARAMETER_SPECS, *PLANT_PARAMETER_SPECS,
+                                  *PER_FLIGHT_PARAMETER_SPECS})
+#: How alike (difflib's ratio) an ignored key and a used one must be to warn of a misspelling:
+#: no parameter a node of this package declares comes within it of another's (a test).
+MISSPELLING_RATIO = 0.8
 
 
 @dataclass(frozen=True)
@@ -48,6 +65,8 @@ class ToolParameters:
     """The actuator's joint name, as the nodes' ``actuator_id`` (see ``read_flight``)."""
     pairing_queue: int = PAIRING_QUEUE
     """Samples waiting for their partners, at most, as the detector node's (``read_flight``)."""
+    warnings: tuple[str, ...] = field(default=(), compare=False)
+    """What the file's reading warns of: keys ignored that look misspelt (:func:`misspelt`)."""
 
     def make_detector(self, sample_period: float | None = None) -> StreamingDetector:
         """
@@ -151,11 +170,35 @@ def read_parameters(path: Path | str) -> dict[str, Any]:
     return flat
 
 
+def misspelt(names: Iterable[str]) -> dict[str, str]:
+    """
+    Find the ``names`` the tools ignore that look like a misspelling of one they use.
+
+    Return ``{name: the used name it is nearest}``; a plant simulator's parameter is not
+    misspelt, nor, by :data:`MISSPELLING_RATIO`, any other node's.
+    """
+    found = {}
+    for name in names:
+        if name in TOOL_PARAMETERS or name in SIMULATOR_PARAMETERS:
+            continue
+        near = difflib.get_close_matches(name, TOOL_PARAMETERS, n=1, cutoff=MISSPELLING_RATIO)
+        if near:
+            found[name] = near[0]
+    return found
+
+
 def load_tool_parameters(path: Path | str | None) -> ToolParameters:
-    """:class:`ToolParameters` of the file at ``path`` (defaults when None)."""
+    """
+    :class:`ToolParameters` of the file at ``path`` (defaults when None).
+
+    Its ``warnings`` name the keys ignored that look misspelt (:func:`misspelt`).
+    """
     if path is None:
         return ToolParameters()
-    return ToolParameters.from_flat(read_parameters(path), source=str(path))
+    flat = read_parameters(path)
+    warnings = tuple(f'{path}: {name} is not a parameter the tools take, ignored'
+                     f' (did you mean {near}?)' for name, near in misspelt(flat).items())
+    return replace(ToolParameters.from_flat(flat, source=str(path)), warnings=warnings)
 
 
 def write_parameters(path: Path | str, values: Mapping[str, Any], comment: str = '') -> Path:

@@ -25,7 +25,7 @@ from hydrofdi_ros.offline import (calibrate_bags, evaluate_bag,
                                   fault_model_positions, run_flight, sample_period_of)
 from hydrofdi_ros.parameters import ActuatorParameters, ParameterError
 from hydrofdi_ros.sample_period import PERIOD_SPACINGS
-from hydrofdi_ros.params_file import ToolParameters, load_tool_parameters
+from hydrofdi_ros.params_file import ToolParameters, load_tool_parameters, misspelt
 from hydrofdi_ros.plant import PlantParameters
 from hydrofdi_ros.plots import detectability_map
 from hydrofdi_ros.scenario import Scenario, simulate
@@ -537,6 +537,29 @@ def test_params_file_bad_value_named(tmp_path: Path, text: str, named: str) -> N
     with pytest.raises(ParameterError, match=named) as error:
         load_tool_parameters(path)
     assert str(path) in str(error.value)
+
+
+def test_a_misspelt_key_is_warned_about_and_other_nodes_keys_are_not(
+        bags: Path, tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    # Every parameter a node of this package declares, beside the tools' own.
+    from hydrofdi_ros.nodes import bag_player, detector, plant_simulator, recorder
+    declared = {*bag_player.SPECS, *recorder.SPECS, *detector.NODE_PARAMETER_SPECS,
+                *plant_simulator.SCENARIO_SPECS, *plant_simulator.NODE_PARAMETER_SPECS}
+    assert 'dynamic_pressure' in declared and 'staleness_timeout' in declared
+    assert misspelt(declared) == {}
+    path = tmp_path / 'typo.yaml'
+    path.write_text('/**:\n  ros__parameters:\n    treshold: 30.0\n    confirmation_tim: 1.0\n'
+                    '    dynamic_pressure: 9000.0\n    staleness_timeout: 1.0\n'
+                    '    threshold: 25.0\n')
+    params = load_tool_parameters(path)
+    assert params.detector == {'threshold': 25.0}
+    assert [w.split(': ', 1)[1] for w in params.warnings] == [
+        'treshold is not a parameter the tools take, ignored (did you mean threshold?)',
+        'confirmation_tim is not a parameter the tools take, ignored'
+        ' (did you mean confirmation_time?)']
+    assert run_cli('evaluate', bags / 'faulty', '--params', path) == 0
+    err = capsys.readouterr().err
+    assert f'hydrofdi: warning: {path}: treshold is not' in err and 'dynamic_pressure' not in err
 
 
 def test_calibrate_then_evaluate(bags: Path, tmp_path: Path) -> None:
