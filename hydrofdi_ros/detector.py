@@ -225,7 +225,8 @@ DEFAULT_CONFIRMATION_TIMES: dict[str, dict[float, float]] = {
 #: within 10 s at 5 <= SNR < 10 on the paper grid (docs/detector.md). A sample the test
 #: leaves out counts towards the confirmation time only with S at the margin (the
 #: statistic's ``counts``): random seed 137, condition 260, held S at 1.19 times the level
-#: through 1.3 s of rest, then met the margin for three samples (a false alarm).
+#: through 1.3 s of rest, then met the margin for three samples (a false alarm). What 1.0
+#: at 0.01 s would buy, and the false alarms it would add: docs/detector.md (known limits).
 DEFAULT_CONFIRMATION_MARGINS: dict[float, float] = {0.1: 1.0, 0.01: 1.25}
 
 #: Built-in ``tracking_threshold`` per sample period (s), m. A near-rest stretch where the
