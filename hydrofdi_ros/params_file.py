@@ -20,11 +20,10 @@ raises :class:`ParameterError` naming the file and the key.
 """
 from __future__ import annotations
 
+import difflib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Iterable, Iterator, Mapping
-
-import difflib
 
 import yaml
 
@@ -49,7 +48,8 @@ TOOL_PARAMETERS = (*ACTUATOR_PARAMETER_SPECS, *DETECTOR_PARAMETER_SPECS, 'preset
 SIMULATOR_PARAMETERS = frozenset({*SCENARIO_PARAMETER_SPECS, *PLANT_PARAMETER_SPECS,
                                   *PER_FLIGHT_PARAMETER_SPECS})
 #: How alike (difflib's ratio) an ignored key and a used one must be to warn of a misspelling:
-#: no parameter a node of this package declares comes within it of another's (a test).
+#: no other parameter a node of this package declares comes within it of one the tools use
+#: but the plant simulator's (a test).
 MISSPELLING_RATIO = 0.8
 
 
@@ -177,7 +177,7 @@ def misspelt(names: Iterable[str]) -> dict[str, str]:
     Return ``{name: the used name it is nearest}``; a plant simulator's parameter is not
     misspelt, nor, by :data:`MISSPELLING_RATIO`, any other node's.
     """
-    found = {}
+    found: dict[str, str] = {}
     for name in names:
         if name in TOOL_PARAMETERS or name in SIMULATOR_PARAMETERS:
             continue
