@@ -145,11 +145,11 @@ def _flatten(block: Mapping[str, Any], prefix: str = '') -> dict[str, Any]:
     return flat
 
 
-def read_parameters(path: Path | str) -> dict[str, Any]:
+def node_entries(path: Path | str) -> list[tuple[str, dict[str, Any]]]:
     """
-    Read the flat parameters of every node entry of the file at ``path``.
+    Read the node entries of the file at ``path``: ``(node path, flat parameters)`` in file order.
 
-    The entries are merged in file order.
+    The node path joins the entry's keys (``/left_aileron/detector``, ``/**``).
     """
     path = Path(path)
     try:
@@ -160,28 +160,40 @@ def read_parameters(path: Path | str) -> dict[str, Any]:
         mark = getattr(error, 'problem_mark', None)
         where = f' at line {mark.line + 1}' if mark else ''
         raise ParameterError(f'{path}: not valid YAML{where}') from None
-    blocks = list(_blocks(tree, ''))
-    if not blocks:
+    entries = [(where, _flatten(block)) for where, block in _blocks(tree, '')]
+    if not entries:
         raise ParameterError(f'{path}: no "<node name>: {ROS_PARAMETERS}:" entry'
                              ' (not a ROS 2 parameter file)')
+    return entries
+
+
+def read_parameters(path: Path | str) -> dict[str, Any]:
+    """
+    Read the flat parameters of every node entry of the file at ``path``.
+
+    The entries are merged in file order.
+    """
     flat: dict[str, Any] = {}
-    for _, block in blocks:
-        flat.update(_flatten(block))
+    for _, parameters in node_entries(path):
+        flat.update(parameters)
     return flat
 
 
-def misspelt(names: Iterable[str]) -> dict[str, str]:
+def misspelt(names: Iterable[str], used: Iterable[str] = TOOL_PARAMETERS,
+             known: Iterable[str] = SIMULATOR_PARAMETERS) -> dict[str, str]:
     """
-    Find the ``names`` the tools ignore that look like a misspelling of one they use.
+    Find the ``names`` not ``used`` that look like a misspelling of one that is.
 
-    Return ``{name: the used name it is nearest}``; a plant simulator's parameter is not
-    misspelt, nor, by :data:`MISSPELLING_RATIO`, any other node's.
+    Return ``{name: the used name it is nearest}``. A ``known`` name (by default a plant
+    simulator's parameter; the tools use the others') is not misspelt, nor, by
+    :data:`MISSPELLING_RATIO`, any other node's parameter beside the tools' own.
     """
+    used, known = list(used), {*used, *known}
     found: dict[str, str] = {}
     for name in names:
-        if name in TOOL_PARAMETERS or name in SIMULATOR_PARAMETERS:
+        if name in known:
             continue
-        near = difflib.get_close_matches(name, TOOL_PARAMETERS, n=1, cutoff=MISSPELLING_RATIO)
+        near = difflib.get_close_matches(name, used, n=1, cutoff=MISSPELLING_RATIO)
         if near:
             found[name] = near[0]
     return found

@@ -12,6 +12,7 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 
 from hydrofdi_ros.nodes.common import command_line_parameters, command_line_value
+from hydrofdi_ros.nodes.parameter_overrides import given_parameters
 
 NODES = ('plant_simulator', 'fault_model', 'detector')
 #: Keeps the plant simulator up (a short flight, then it stays).
@@ -102,6 +103,56 @@ def test_command_line_values_are_read_as_rcl_reads_them():
         node.destroy_node()
     finally:
         rclpy.shutdown(context=context)
+
+
+def test_the_overrides_read_for_a_node_are_those_rclpy_gives_it(tmp_path):
+    """Parameter files' node entries matched as rclpy matches them (wildcards, nesting), and -p."""
+    entries = ['/**', '/left/*', '/*/reader', '/left/reader', 'reader', '/reader', '/**/reader',
+               '/left/**', '/right/reader', '/*', '/left/reader/*', '/left/read', 'left/reader']
+    files = []
+    for k, entry in enumerate(entries):
+        path = tmp_path / f'{k}.yaml'
+        path.write_text(f'{entry}:\n  ros__parameters:\n    f{k}: 1\n    ns{k}:\n      inner: 2\n')
+        files += ['--params-file', str(path)]
+    nested = tmp_path / 'nested.yaml'
+    nested.write_text('left:\n  reader:\n    ros__parameters:\n      nested: 1\n'
+                      'right:\n  reader:\n    ros__parameters:\n      elsewhere: 1\n')
+    argv = ['node', '--ros-args', '-r', '__ns:=/left', *files, '--params-file', str(nested),
+            '-p', 'given:=1', '-p', 'reader:mine:=1', '-p', 'other:theirs:=2']
+    context = Context()
+    rclpy.init(args=argv, context=context)
+    try:
+        node = rclpy.create_node('reader', context=context,
+                                 automatically_declare_parameters_from_overrides=True)
+        bare = rclpy.create_node('bare', context=context, use_global_arguments=False)
+        rclpy_gives = set(node.list_parameters([], 0).names) - set(
+            bare.list_parameters([], 0).names)    # use_sim_time, and rclpy's others
+        assert {'f0', 'ns0.inner', 'nested', 'given'} <= rclpy_gives
+        assert not {'f8', 'elsewhere', 'mine', 'theirs'} & rclpy_gives
+        assert given_parameters(node, argv) == rclpy_gives
+        node.destroy_node()
+        bare.destroy_node()
+    finally:
+        rclpy.shutdown(context=context)
+
+
+def test_a_misspelt_override_is_warned_of_and_other_nodes_parameters_are_not(
+        start_node, probe, tmp_path):
+    """-p and /** entries a node does not declare: near one it does, and another node's."""
+    typo = tmp_path / 'typo.yaml'
+    typo.write_text('/**:\n  ros__parameters:\n    treshold: 30.0\n    dynamic_pressure: 9000.0\n'
+                    '/fault_model:\n  ros__parameters:\n    confirmation_tim: 1.0\n')
+    process = start_node('detector', '--params-file', str(typo), '-p', 'use_sim_tim:=false')
+    deadline = time.monotonic() + 30
+    while 'detector' not in probe.get_node_names():
+        assert time.monotonic() < deadline and process.proc.poll() is None, process.output()
+        time.sleep(0.1)
+    assert process.stop() == 0
+    output = process.output()
+    assert 'treshold is not a parameter of this node, ignored (did you mean threshold?)' in output
+    assert 'use_sim_tim is not a parameter of this node, ignored (did you mean use_sim_time?)' in (
+        output)
+    assert 'dynamic_pressure' not in output and 'confirmation_tim' not in output
 
 
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])

@@ -542,11 +542,9 @@ def test_params_file_bad_value_named(tmp_path: Path, text: str, named: str) -> N
 def test_a_misspelt_key_is_warned_about_and_other_nodes_keys_are_not(
         bags: Path, tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     # Every parameter a node of this package declares, beside the tools' own.
-    from hydrofdi_ros.nodes import bag_player, detector, plant_simulator, recorder
-    declared = {*bag_player.SPECS, *recorder.SPECS, *detector.NODE_PARAMETER_SPECS,
-                *plant_simulator.SCENARIO_SPECS, *plant_simulator.NODE_PARAMETER_SPECS}
-    assert 'dynamic_pressure' in declared and 'staleness_timeout' in declared
-    assert misspelt(declared) == {}
+    from hydrofdi_ros.nodes.parameter_overrides import PACKAGE_PARAMETERS
+    assert 'dynamic_pressure' in PACKAGE_PARAMETERS and 'staleness_timeout' in PACKAGE_PARAMETERS
+    assert misspelt(PACKAGE_PARAMETERS) == {}
     path = tmp_path / 'typo.yaml'
     path.write_text('/**:\n  ros__parameters:\n    treshold: 30.0\n    confirmation_tim: 1.0\n'
                     '    dynamic_pressure: 9000.0\n    staleness_timeout: 1.0\n'

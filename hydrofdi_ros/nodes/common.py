@@ -183,6 +183,22 @@ def command_line_value(text: str) -> Any:
         return text
 
 
+def ros_argument_values(flags: tuple[str, ...], argv: Sequence[str] | None = None) -> list[str]:
+    """Return the values of ``flags`` (``-p``, ``--params-file``) in the ros args of ``argv``."""
+    argv = sys.argv if argv is None else argv
+    values: list[str] = []
+    in_ros_args = False
+    tokens = iter(argv)
+    for token in tokens:
+        if token == '--ros-args':
+            in_ros_args = True
+        elif token == '--':
+            in_ros_args = False
+        elif in_ros_args and token in flags:
+            values.append(next(tokens, ''))
+    return values
+
+
 def command_line_parameters(node: Node, argv: Sequence[str] | None = None) -> dict[str, str]:
     """
     Return the ``-p name:=value`` texts of the command line (``sys.argv``) for ``node``.
@@ -192,25 +208,16 @@ def command_line_parameters(node: Node, argv: Sequence[str] | None = None) -> di
     sample_period:=abc`` over a file's 0.1 leaves 0.1, silently), so the nodes read
     them again here. Node-specific ones (``-p node:name:=value``) count for this node only.
     """
-    argv = sys.argv if argv is None else argv
     # rcl matches the fully qualified name (the bare one at the root namespace).
     full = node.get_fully_qualified_name()
     names = {full, full.lstrip('/')} | ({node.get_name()} if node.get_namespace() == '/'
                                         else set())
     found: dict[str, str] = {}
-    in_ros_args = False
-    tokens = iter(argv)
-    for token in tokens:
-        if token == '--ros-args':
-            in_ros_args = True
-        elif token == '--':
-            in_ros_args = False
-        elif in_ros_args and token in ('-p', '--param'):
-            rule = next(tokens, '')
-            name, separator, value = rule.partition(':=')
-            owner, _, name = name.rpartition(':')
-            if separator and (not owner or owner in names):
-                found[name] = value
+    for rule in ros_argument_values(('-p', '--param'), argv):
+        name, separator, value = rule.partition(':=')
+        owner, _, name = name.rpartition(':')
+        if separator and (not owner or owner in names):
+            found[name] = value
     return found
 
 
@@ -323,7 +330,8 @@ def run_node(node_class: Callable[[], Node], args: list[str] | None = None) -> i
     SIGINT and SIGTERM (both handled by rclpy) stop the node with code 0. A
     :class:`ParameterError` at start-up is logged on one line and gives
     :data:`EXIT_BAD_PARAMETER`. A :class:`FinishingNode` that completes its
-    ``done`` future makes this return that code.
+    ``done`` future makes this return that code. Overrides the node was given but does not
+    declare, spelt nearly as one it does, are warned of (:mod:`.parameter_overrides`).
     """
     # rclpy's handlers (installed by init, which chain to these) shut the context down and
     # wake spin. Python's own SIGINT handler would also raise KeyboardInterrupt at whatever
@@ -343,6 +351,9 @@ def run_node(node_class: Callable[[], Node], args: list[str] | None = None) -> i
     code = 0
     try:
         node = node_class()
+        # Imported here: it reads every node module's parameters, and they import this one.
+        from .parameter_overrides import warn_misspelt_overrides
+        warn_misspelt_overrides(node)
         done = getattr(node, 'done', None)
         if done is None:
             rclpy.spin(node)
