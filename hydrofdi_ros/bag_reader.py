@@ -5,7 +5,8 @@ One monitored actuator's flight, read from a rosbag2/MCAP bag (no ROS needed).
 the bag's namespace, pairs position and command samples by their exact
 ``header.stamp`` as the detector node pairs them (:mod:`.pairing`, fed the
 messages in arrival order), and returns a :class:`FlightRecord` of numpy arrays. Times
-are seconds on the bag clock from the bag's first log time. The online
+are seconds on the bag clock from the first fed sample's stamp, as the detector node
+counts them (its first sample is at 0, and its flag at the time the node says). The online
 detector's decisions come from ``detector/decisions`` (this project's
 extension of INTERFACE.md v1: one message per fed sample, none dropped) when
 the bag holds any, else from ``detector/fault`` (older bags, bags of other
@@ -70,6 +71,7 @@ class FlightRecord:
     name: str
     namespace: str
     start_ns: int
+    """The first fed sample's stamp (ns, on the log times' clock): every time's origin."""
     t: np.ndarray
     position: np.ndarray
     command: np.ndarray
@@ -709,11 +711,12 @@ def read_flight(bag_path: Path | str, namespace: str | None = None,
         if count:
             warnings.append(f'{bag.path}: {count} {names[rel]} samples unpaired'
                             + (near if rel == POSITION else ''))
-    start = bag.start_ns
     fed_positions = np.isin(pos_stamps, stamps)
     clocks = _clocks(bag, names[POSITION], pos_stamps[fed_positions], pos_log[fed_positions],
                      warnings)
     shift = clocks.shift
+    # Seconds from the first fed sample's stamp, as the detector node counts them.
+    start = int(stamps[0]) + shift
     truth_time = None
     if topics[DISCONNECTED] is not None:
         log, value = _events(bag, names[DISCONNECTED], topics[DISCONNECTED])

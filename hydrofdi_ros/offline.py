@@ -8,7 +8,7 @@ its sample period comes from the stamps unless the file sets it). Scoring
 follows :mod:`.evaluation`: with ground truth (``plant/disconnected``), the
 fault time is the first true message; a flag before it, or in a bag whose
 truth never turns true, is a false alarm. Times are seconds on the bag clock
-from its first message.
+from the first sample fed, as the detector node counts them.
 
 When the bag holds the online detector's decisions, its messages are matched
 to the samples the node fed (position, command and Fault Model all present),

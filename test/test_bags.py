@@ -959,7 +959,7 @@ def test_air_data_pairs_as_the_detector_node_does(tmp_path: Path) -> None:
     record = read_flight(bag)
     assert record.namespace == '/left_aileron' and record.dynamic_pressure is None
     flight = read_flight(bag, air_data=True)
-    np.testing.assert_array_equal(flight.t, (stamps[2:10] - start) / 1e9)
+    np.testing.assert_array_equal(flight.t, (stamps[2:10] - stamps[2]) / 1e9)  # from the first fed
     np.testing.assert_array_equal(flight.dynamic_pressure,
                                   [5e3, 5e3, 5e3, 5.1e3, 5.1e3, 5.1e3, 5.2e3, 5.3e3])
     text = ' '.join(flight.warnings)

@@ -65,6 +65,7 @@ def test_recorded_live_run_evaluates_to_the_live_decisions(start_node, probe, tm
     assert result.online.fraction == 1.0, result.online
     assert result.score.detected, result.score
     assert 0.0 < result.score.detection_time <= 10.0
-    # The ground truth has no stamp: its log time must land on the fault's sample.
-    fault_on_bag_clock = result.flight.t[0] + FAULT_TIME  # the first stamp is 0
-    assert abs(result.flight.ground_truth_time - fault_on_bag_clock) < 0.5
+    # Times count from the first sample, as the plant's do; the ground truth has no stamp:
+    # its log time must land on the fault's sample.
+    assert result.flight.t[0] == 0.0
+    assert abs(result.flight.ground_truth_time - FAULT_TIME) < 0.5

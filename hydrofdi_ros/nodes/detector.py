@@ -47,7 +47,8 @@ jitter by more than 5 % of the period, likewise, with the jitter under
 a sample period that changes, at each change (the detector starts again on
 the new period: :func:`~hydrofdi_ros.detector.period_change_warning`).
 The detector is fed seconds since the first sample's stamp, as a replay of the
-bag is fed seconds into it, so that both round the stamps' spacings alike.
+bag is fed them (:func:`~hydrofdi_ros.bag_reader.read_flight`), so that both
+take the same times, and round the stamps' spacings alike.
 """
 from __future__ import annotations
 
@@ -169,7 +170,7 @@ class DetectorNode(Node):
         self._untabulated: str | None = None
         self._said: set[tuple[str, int]] = set()
         # The detector takes seconds since the first sample's stamp (ns), as a replay of the
-        # bag takes seconds into it: epoch seconds would round its spacings to other µs.
+        # bag takes them: epoch seconds would round its spacings to other µs.
         self._origin: int | None = None
 
     def _on_actuator(self, values: dict) -> None:
