@@ -446,6 +446,7 @@ class StreamingDetector:
         self._gap_pending = False
         self._last: DetectorOutput | None = None
         self._on_gap = getattr(self._stat, 'gap', None)
+        self._on_jitter = getattr(self._stat, 'take_stamp_jitter', None)
         self._on_settle = getattr(self._stat, 'settle', None)
         self._on_air = getattr(self._stat, 'dynamic_pressure', None)
 
@@ -551,6 +552,8 @@ class StreamingDetector:
             spacing = t - self._t_prev
             gap = spacing > GAP_FACTOR * self._period
             change = self._watch.take(self._t_prev, spacing)
+            if self._on_jitter is not None:
+                self._on_jitter(self._watch.jitter_estimate)
             if change is not None:
                 # Start again on the stamps' period, the flag kept: this sample is the first.
                 latched = self._latched

@@ -147,8 +147,9 @@ def jitter_warning(jitter: float | None, period: float) -> str | None:
 
     The Fault Model integrates from stamp to stamp as if they were the sampling
     instants, so x_M errs by about the speed times a stamp's error: nominal flights
-    of the random set (seed 7) at 0.1 s, their stamps jittered by 15-20 % of the
-    period, false-alarmed in 1 of 144 (none at 5 and 10 %; ``scripts/losses.py
+    of the random set (seed 7) at 0.1 s, their stamps jittered by 20-40 % of the
+    period, false-alarmed in 6 of 2592 (six draws; none of 2592 at 5-15 %, with the
+    reference weighting such samples out, tuned_statistic; ``scripts/losses.py
     jitterP``, docs/results.md). None below it, or before ``jitter`` (s) is known.
     """
     if jitter is None or jitter <= STAMP_JITTER * period:
@@ -157,7 +158,7 @@ def jitter_warning(jitter: float | None, period: float) -> str | None:
             f' {period:g} s sample period: if the samples are taken at regular instants, stamp'
             ' them then (INTERFACE.md); the Fault Model takes the stamps for the sampling'
             ' instants, and x_M errs by the speed times a stamp\'s error (nominal flights'
-            ' jittered by 15-20 % false-alarmed)')
+            ' jittered by 20-40 % false-alarmed)')
 
 
 class NewPeriod(NamedTuple):
@@ -188,6 +189,8 @@ class PeriodWatch:
         self._unchecked = 0
         # The spacings (no gap) out of the window, less the period: sum, sum of squares, count.
         self._offsets, self._squares, self._spacings = 0.0, 0.0, 0
+        # Spacings taken, and the window's jitter estimate, due again at that many.
+        self._taken, self._early, self._early_due = 0, 0.0, 0
 
     @property
     def jitter(self) -> float | None:
@@ -203,6 +206,26 @@ class PeriodWatch:
             return None
         return math.sqrt(max(self._squares / n - (self._offsets / n) ** 2, 0.0) / 2)
 
+    @property
+    def jitter_estimate(self) -> float:
+        """
+        Return :attr:`jitter` once known, before it the window's: 0 if it cannot tell yet.
+
+        The window's is robust: SPREAD_PER_DEVIATION times the median absolute deviation
+        of its spacings (no gap) from the period, over √2, from 10 of them on, taken
+        again every PERIOD_CHECK spacings.
+        """
+        jitter = self.jitter
+        if jitter is not None:
+            return jitter
+        if self._taken >= self._early_due:     # every PERIOD_CHECK spacings once found
+            window = np.array(self._window)
+            window = window[window <= GAP_FACTOR * self.period]
+            self._early = (SPREAD_PER_DEVIATION * float(np.median(abs(window - self.period)))
+                           / math.sqrt(2.0) if window.size >= 10 else 0.0)
+            self._early_due = self._taken + (PERIOD_CHECK if window.size >= 10 else 1)
+        return self._early
+
     def take(self, start: float, spacing: float) -> NewPeriod | None:
         """
         Take the spacing (s) after stamp ``start`` (s); return a new period the stamps are at.
@@ -214,6 +237,7 @@ class PeriodWatch:
         self._window.append(round(spacing, PERIOD_DECIMALS))
         self._window_stamps.append(start)
         self._unchecked += 1
+        self._taken += 1
         if len(self._window) > PERIOD_WINDOW:
             old = self._window.popleft()
             self._window_stamps.popleft()

@@ -70,6 +70,7 @@ import numpy as np
 
 from .energy import power_difference
 from .fault_model import loop_gain
+from .reduced_model import control_input, rod_velocity
 from .parameters import ActuatorParameters
 from .seen_region import EMPTY, SeenRegion, block_range, merge_ranges
 from .statistic import StatisticOutput
@@ -345,6 +346,10 @@ class TunedStatistic:
         self.slow_bound = SLOW_FACTOR * config.tracking_threshold     # see STILL_COMMAND
         self.confirmation_margin = config.confirmation_margin
         self.fixed_sigma = config.noise_std
+        #: The stamps' jitter σ_t (s), as the detector measures it (see take_stamp_jitter).
+        self.stamp_jitter = 0.0
+        # 2 / (1 + ρ) of σ_J² (see _jitter_weight).
+        self._jitter_gain = 2.0 / (1.0 + float(np.exp(-loop_gain(a, 0.0) * sample_period)))
         self.noise_alpha = min(1.0, sample_period / config.noise_memory)
         self.noise_warm_up = 1 + int(1.0 / self.noise_alpha)
         self.drift_alpha = min(1.0, sample_period / EVIDENCE_MEMORY)
@@ -397,6 +402,7 @@ class TunedStatistic:
         self._features = np.zeros(shape + (n - 1,))
         self._v_prev = zero
         self._c_prev = zero
+        self._u_prev = None
         self._after_gap = False
         self._settling = False
         # Per sample: regressors, x - x_M, away from rest (see STILL_COMMAND: the
@@ -516,6 +522,32 @@ class TunedStatistic:
         reference nor the noise estimate.
         """
         self._settling = True
+
+    def take_stamp_jitter(self, jitter: float) -> None:
+        """Take the stamps' jitter σ_t (s) as measured so far (see _jitter_weight)."""
+        self.stamp_jitter = jitter
+
+    def _jitter_weight(self, held_error: np.ndarray) -> np.ndarray:
+        """
+        Weight √(σ² / (σ² + σ_J²)) of a sample in the reference, 1 while σ² is not known (0).
+
+        Stamps off the sampling instants by σ_t make the Fault Model integrate over
+        spacings off by their difference, which puts x_M off by the speed it ended its
+        step at, v(``held_error``) (the error to the command held over the step), times
+        it: σ_J² = 2 v² σ_t² / (1 + ρ), an AR(1) of the model's decay ρ = exp(-K T) a
+        sample. An error of the regressors' own, which the least squares would take for
+        a load where the rod moves fast (a step at 0.1 s: random seed 7's nominal
+        condition 207 learnt a load 6 times the real one, and false-alarmed in 13 of
+        36 draws of 5-40 % jitter): weighted out, the reference learns the load from
+        the slower samples. Exact stamps weigh every sample 1 (σ_t = 0). The test
+        itself is left alone: counting σ_J² in its variance cost the detections
+        under jitter (docs/results.md).
+        """
+        speed = rod_velocity(self.a, control_input(self.a, held_error))
+        jitter_var = self._jitter_gain * (speed * self.stamp_jitter) ** 2
+        known = self._sigma2 > 0.0
+        sigma2 = np.where(known, self._sigma2, 1.0)
+        return np.sqrt(sigma2 / (sigma2 + known * jitter_var))
 
     def _update_noise(self, residual: np.ndarray) -> None:
         """
@@ -719,6 +751,8 @@ class TunedStatistic:
             n = self.n_reg
             row[..., :n] = phi
             row[..., n] = x - x_m
+            if self.stamp_jitter > 0.0 and self._u_prev is not None:
+                row[..., :n + 1] *= self._jitter_weight(self._u_prev - x_m)[..., None]
             row[..., n + 1] = tracking
             row[..., n + 2], row[..., n + 3] = self._motion
             seen = self._seen.contains(*self._motion)
@@ -729,6 +763,7 @@ class TunedStatistic:
             self._blk_n += 1
             if self._blk_n == self.block_len:
                 self._push_block()
+        self._u_prev = u
         # The energy test: z against its expectation connected (μ0) and disconnected (μ1).
         e_m2 = e_m * e_m
         power, scale = power_difference(self.a, u - x, e_m)

@@ -12,11 +12,12 @@ period from the stamps. Patterns: ``every2`` (every second sample lost),
 by a normal error of P % of the period rms, kept increasing), ``slowN`` and
 ``fastN`` (the sample period changes at half the flight: every N-th sample
 only from then on, or only until then; the Fault Model gets the commands
-delivered, as with lost samples). Each line ends with how often the detector
+delivered, as with lost samples). ``--draws`` gives the random draws of the
+losses or jitter, a line each. Each line ends with how often the detector
 took a new sample period (the same for every flight: they share the stamps).
 
     python scripts/losses.py --seed 7 every2 every3 rand30 rand10
-    python scripts/losses.py jitter10 jitter15 jitter20
+    python scripts/losses.py jitter10 jitter15 jitter20 --draws 2-7
     python scripts/losses.py slow10 fast10
 """
 from __future__ import annotations
@@ -64,15 +65,20 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[1])
     parser.add_argument('patterns', nargs='+')
     parser.add_argument('--seed', type=int, default=7, help='of the random set')
+    parser.add_argument('--draws', default='2', help='rng seeds of the losses or jitter,'
+                        ' one line each (2,3,4 or 2-7)')
     args = parser.parse_args()
+    first, _, last = args.draws.partition('-')
+    draws = (range(int(first), int(last) + 1) if last
+             else [int(d) for d in args.draws.split(',')])
     actuator = ActuatorParameters()
     nominal = [s.with_fault(-1.0) for s in random_scenarios(300, seed=args.seed)]
     for period in (0.1, 0.01):
         batch = [s for s in nominal if s.sample_period == period]
         flights = simulate_batch(batch, actuator)
-        for pattern in args.patterns:
+        for pattern, draw in ((p, d) for p in args.patterns for d in draws):
             start = time.time()
-            keep, stamps = delivered(pattern, flights.t, np.random.default_rng(2))
+            keep, stamps = delivered(pattern, flights.t, np.random.default_rng(draw))
             t, u, x = stamps[keep], flights.command[:, keep], flights.position[:, keep]
             x_m = simulate_fault_model(actuator, u, t)
             alarms, changes = [], set()
@@ -81,7 +87,8 @@ def main() -> None:
                 if run_detector(detector, t, x[j], u[j], x_m[j])['fault'].any():
                     alarms.append(nominal.index(s))
                 changes.add(detector.period_changes)
-            print(f'{period:g} s, {pattern} ({1 - keep.mean():.0%} lost): {len(alarms)} false'
+            print(f'{period:g} s, {pattern} draw {draw} ({1 - keep.mean():.0%} lost):'
+                  f' {len(alarms)} false'
                   f' alarms of {len(batch)} nominal flights {alarms}; changes of period'
                   f' {sorted(changes)} ({time.time() - start:.0f} s)', flush=True)
 

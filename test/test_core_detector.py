@@ -25,11 +25,11 @@ from hydrofdi_ros.manoeuvres import command_profile
 from hydrofdi_ros.paper_statistic import PaperStatistic
 from hydrofdi_ros.parameters import ActuatorParameters
 from hydrofdi_ros.plant import PlantParameters
-from hydrofdi_ros.sample_period import PERIOD_SPACINGS
+from hydrofdi_ros.sample_period import JITTER_SPACINGS, PERIOD_SPACINGS, PeriodWatch
 from hydrofdi_ros.scenario import Scenario, simulate_batch
 from hydrofdi_ros.seen_region import OFFSET_MARGIN, SEEN_MARGIN, SeenRegion, block_range
 from hydrofdi_ros import seen_region, tuned_statistic
-from hydrofdi_ros.tuned_statistic import N_LOAD, N_REG, RATE_GRID
+from hydrofdi_ros.tuned_statistic import N_LOAD, N_REG, RATE_GRID, TunedStatistic
 
 from battery_script import battery
 
@@ -139,6 +139,58 @@ def test_stamps_jittered_around_a_tabulated_period_give_that_period():
         run_detector(det, stamps, *np.zeros((3, 30)))
         assert det.sample_period == pytest.approx(period, rel=0.01)
         assert untabulated_period_warning(det.config, det.sample_period)
+
+
+def test_the_stamps_jitter_is_estimated_before_it_is_measured():
+    """The window's estimate (of 15 ms here) until the jitter is measured; 0 before 10 spacings."""
+    rng = np.random.default_rng(5)
+    watch = PeriodWatch(0.1)
+    estimates = []
+    for spacing in 0.1 + np.diff(rng.normal(0.0, 0.015, 400)):
+        watch.take(0.0, spacing)
+        estimates.append((watch.jitter, watch.jitter_estimate))
+    assert estimates[8] == (None, 0.0)
+    early = [e for j, e in estimates[9:] if j is None]
+    assert len(early) > JITTER_SPACINGS and all(0.009 < e < 0.021 for e in early)   # σ 15 ms
+    assert all(e == j for j, e in estimates if j is not None)
+
+
+def _jittered(t: np.ndarray, share: float, seed: int) -> np.ndarray:
+    """Stamps of samples taken at ``t``, each off by a normal error of ``share`` of the period."""
+    rng = np.random.default_rng(seed)
+    k = np.arange(t.size)
+    stamps = t + rng.normal(0.0, share * (t[1] - t[0]), t.size)
+    return np.maximum.accumulate(stamps - k * 1e-6) + k * 1e-6   # increasing, 1 µs apart
+
+
+def test_stamps_off_the_sampling_instants_weigh_fast_samples_out_of_the_reference(monkeypatch):
+    """
+    Samples taken regularly, stamped 10-20 % of the period off: no false alarm, a fault seen.
+
+    The Fault Model takes the stamps for the sampling instants, which puts x_M off by
+    the speed times their error. A reference that took the fast samples at full weight
+    learnt a load six times the real one (random seed 7's nominal condition 207, a
+    step), and false-alarmed; the high-SNR disconnection was flagged 2.8-7.3 s after
+    the fault, against 1.0 s with exact stamps (1.4-2.8 s now).
+    """
+    nominal = random_scenarios(300, seed=7)[207].with_fault(-1.0)
+    faulty = replace(HIGH_SNR[0], duration=nominal.duration)
+    f = simulate_batch([nominal, faulty], A)
+
+    def run(share: float) -> tuple[dict, dict]:
+        stamps = _jittered(f.t, share, seed=6)
+        x_m = simulate_fault_model(A, f.command, stamps)
+        return tuple(run_detector(make_detector(A), stamps, f.position[j], f.command[j],
+                                  x_m[j]) for j in (0, 1))
+
+    for share in (0.1, 0.2):
+        clean, fault = run(share)
+        assert not clean['fault'].any()
+        assert np.nanmax(clean['residual'] / clean['level']) < 0.5
+        assert 0.0 < f.t[np.argmax(fault['fault'])] - faulty.fault_time <= 4.0, share
+    monkeypatch.setattr(TunedStatistic, 'take_stamp_jitter', lambda self, jitter: None)
+    clean, _ = run(0.1)
+    assert clean['fault'].any()       # the reference blind to the stamps' jitter
 
 
 def test_the_stamps_jitter_is_measured_and_a_large_one_warned_about():
