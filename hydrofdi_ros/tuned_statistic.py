@@ -70,8 +70,8 @@ import numpy as np
 
 from .energy import power_difference
 from .fault_model import loop_gain
-from .reduced_model import control_input, rod_velocity
 from .parameters import ActuatorParameters
+from .reduced_model import control_input, rod_velocity
 from .seen_region import EMPTY, SeenRegion, block_range, merge_ranges
 from .statistic import StatisticOutput
 from .window import SlidingSum

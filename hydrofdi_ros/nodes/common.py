@@ -353,7 +353,7 @@ def run_node(node_class: Callable[[], Node], args: list[str] | None = None) -> i
         node = node_class()
         # Imported here: it reads every node module's parameters, and they import this one.
         from .parameter_overrides import warn_misspelt_overrides
-        warn_misspelt_overrides(node)
+        warn_misspelt_overrides(node, args)
         done = getattr(node, 'done', None)
         if done is None:
             rclpy.spin(node)
